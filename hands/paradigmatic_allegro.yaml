@@ -1,0 +1,18 @@
+# Paradigmatic hand (master) -> Allegro right hand (slave, 4 fingers: no little finger).
+# Needs the Allegro model: pip install 'hhm[allegro]' (example-robot-data).
+# Fingers map by joint order (abduction, then three flexions). The thumb map is a starting
+# point chosen from the motion of each joint at home (Allegro joint_12 opposes toward the palm
+# like master thumb_2; joint_14/15 flex like thumb_3/4); tune it for your glove.
+name: paradigmatic_allegro
+master: paradigmatic.yaml
+slave: allegro_right.yaml
+angle_unit: deg
+fingers: {thumb: thumb, index: index, middle: middle, ring: ring}
+joint_map:
+  joint_12.0: {source: thumb_2, offset: 15.07}
+  joint_13.0: {source: thumb_1, scale: -0.5, offset: -45}
+  joint_14.0: {source: thumb_3}
+  joint_15.0: {source: thumb_4}
+build:
+  granularity_mm: 1.0
+  scale: 1.2

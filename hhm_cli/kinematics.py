@@ -1,0 +1,556 @@
+"""Finger chains: Pinocchio models per finger, plus vectorised numpy FK for many configurations.
+
+Each finger of a hand becomes a serial chain of revolute joints from the finger base to the
+fingertip frame. There is one source of truth per finger, a Pinocchio model (built
+programmatically from a DH table, or cut out of a URDF/MJCF by locking every joint outside the
+chain); the numpy batch kinematics below is derived from that model's joint placements and
+axes, so the two cannot disagree except by round-off (tested to 1e-9 m).
+
+Why two implementations of the same FK: Pinocchio is the fast, trusted path for *one*
+configuration (the online mapper's IK, one frame at a time), but a Python call per
+configuration is far too slow for the offline workspace sampling, which evaluates tens of
+millions of configurations; there the numpy recursion over arrays of N configurations wins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from hhm_cli.errors import HandFileError, KinematicsError
+from hhm_cli.hands import DhChain, Finger, Hand, Joint, ModelChain
+
+_AXIS_OF_TYPE = {
+    "JointModelRX": (1.0, 0.0, 0.0),
+    "JointModelRY": (0.0, 1.0, 0.0),
+    "JointModelRZ": (0.0, 0.0, 1.0),
+}
+REVOLUTE_TYPES = (*_AXIS_OF_TYPE, "JointModelRevoluteUnaligned")
+
+
+@dataclass(frozen=True)
+class PoseBatch:
+    """Fingertip poses of N configurations, in the hand frame."""
+
+    rotation: np.ndarray
+    """(N, 3, 3) tip orientation."""
+    position_m: np.ndarray
+    """(N, 3) tip position."""
+
+
+@dataclass(frozen=True)
+class JacobianBatch:
+    """Tip pose and its geometric Jacobian (hand frame) for N configurations."""
+
+    rotation: np.ndarray
+    """(N, 3, 3)."""
+    position_m: np.ndarray
+    """(N, 3)."""
+    linear: np.ndarray
+    """(N, 3, n): d(tip position)/dq."""
+    angular: np.ndarray
+    """(N, 3, n): tip angular velocity per unit joint velocity."""
+
+
+@dataclass(frozen=True, eq=False)
+class FingerChain:
+    """A finger as a kinematic chain: Pinocchio model and the arrays for batch FK.
+
+    Every pose is expressed in the hand frame: ``transform_model_in_hand`` maps the Pinocchio
+    model's world frame to it.
+    """
+
+    role: str
+    joints: tuple[Joint, ...]
+    model: pin.Model
+    tip_frame_id: int
+    transform_model_in_hand: np.ndarray
+    """(4, 4) hand <- model world."""
+    joint_placements: np.ndarray
+    """(n, 4, 4) placement of joint i in its parent joint frame (first: in model world)."""
+    joint_axes: np.ndarray
+    """(n, 3) unit rotation axis of joint i in its own frame."""
+    tip_placement: np.ndarray
+    """(4, 4) tip frame in the last joint's frame."""
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    @property
+    def lower_rad(self) -> np.ndarray:
+        return np.array([j.lower_rad for j in self.joints])
+
+    @property
+    def upper_rad(self) -> np.ndarray:
+        return np.array([j.upper_rad for j in self.joints])
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @functools.cached_property
+    def _data(self) -> pin.Data:
+        return self.model.createData()
+
+    @functools.cached_property
+    def _aligned_steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Affine steps of the position recursion in axis-aligned joint frames.
+
+        With ``Q_i`` a rotation taking joint i's axis to z, ``Rot(a_i, q) = Q_i^T Rz(q) Q_i``,
+        so in the coordinates ``p~_i = Q_i p_i`` one joint is ``p~_{i-1} = A_i Rz(q_i) p~_i``
+        with the constant affine ``A_i = Q_{i-1} [R_i | t_i] Q_i^T`` (``Q_0`` = the hand
+        transform). A step is then 6 flops for Rz plus a sparse 3x4 affine.
+
+        Returns:
+            (n, 3, 4) affine steps and the (3,) tip position in joint n's aligned frame.
+        """
+        n = self.n_joints
+        q_align = np.array([_align_to_z(a) for a in self.joint_axes])
+        steps = np.empty((n, 3, 4))
+        for i in range(n):
+            left = self.transform_model_in_hand if i == 0 else _homogeneous(q_align[i - 1])
+            right = _homogeneous(q_align[i].T)
+            steps[i] = (left @ self.joint_placements[i] @ right)[:3]
+        tip = q_align[-1] @ self.tip_placement[:3, 3]
+        return steps, tip
+
+    # ---------------------------------------------------------------- one configuration
+
+    def tip_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip (rotation, position) in the hand frame for one configuration (Pinocchio)."""
+        data = self._data
+        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        placement = data.oMf[self.tip_frame_id]
+        hand = self.transform_model_in_hand
+        return hand[:3, :3] @ placement.rotation, hand[:3, :3] @ placement.translation + hand[:3, 3]
+
+    def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(6, n) tip Jacobian in the hand frame, ``[linear; angular]`` (Pinocchio,
+        LOCAL_WORLD_ALIGNED: velocity of the tip point, axes of the hand frame)."""
+        data = self._data
+        q = np.asarray(q, dtype=float)
+        jac = pin.computeFrameJacobian(
+            self.model, data, q, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        rot = self.transform_model_in_hand[:3, :3]
+        out = np.empty_like(jac)
+        out[:3] = rot @ jac[:3]
+        out[3:] = rot @ jac[3:]
+        return out
+
+    # ---------------------------------------------------------------- N configurations
+
+    def tip_positions(self, q: np.ndarray, chunk: int = 32_768) -> np.ndarray:
+        """(N, 3) tip positions in the hand frame for (N, n) configurations.
+
+        Backward recursion on positions only, as separate x, y, z arrays, in chunks that stay
+        in cache, skipping the structural zeros of the affine steps: this is what makes tens of
+        millions of workspace samples affordable (see benchmarks/bench_fk.py).
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if q.shape[1] != self.n_joints:
+            raise KinematicsError(
+                f"finger '{self.role}' has {self.n_joints} joints, got {q.shape[1]} columns"
+            )
+        steps, tip = self._aligned_steps
+        out = np.empty((q.shape[0], 3))
+        for start in range(0, q.shape[0], chunk):
+            qc = q[start : start + chunk]
+            x = y = z = None
+            for i in range(self.n_joints - 1, -1, -1):
+                c = np.cos(qc[:, i])
+                s = np.sin(qc[:, i])
+                if x is None:
+                    xr = c * tip[0] - s * tip[1]
+                    yr = s * tip[0] + c * tip[1]
+                    zr = np.full_like(c, tip[2])
+                else:
+                    xr = c * x - s * y
+                    yr = s * x + c * y
+                    zr = z
+                x, y, z = (_affine_row(steps[i, r], xr, yr, zr) for r in range(3))
+            out[start : start + chunk, 0] = x
+            out[start : start + chunk, 1] = y
+            out[start : start + chunk, 2] = z
+        return out
+
+    def tip_poses(self, q: np.ndarray) -> PoseBatch:
+        """Tip poses in the hand frame for (N, n) configurations."""
+        jac = self.tip_jacobians(q, with_jacobian=False)
+        return PoseBatch(rotation=jac.rotation, position_m=jac.position_m)
+
+    def tip_jacobians(self, q: np.ndarray, with_jacobian: bool = True) -> JacobianBatch:
+        """Tip poses and geometric Jacobians (hand frame) for (N, n) configurations."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        n_cfg, n = q.shape[0], self.n_joints
+        hand = self.transform_model_in_hand
+        rot = np.broadcast_to(hand[:3, :3], (n_cfg, 3, 3))
+        pos = np.broadcast_to(hand[:3, 3], (n_cfg, 3))
+        axes = np.empty((n_cfg, n, 3))
+        origins = np.empty((n_cfg, n, 3))
+        for i in range(n):
+            place = self.joint_placements[i]
+            pos = pos + rot @ place[:3, 3]
+            rot = rot @ place[:3, :3]
+            a = self.joint_axes[i]
+            axes[:, i] = rot @ a
+            origins[:, i] = pos
+            rot = rot @ _axis_rotations(a, q[:, i])
+        tip_pos = pos + rot @ self.tip_placement[:3, 3]
+        tip_rot = rot @ self.tip_placement[:3, :3]
+        if not with_jacobian:
+            return JacobianBatch(tip_rot, tip_pos, np.empty(0), np.empty(0))
+        linear = np.cross(axes, tip_pos[:, None, :] - origins).transpose(0, 2, 1)
+        return JacobianBatch(tip_rot, tip_pos, linear, axes.transpose(0, 2, 1))
+
+    def reach_m(self) -> float:
+        """Upper bound of the distance from the first joint origin to the tip."""
+        lengths = [np.linalg.norm(p[:3, 3]) for p in self.joint_placements[1:]]
+        return float(sum(lengths) + np.linalg.norm(self.tip_placement[:3, 3]))
+
+    def base_origin_in_hand(self) -> np.ndarray:
+        """Origin of the first joint in the hand frame (the finger base)."""
+        t = self.transform_model_in_hand @ self.joint_placements[0]
+        return t[:3, 3]
+
+    def transform_base_in_hand(self) -> np.ndarray:
+        """(4, 4) frame of the first joint at q = 0 in the hand frame (finger base frame)."""
+        return self.transform_model_in_hand @ self.joint_placements[0]
+
+
+def _align_to_z(axis: np.ndarray) -> np.ndarray:
+    """A rotation Q with ``Q @ axis = e_z`` (identity for z, exact permutations for x, y)."""
+    a = axis / np.linalg.norm(axis)
+    if np.allclose(a, (0.0, 0.0, 1.0), atol=1e-15):
+        return np.eye(3)
+    if np.allclose(a, (1.0, 0.0, 0.0), atol=1e-15):
+        return np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    if np.allclose(a, (0.0, 1.0, 0.0), atol=1e-15):
+        return np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(helper, a)
+    u /= np.linalg.norm(u)
+    v = np.cross(a, u)
+    return np.vstack([u, v, a])
+
+
+def _homogeneous(rotation: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    return out
+
+
+def _affine_row(row: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``row[0] x + row[1] y + row[2] z + row[3]``, skipping exact zeros and ones."""
+    acc = None
+    for coef, arr in ((row[0], x), (row[1], y), (row[2], z)):
+        if coef == 0.0:
+            continue
+        term = arr if coef == 1.0 else (-arr if coef == -1.0 else coef * arr)
+        acc = term if acc is None else acc + term
+    if acc is None:
+        return np.full_like(x, row[3])
+    return acc + row[3] if row[3] != 0.0 else acc
+
+
+def _axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations about one fixed unit axis by N angles (Rodrigues)."""
+    c, s = np.cos(angles), np.sin(angles)
+    x, y, z = axis
+    out = np.empty((angles.shape[0], 3, 3))
+    t = 1.0 - c
+    out[:, 0, 0] = c + x * x * t
+    out[:, 0, 1] = x * y * t - z * s
+    out[:, 0, 2] = x * z * t + y * s
+    out[:, 1, 0] = y * x * t + z * s
+    out[:, 1, 1] = c + y * y * t
+    out[:, 1, 2] = y * z * t - x * s
+    out[:, 2, 0] = z * x * t - y * s
+    out[:, 2, 1] = z * y * t + x * s
+    out[:, 2, 2] = c + z * z * t
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Building chains
+# --------------------------------------------------------------------------------------------
+
+
+def _dh_constant(alpha: float, a: float, d: float) -> np.ndarray:
+    """``Tz(d) Tx(a) Rx(alpha)``: the constant part of a standard DH transform."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [[1.0, 0.0, 0.0, a], [0.0, ca, -sa, 0.0], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]]
+    )
+
+
+def _se3(matrix: np.ndarray) -> pin.SE3:
+    return pin.SE3(np.array(matrix[:3, :3]), np.array(matrix[:3, 3]))
+
+
+def _build_dh(finger: Finger, chain: DhChain) -> FingerChain:
+    model = pin.Model()
+    model.name = finger.role
+    parent = 0
+    placement = np.eye(4)
+    for joint, row in zip(finger.joints, chain.rows):
+        parent = model.addJoint(
+            parent,
+            pin.JointModelRZ(),
+            _se3(placement),
+            joint.name,
+            np.array([1e3]),
+            np.array([1e3]),
+            np.array([joint.lower_rad]),
+            np.array([joint.upper_rad]),
+        )
+        placement = _dh_constant(row.alpha_rad, row.a_m, row.d_m)
+    tip_id = model.addFrame(pin.Frame("tip", parent, _se3(placement), pin.FrameType.OP_FRAME))
+    return _chain_from_model(
+        finger.role, finger.joints, model, tip_id, chain.transform_finger_base_in_hand
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _load_full_model(path: Path, fmt: str) -> pin.Model:
+    try:
+        if fmt == "urdf":
+            return pin.buildModelFromUrdf(str(path))
+        return pin.buildModelFromMJCF(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise KinematicsError(f"{path}: Pinocchio cannot parse this {fmt.upper()} ({exc})") from exc
+
+
+def _build_model_chain(hand_path: Path, index: int, finger: Finger, chain: ModelChain):
+    key = f"fingers[{index}].model"
+    full = _load_full_model(chain.model_path, chain.model_format)
+    frame_names = [f.name for f in full.frames]
+    if not full.existFrame(chain.tip_frame):
+        raise HandFileError(
+            hand_path,
+            f"{key}.tip_frame",
+            f"frame '{chain.tip_frame}' not in {chain.model_path.name} "
+            f"(frames: {', '.join(n for n in frame_names if n != 'universe')})",
+        )
+    tip_fid = full.getFrameId(chain.tip_frame)
+    tip_joint = full.frames[tip_fid].parentJoint
+    base_joint = 0
+    if chain.base_frame is not None:
+        if not full.existFrame(chain.base_frame):
+            raise HandFileError(
+                hand_path,
+                f"{key}.base_frame",
+                f"frame '{chain.base_frame}' not in {chain.model_path.name} "
+                f"(frames: {', '.join(n for n in frame_names if n != 'universe')})",
+            )
+        base_joint = full.frames[full.getFrameId(chain.base_frame)].parentJoint
+    path: list[int] = []
+    j = tip_joint
+    while j != base_joint:
+        if j == 0:
+            raise HandFileError(
+                hand_path,
+                f"{key}.base_frame",
+                f"'{chain.base_frame}' is not between the model root and '{chain.tip_frame}'",
+            )
+        path.append(j)
+        j = full.parents[j]
+    path.reverse()
+    if not path:
+        raise HandFileError(hand_path, key, f"no joint between the base and '{chain.tip_frame}'")
+    joints: list[Joint] = []
+    for jid in path:
+        jm = full.joints[jid]
+        if jm.shortname() not in REVOLUTE_TYPES:
+            raise KinematicsError(
+                f"{chain.model_path.name}: joint '{full.names[jid]}' is {jm.shortname()}; "
+                f"finger chains support revolute joints ({', '.join(REVOLUTE_TYPES)})"
+            )
+        lo = float(full.lowerPositionLimit[jm.idx_q])
+        hi = float(full.upperPositionLimit[jm.idx_q])
+        name = full.names[jid]
+        if name in chain.limit_overrides_rad:
+            o_lo, o_hi = chain.limit_overrides_rad[name]
+            if o_lo < lo - 1e-12 or o_hi > hi + 1e-12:
+                raise HandFileError(
+                    hand_path,
+                    f"{key}.limits.{name}",
+                    f"may only narrow the model limits [{lo:.4f}, {hi:.4f}] rad",
+                )
+            lo, hi = o_lo, o_hi
+        joints.append(Joint(name=name, lower_rad=lo, upper_rad=hi))
+    unknown = set(chain.limit_overrides_rad) - {j.name for j in joints}
+    if unknown:
+        raise HandFileError(
+            hand_path,
+            f"{key}.limits.{sorted(unknown)[0]}",
+            f"not a joint of this finger (joints: {', '.join(j.name for j in joints)})",
+        )
+
+    lock = [jid for jid in range(1, full.njoints) if jid not in path]
+    q0 = pin.neutral(full)
+    reduced = pin.buildReducedModel(full, lock, q0) if lock else full.copy()
+    data_full = full.createData()
+    pin.framesForwardKinematics(full, data_full, q0)
+    model_in_hand = chain.transform_root_in_hand.copy()
+    if chain.base_frame is not None:
+        base_in_world = data_full.oMf[full.getFrameId(chain.base_frame)].homogeneous
+        model_in_hand = model_in_hand @ np.linalg.inv(base_in_world)
+    for i, joint in enumerate(joints, start=1):
+        jm = reduced.joints[i]
+        reduced.lowerPositionLimit[jm.idx_q] = joint.lower_rad
+        reduced.upperPositionLimit[jm.idx_q] = joint.upper_rad
+    tip_id = reduced.getFrameId(chain.tip_frame)
+    return _chain_from_model(finger.role, tuple(joints), reduced, tip_id, model_in_hand)
+
+
+def _chain_from_model(
+    role: str,
+    joints: tuple[Joint, ...],
+    model: pin.Model,
+    tip_id: int,
+    model_in_hand: np.ndarray,
+) -> FingerChain:
+    """Derive the numpy batch-FK arrays from a serial Pinocchio model."""
+    n = model.njoints - 1
+    if n != len(joints):
+        raise KinematicsError(f"finger '{role}': model has {n} joints, expected {len(joints)}")
+    placements = np.empty((n, 4, 4))
+    axes = np.empty((n, 3))
+    for i in range(1, model.njoints):
+        if model.parents[i] != i - 1:
+            raise KinematicsError(f"finger '{role}' is not a serial chain")
+        jm = model.joints[i]
+        short = jm.shortname()
+        if short in _AXIS_OF_TYPE:
+            axes[i - 1] = _AXIS_OF_TYPE[short]
+        elif short == "JointModelRevoluteUnaligned":
+            axes[i - 1] = np.asarray(jm.extract().axis, dtype=float)
+        else:
+            raise KinematicsError(
+                f"finger '{role}': joint '{model.names[i]}' is {short}; "
+                f"supported: {', '.join(REVOLUTE_TYPES)}"
+            )
+        placements[i - 1] = model.jointPlacements[i].homogeneous
+    frame = model.frames[tip_id]
+    # The tip frame hangs off the last joint (fixed links were merged into its placement).
+    if frame.parentJoint != n:
+        raise KinematicsError(f"finger '{role}': tip frame is not attached to the last joint")
+    return FingerChain(
+        role=role,
+        joints=joints,
+        model=model,
+        tip_frame_id=tip_id,
+        transform_model_in_hand=np.asarray(model_in_hand, dtype=float),
+        joint_placements=placements,
+        joint_axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
+        tip_placement=frame.placement.homogeneous,
+    )
+
+
+def build_finger(hand: Hand, index: int) -> FingerChain:
+    """Build the chain of ``hand.fingers[index]``."""
+    finger = hand.fingers[index]
+    if isinstance(finger.chain, DhChain):
+        return _build_dh(finger, finger.chain)
+    return _build_model_chain(hand.path, index, finger, finger.chain)
+
+
+@dataclass(frozen=True, eq=False)
+class HandKinematics:
+    """All finger chains of a hand, in role order, and the hand's joint order."""
+
+    hand: Hand
+    fingers: tuple[FingerChain, ...]
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(n for f in self.fingers for n in f.joint_names)
+
+    @property
+    def lower_rad(self) -> np.ndarray:
+        return np.concatenate([f.lower_rad for f in self.fingers])
+
+    @property
+    def upper_rad(self) -> np.ndarray:
+        return np.concatenate([f.upper_rad for f in self.fingers])
+
+    def finger(self, role: str) -> FingerChain:
+        for f in self.fingers:
+            if f.role == role:
+                return f
+        raise KinematicsError(
+            f"hand '{self.hand.name}' has no '{role}' (has: {', '.join(self.hand.roles)})"
+        )
+
+    @functools.cached_property
+    def slices(self) -> dict[str, slice]:
+        """Columns of each finger in the hand's joint vector."""
+        out: dict[str, slice] = {}
+        start = 0
+        for f in self.fingers:
+            out[f.role] = slice(start, start + f.n_joints)
+            start += f.n_joints
+        return out
+
+
+def build_hand(hand: Hand) -> HandKinematics:
+    """Build every finger chain of ``hand``."""
+    return HandKinematics(hand, tuple(build_finger(hand, i) for i in range(len(hand.fingers))))
+
+
+def resolve_hand_joints(hand: Hand) -> Hand:
+    """Return ``hand`` with the model fingers' joint lists read from their models."""
+    fingers = []
+    for i, finger in enumerate(hand.fingers):
+        if isinstance(finger.chain, ModelChain):
+            finger = dataclasses.replace(finger, joints=build_finger(hand, i).joints)
+        fingers.append(finger)
+    names = [j.name for f in fingers for j in f.joints]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise HandFileError(hand.path, "fingers", f"joint names repeat: {', '.join(dupes)}")
+    return dataclasses.replace(hand, fingers=tuple(fingers))
+
+
+def home_frame_axes(chain: FingerChain, planes=None) -> np.ndarray:
+    """(3, 3) columns x, y, z of the finger's {G}-frame axes, in the hand frame (sec. II-C).
+
+    With explicit plane normals (hand file ``planes``): x = frontal normal, y = sagittal normal,
+    z = x × y. Otherwise derived from the kinematics at home (q = 0):
+
+    - z: from the finger base (first joint origin) toward the tip at home;
+    - x: the direction, orthogonal to z, in which the tip moves when the finger flexes — the
+      move from home to the middle of every joint's range (for the seed hands, Allegro and
+      Shadow that is flexion toward the palm with abduction near zero), i.e. the palm normal;
+    - y = z × x, hence along the flexion axis, and x = y × z.
+
+    Why from motion rather than from a joint axis: joint axis signs differ between hand models
+    (DH vs URDF), while "the direction the fingertip closes toward" does not.
+    """
+    if planes is not None:
+        x = planes.frontal_normal
+        y = planes.sagittal_normal
+        return np.column_stack([x, y, np.cross(x, y)])
+    home = np.clip(np.zeros(chain.n_joints), chain.lower_rad, chain.upper_rad)
+    mid = 0.5 * (chain.lower_rad + chain.upper_rad)
+    tips = chain.tip_positions(np.vstack([home, mid]))
+    z = tips[0] - chain.base_origin_in_hand()
+    z /= np.linalg.norm(z)
+    move = tips[1] - tips[0]
+    x = move - (move @ z) * z
+    norm = np.linalg.norm(x)
+    if norm < 1e-9:
+        raise KinematicsError(
+            f"finger '{chain.role}': cannot derive the frontal plane (the tip does not move "
+            "across the finger axis between home and mid-range); give 'planes' in the hand file"
+        )
+    x /= norm
+    y = np.cross(z, x)
+    return np.column_stack([x, y, z])

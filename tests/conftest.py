@@ -1,0 +1,33 @@
+"""Shared fixtures: paths to the shipped hands and the authors' reference data."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+HANDS = ROOT / "hands"
+SHARED = ROOT.parent / "shared"
+REFERENCE_MOTION = SHARED / "reference" / "tips_to_tips_master.csv"
+SHADOW_HAND = ROOT / "tests" / "hands" / "shadow.yaml"
+
+
+@pytest.fixture
+def write_yaml(tmp_path):
+    """Write a dict as YAML into tmp_path and return the file path."""
+
+    def _write(name: str, doc: dict) -> Path:
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+        return path
+
+    return _write
+
+
+@pytest.fixture
+def paradigmatic_doc() -> dict:
+    """The shipped master hand file as a dict, to be mutated by a test."""
+    return copy.deepcopy(yaml.safe_load((HANDS / "paradigmatic.yaml").read_text()))
