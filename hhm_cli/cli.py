@@ -118,6 +118,158 @@ def pair_show(
     typer.echo(f"build: {summary.build}")
 
 
+def _progress():
+    """A rich progress display on stderr and the callback that feeds it."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    progress = Progress(
+        TextColumn("{task.description:32s}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f}%"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=False,
+    )
+    tasks: dict[str, int] = {}
+
+    def update(stage: str, fraction: float) -> None:
+        if stage not in tasks:
+            tasks[stage] = progress.add_task(stage, total=1.0)
+        progress.update(tasks[stage], completed=fraction)
+
+    return progress, update
+
+
+def _summary_table(rows) -> str:
+    head = f"{'pair':8s} {'side':6s} {'voxels':>8s} {'hull V':>6s} {'volume mm3':>11s} "
+    head += f"{'centroid (x, y, z) mm':>26s} {'b':>6s}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        c = ", ".join(f"{v:7.2f}" for v in r.centroid_mm)
+        lines.append(
+            f"{r.finger:8s} {r.side:6s} {r.voxels:8d} {r.hull_vertices:6d} "
+            f"{r.volume_mm3:11.0f} {c:>26s} {r.b:6.3f}"
+        )
+    return "\n".join(lines)
+
+
+@app.command("build")
+def build_cmd(
+    pair_file: Annotated[
+        Path | None, typer.Argument(help="Pair file (default: hands/paradigmatic_ubhand.yaml).")
+    ] = None,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Artifact path (default: cache/).")
+    ] = None,
+    granularity_mm: Annotated[
+        float | None, typer.Option("--granularity-mm", help="Voxel size d (eq. 4).")
+    ] = None,
+    scale: Annotated[float | None, typer.Option("--scale", help="Hull scale s (eq. 9).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Rebuild even if up to date.")] = False,
+) -> None:
+    """Precompute the thumb-finger workspaces, hulls and frames into one HDF5 artifact."""
+    from hhm_cli.build import ensure_artifact
+
+    progress, update = _progress()
+    with progress:
+        result = _run(
+            lambda: ensure_artifact(
+                pair_file,
+                output,
+                None if granularity_mm is None else granularity_mm / 1000.0,
+                scale,
+                force,
+                update,
+            )
+        )
+    state = "up to date, reused" if result.reused else f"built in {result.seconds:.1f} s"
+    typer.echo(f"artifact {result.path} ({state})")
+    typer.echo(_summary_table(result.summary()))
+    for finger, why in result.artifact.excluded.items():
+        typer.echo(f"left out: thumb-{finger}: {why}")
+
+
+@app.command("inspect")
+def inspect_cmd(
+    artifact_path: Annotated[Path, typer.Argument(help="An artifact (.h5).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Summarise an artifact: parameters, inputs, and per pair voxels, hulls, centroids, b."""
+    from dataclasses import asdict
+
+    from hhm_cli.artifact import read_artifact
+    from hhm_cli.build import summarise
+
+    artifact = _run(lambda: read_artifact(artifact_path))
+    rows = summarise(artifact)
+    if as_json:
+        doc = {
+            "path": str(artifact_path),
+            "pair_name": artifact.pair_name,
+            "format_version": artifact.format_version,
+            "hhm_version": artifact.hhm_version,
+            "created_utc": artifact.created_utc,
+            "input_sha256": artifact.input_sha256,
+            "build_seconds": artifact.build_seconds,
+            "params": artifact.params.as_dict(),
+            "inputs": [
+                {"role": i.role, "path": i.path, "sha256": i.sha256} for i in artifact.inputs
+            ],
+            "pairs": [asdict(r) for r in rows],
+            "excluded": dict(artifact.excluded),
+        }
+        typer.echo(json.dumps(doc, indent=2))
+        return
+    p = artifact.params
+    typer.echo(
+        f"artifact {artifact_path}: pair {artifact.pair_name}, format {artifact.format_version}, "
+        f"hhm {artifact.hhm_version}, built {artifact.created_utc} "
+        f"in {artifact.build_seconds:.1f} s"
+    )
+    typer.echo(
+        f"d = {p.granularity_m * 1e3:g} mm, s = {p.scale:g}, tip step {p.tip_step_m * 1e3:g} mm, "
+        f"inputs sha256 {artifact.input_sha256[:12]}"
+    )
+    for item in artifact.inputs:
+        typer.echo(f"  {item.role:12s} {item.sha256[:12]}  {item.path}")
+    typer.echo(_summary_table(rows))
+    for finger, why in artifact.excluded.items():
+        typer.echo(f"left out: thumb-{finger}: {why}")
+
+
+@app.command("export")
+def export_cmd(
+    artifact_path: Annotated[Path, typer.Argument(help="An artifact (.h5).")],
+    fmt: Annotated[str, typer.Option("--format", help="glb, stl or ply.")] = "glb",
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="File (glb) or folder (stl, ply).")
+    ] = None,
+) -> None:
+    """Write the hulls H and H_s of every pair as meshes (trimesh)."""
+    from hhm_cli.artifact import read_artifact
+    from hhm_cli.export import export_hulls
+
+    artifact = _run(lambda: read_artifact(artifact_path))
+    default = artifact_path.with_suffix(".glb") if fmt == "glb" else artifact_path.with_suffix("")
+    result = _run(lambda: export_hulls(artifact, fmt, output or default))
+    for f in result.files:
+        typer.echo(str(f))
+
+
+@app.command("plot")
+def plot_cmd(
+    artifact_path: Annotated[Path, typer.Argument(help="An artifact (.h5).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file.")] = Path("hulls.png"),
+) -> None:
+    """Draw master and slave hulls per pair with centroids and {G} axes (paper Fig. 5)."""
+    from hhm_cli.artifact import read_artifact
+    from hhm_cli.plot import plot_hulls
+
+    artifact = _run(lambda: read_artifact(artifact_path))
+    typer.echo(str(plot_hulls(artifact, output)))
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="hhm")

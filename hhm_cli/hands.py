@@ -155,14 +155,17 @@ class BuildParams:
     """Offline build parameters (section III): granularity d, hull scale s, sampling step."""
 
     granularity_m: float = 0.001
+    """d of eq. (4)."""
     scale: float = 1.2
-    joint_step_rad: float = 0.03
+    """s of eq. (9)."""
+    tip_step_m: float = 0.003
+    """Largest tip displacement of one joint step of the forward sampling (docs/build.md)."""
 
     def as_dict(self) -> dict[str, float]:
         return {
             "granularity_m": self.granularity_m,
             "scale": self.scale,
-            "joint_step_rad": self.joint_step_rad,
+            "tip_step_m": self.tip_step_m,
         }
 
 
@@ -646,22 +649,36 @@ def _joint_map(
 
 
 def _build_params(ctx: _Ctx, raw: Any, ang: float) -> BuildParams:
-    spec = ctx.mapping(raw, "build", optional=("granularity_mm", "scale", "joint_step"))
+    spec = ctx.mapping(raw, "build", optional=("granularity_mm", "scale", "tip_step_mm"))
     p = BuildParams()
     g = ctx.number(spec.get("granularity_mm", p.granularity_m * 1000), "build.granularity_mm")
     s = ctx.number(spec.get("scale", p.scale), "build.scale")
-    step = (
-        ctx.number(spec["joint_step"], "build.joint_step") * ang
-        if "joint_step" in spec
-        else p.joint_step_rad
-    )
-    if not 0.05 <= g <= 20:
-        raise ctx.fail("build.granularity_mm", f"must be within [0.05, 20] mm, got {g:g}")
-    if s <= 1.0:
-        raise ctx.fail("build.scale", f"the hull scale s must be > 1 (eq. 9), got {s:g}")
-    if not 1e-3 <= step <= 0.5:
-        raise ctx.fail("build.joint_step", f"must be within [0.001, 0.5] rad, got {step:g}")
-    return BuildParams(granularity_m=g / 1000.0, scale=s, joint_step_rad=step)
+    step = ctx.number(spec.get("tip_step_mm", p.tip_step_m * 1000), "build.tip_step_mm")
+    return validated_build_params(g / 1000.0, s, step / 1000.0, ctx.fail)
+
+
+def validated_build_params(
+    granularity_m: float, scale: float, tip_step_m: float, fail=None
+) -> BuildParams:
+    """Check build parameters (from a pair file or the command line).
+
+    Raises:
+        HandFileError: Via ``fail(key, problem)``; a plain ``HhmError`` subclass without it.
+    """
+    from hhm_cli.errors import BuildError
+
+    def _fail(key: str, problem: str) -> Exception:
+        return fail(key, problem) if fail is not None else BuildError(f"{key}: {problem}")
+
+    if not 0.05e-3 <= granularity_m <= 20e-3:
+        raise _fail(
+            "build.granularity_mm", f"must be within [0.05, 20] mm, got {granularity_m * 1e3:g}"
+        )
+    if not scale > 1.0:
+        raise _fail("build.scale", f"the hull scale s must be > 1 (eq. 9), got {scale:g}")
+    if not 0.1e-3 <= tip_step_m <= 50e-3:
+        raise _fail("build.tip_step_mm", f"must be within [0.1, 50] mm, got {tip_step_m * 1e3:g}")
+    return BuildParams(granularity_m=granularity_m, scale=scale, tip_step_m=tip_step_m)
 
 
 def _mapping_params(ctx: _Ctx, raw: Any) -> MappingParams:

@@ -186,28 +186,41 @@ class FingerChain:
         return PoseBatch(rotation=jac.rotation, position_m=jac.position_m)
 
     def tip_jacobians(self, q: np.ndarray, with_jacobian: bool = True) -> JacobianBatch:
-        """Tip poses and geometric Jacobians (hand frame) for (N, n) configurations."""
+        """Tip poses and geometric Jacobians (hand frame) for (N, n) configurations.
+
+        Forward recursion ``T = A_1 Rz(q_1) A_2 Rz(q_2) ... A_n Rz(q_n) B`` in the axis-aligned
+        joint frames of :attr:`_aligned_steps`, with the rotation kept as three (N, 3) column
+        arrays: a joint is then two column combinations, a constant step nine scaled adds, and
+        no stacked 3x3 matrix product (slow in numpy) is ever formed.
+        """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         n_cfg, n = q.shape[0], self.n_joints
-        hand = self.transform_model_in_hand
-        rot = np.broadcast_to(hand[:3, :3], (n_cfg, 3, 3))
-        pos = np.broadcast_to(hand[:3, 3], (n_cfg, 3))
-        axes = np.empty((n_cfg, n, 3))
-        origins = np.empty((n_cfg, n, 3))
+        steps, tip_local = self._aligned_steps
+        cols = [np.broadcast_to(steps[0, :, j], (n_cfg, 3)) for j in range(3)]
+        pos = np.broadcast_to(steps[0, :, 3], (n_cfg, 3))
+        axes = np.empty((n_cfg, 3, n))
+        origins = np.empty((n_cfg, 3, n))
         for i in range(n):
-            place = self.joint_placements[i]
-            pos = pos + rot @ place[:3, 3]
-            rot = rot @ place[:3, :3]
-            a = self.joint_axes[i]
-            axes[:, i] = rot @ a
-            origins[:, i] = pos
-            rot = rot @ _axis_rotations(a, q[:, i])
-        tip_pos = pos + rot @ self.tip_placement[:3, 3]
-        tip_rot = rot @ self.tip_placement[:3, :3]
+            if i > 0:
+                cols, pos = _compose(cols, pos, steps[i])
+            axes[:, :, i] = cols[2]
+            origins[:, :, i] = pos
+            c = np.cos(q[:, i])[:, None]
+            s = np.sin(q[:, i])[:, None]
+            cols = [c * cols[0] + s * cols[1], c * cols[1] - s * cols[0], cols[2]]
+        tip_pos = pos + _combine(cols, tip_local)
+        tip_rot_local = self._tip_rotation_aligned
+        tip_rot = np.stack([_combine(cols, tip_rot_local[:, j]) for j in range(3)], axis=2)
         if not with_jacobian:
             return JacobianBatch(tip_rot, tip_pos, np.empty(0), np.empty(0))
-        linear = np.cross(axes, tip_pos[:, None, :] - origins).transpose(0, 2, 1)
-        return JacobianBatch(tip_rot, tip_pos, linear, axes.transpose(0, 2, 1))
+        linear = np.cross(axes, tip_pos[:, :, None] - origins, axis=1)
+        return JacobianBatch(tip_rot, tip_pos, linear, axes)
+
+    @functools.cached_property
+    def _tip_rotation_aligned(self) -> np.ndarray:
+        """Rotation part of ``B = Q_n M_tip``."""
+        q_last = _align_to_z(self.joint_axes[-1])
+        return q_last @ self.tip_placement[:3, :3]
 
     def reach_m(self) -> float:
         """Upper bound of the distance from the first joint origin to the tip."""
@@ -259,22 +272,23 @@ def _affine_row(row: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) ->
     return acc + row[3] if row[3] != 0.0 else acc
 
 
-def _axis_rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations about one fixed unit axis by N angles (Rodrigues)."""
-    c, s = np.cos(angles), np.sin(angles)
-    x, y, z = axis
-    out = np.empty((angles.shape[0], 3, 3))
-    t = 1.0 - c
-    out[:, 0, 0] = c + x * x * t
-    out[:, 0, 1] = x * y * t - z * s
-    out[:, 0, 2] = x * z * t + y * s
-    out[:, 1, 0] = y * x * t + z * s
-    out[:, 1, 1] = c + y * y * t
-    out[:, 1, 2] = y * z * t - x * s
-    out[:, 2, 0] = z * x * t - y * s
-    out[:, 2, 1] = z * y * t + x * s
-    out[:, 2, 2] = c + z * z * t
-    return out
+def _combine(cols: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
+    """``R @ w`` for R given as three (N, 3) columns and a constant (3,) w (zeros skipped)."""
+    acc = None
+    for col, w in zip(cols, weights):
+        if w == 0.0:
+            continue
+        term = col if w == 1.0 else w * col
+        acc = term if acc is None else acc + term
+    return acc if acc is not None else np.zeros_like(cols[0])
+
+
+def _compose(
+    cols: list[np.ndarray], pos: np.ndarray, step: np.ndarray
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """``(R, t) . (A, a) = (R A, t + R a)`` with R as columns and a constant 3x4 step."""
+    new_cols = [_combine(cols, step[:, j]) for j in range(3)]
+    return new_cols, pos + _combine(cols, step[:, 3])
 
 
 # --------------------------------------------------------------------------------------------

@@ -31,3 +31,19 @@ def write_yaml(tmp_path):
 def paradigmatic_doc() -> dict:
     """The shipped master hand file as a dict, to be mutated by a test."""
     return copy.deepcopy(yaml.safe_load((HANDS / "paradigmatic.yaml").read_text()))
+
+
+@pytest.fixture(scope="session")
+def seed_build(tmp_path_factory):
+    """The seed pair built once per test session at the default parameters (about 25 s)."""
+    from hhm_cli.build import ensure_artifact
+
+    out = tmp_path_factory.mktemp("artifact") / "seed.h5"
+    return ensure_artifact(HANDS / "paradigmatic_ubhand.yaml", out)
+
+
+@pytest.fixture(scope="session")
+def seed_pair():
+    from hhm_cli.hands import load_pair
+
+    return load_pair(HANDS / "paradigmatic_ubhand.yaml")

@@ -1,0 +1,272 @@
+"""The offline build (paper eqs. 1-10, 18-21): hand files in, an artifact out.
+
+For each hand: the voxel sets of every finger (eqs. 1-5, :mod:`hhm_cli.workspace`); for each
+thumb-finger pair: the contact set P (eq. 6) refined over its boundary by exact reachability,
+its hull H (eq. 7), centroid g (eq. 8), scaled hull H_s (eq. 9), the transition's RBF (eq. 10);
+then per pair the frames {G} and the scale b (eqs. 20-21) and per finger the orientation
+compensation R_SM (eqs. 18-19). A pair whose tips cannot meet on either hand is reported and
+left out, not a crash.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from hhm_cli.artifact import (
+    Artifact,
+    PairArtifact,
+    SideHull,
+    collect_inputs,
+    input_hash,
+    read_artifact,
+    write_artifact,
+)
+from hhm_cli.errors import BuildError
+from hhm_cli.frames import g_frame, orientation_compensation, scale_b
+from hhm_cli.hands import HANDS_DIR, BuildParams, PairSpec, load_pair
+from hhm_cli.hull import RbfTransition, convex_hull, grid_interior, scaled_hull
+from hhm_cli.jointmap import JointMap
+from hhm_cli.kinematics import HandKinematics, build_hand, home_frame_axes
+from hhm_cli.workspace import (
+    HandVoxels,
+    ReachabilityOracle,
+    hand_voxels,
+    refine_contact_voxels,
+)
+
+ProgressFn = Callable[[str, float], None]
+"""Called with (stage description, done fraction in [0, 1])."""
+
+CACHE_DIR = Path(os.environ.get("HHM_CACHE_DIR", HANDS_DIR.parent / "cache"))
+
+
+@dataclass(frozen=True)
+class PairSummary:
+    """One row of the build summary table."""
+
+    finger: str
+    side: str
+    voxels: int
+    hull_vertices: int
+    volume_mm3: float
+    centroid_mm: tuple[float, float, float]
+    b: float
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    """What ``hhm build`` did."""
+
+    artifact: Artifact
+    path: Path
+    reused: bool
+    seconds: float
+
+    def summary(self) -> list[PairSummary]:
+        return summarise(self.artifact)
+
+
+def summarise(artifact: Artifact) -> list[PairSummary]:
+    """Rows (pair, side): voxel count, hull vertices, volume, centroid, b."""
+    rows = []
+    for p in artifact.pairs:
+        for side_name, side in (("master", p.master), ("slave", p.slave)):
+            rows.append(
+                PairSummary(
+                    finger=p.finger,
+                    side=side_name,
+                    voxels=side.point_count,
+                    hull_vertices=len(side.hull.vertices_m),
+                    volume_mm3=side.hull.volume_m3 * 1e9,
+                    centroid_mm=tuple(float(v) * 1e3 for v in side.centroid_m),
+                    b=p.b,
+                )
+            )
+    return rows
+
+
+@dataclass(frozen=True)
+class _Contact:
+    """One hand's contact hull of one pair, or why there is none."""
+
+    side: SideHull | None
+    reason: str
+
+
+def _contact_hull(
+    voxels: HandVoxels,
+    thumb: ReachabilityOracle,
+    finger: ReachabilityOracle,
+    params: BuildParams,
+    g_axes: np.ndarray,
+) -> _Contact:
+    flat, _ = refine_contact_voxels(thumb, finger)
+    grid = voxels.grid
+    if flat.size < 4:
+        return _Contact(
+            None, f"the thumb and {finger.chain.role} workspaces share {flat.size} voxels"
+        )
+    idx = grid.unflat(flat)
+    points = grid.centers(idx)
+    try:
+        hull = convex_hull(points)
+    except BuildError as exc:
+        return _Contact(None, f"the shared voxels span no volume ({exc})")
+    interior = grid_interior(hull, grid.origin_m, grid.granularity_m)
+    centroid = interior.centroid_m
+    side = SideHull(
+        hull=hull,
+        scaled=scaled_hull(hull, centroid, params.scale),
+        centroid_m=centroid,
+        transform_g_in_hand=g_frame(g_axes, centroid),
+        point_count=int(flat.size),
+        interior_count=interior.count,
+        points_index=idx.astype(np.int32),
+        grid_origin_m=grid.origin_m,
+        granularity_m=grid.granularity_m,
+    )
+    return _Contact(side, "")
+
+
+def _hand_contacts(
+    kin: HandKinematics,
+    fingers: list[str],
+    params: BuildParams,
+    label: str,
+    progress: ProgressFn | None,
+) -> dict[str, _Contact]:
+    def sampling(role: str, frac: float) -> None:
+        if progress is not None:
+            progress(f"{label} workspace: {role}", frac)
+
+    voxels = hand_voxels(kin.fingers, params.granularity_m, params.tip_step_m, sampling)
+    thumb = ReachabilityOracle(kin.finger("thumb"), voxels.grid, voxels.by_role["thumb"])
+    out: dict[str, _Contact] = {}
+    for n, role in enumerate(fingers):
+        spec = kin.hand.finger(role)
+        axes = home_frame_axes(kin.finger(role), spec.planes)
+        finger = ReachabilityOracle(kin.finger(role), voxels.grid, voxels.by_role[role])
+        out[role] = _contact_hull(voxels, thumb, finger, params, axes)
+        if progress is not None:
+            progress(f"{label} hulls", (n + 1) / len(fingers))
+    return out
+
+
+def build_artifact(
+    pair: PairSpec, params: BuildParams | None = None, progress: ProgressFn | None = None
+) -> Artifact:
+    """Run the whole offline build for ``pair`` (eqs. 1-10, 18-21).
+
+    Raises:
+        BuildError: If no thumb-finger pair can touch on both hands.
+    """
+    params = params or pair.build
+    t0 = time.perf_counter()
+    master = build_hand(pair.master)
+    slave = build_hand(pair.slave)
+    slave_fingers = [r for r in pair.slave.roles if r != "thumb"]
+    master_fingers = [pair.finger_map[r] for r in slave_fingers]
+    m_contacts = _hand_contacts(master, sorted(set(master_fingers)), params, "master", progress)
+    s_contacts = _hand_contacts(slave, slave_fingers, params, "slave", progress)
+
+    pairs: list[PairArtifact] = []
+    excluded: dict[str, str] = {}
+    for s_role, m_role in zip(slave_fingers, master_fingers):
+        mc, sc = m_contacts[m_role], s_contacts[s_role]
+        if mc.side is None or sc.side is None:
+            why = [f"master: {mc.reason}"] if mc.side is None else []
+            why += [f"slave: {sc.reason}"] if sc.side is None else []
+            excluded[s_role] = "; ".join(why)
+            continue
+        b = scale_b(
+            mc.side.hull.vertices_m,
+            mc.side.transform_g_in_hand,
+            sc.side.hull.vertices_m,
+            sc.side.transform_g_in_hand,
+        )
+        rbf = RbfTransition.fit(mc.side.hull, mc.side.scaled)
+        pairs.append(PairArtifact(s_role, m_role, mc.side, sc.side, b, rbf))
+    if not pairs:
+        raise BuildError(
+            f"{pair.path}: no thumb-finger pair can touch: "
+            + "; ".join(f"{k}: {v}" for k, v in excluded.items())
+        )
+
+    joint_map = JointMap.from_pair(pair, master, slave)
+    q_master_home = np.clip(np.zeros(len(master.joint_names)), master.lower_rad, master.upper_rad)
+    q_slave_home = joint_map.apply_clamped(q_master_home[None])[0]
+    compensation = {}
+    for s_role in pair.slave.roles:
+        m_role = pair.finger_map[s_role]
+        compensation[s_role] = orientation_compensation(
+            master.finger(m_role),
+            slave.finger(s_role),
+            q_master_home[master.slices[m_role]],
+            q_slave_home[slave.slices[s_role]],
+        )
+    inputs = collect_inputs(pair)
+    return Artifact(
+        pair_name=pair.name,
+        params=params,
+        inputs=inputs,
+        input_sha256=input_hash(inputs, params),
+        pairs=tuple(pairs),
+        orientation_compensation=compensation,
+        excluded=excluded,
+        created_utc=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        build_seconds=time.perf_counter() - t0,
+    )
+
+
+def default_artifact_path(pair: PairSpec, params: BuildParams | None = None) -> Path:
+    """``cache/<pair name>-<first 12 hex of the input hash>.h5``."""
+    params = params or pair.build
+    digest = input_hash(collect_inputs(pair), params)
+    return CACHE_DIR / f"{pair.name}-{digest[:12]}.h5"
+
+
+def ensure_artifact(
+    pair_file: str | Path | None = None,
+    output: str | Path | None = None,
+    granularity_m: float | None = None,
+    scale: float | None = None,
+    force: bool = False,
+    progress: ProgressFn | None = None,
+) -> BuildResult:
+    """Build the artifact of a pair, or reuse an up-to-date one.
+
+    Args:
+        pair_file: The pair file (default: the seed pair).
+        output: Where to write (default: :func:`default_artifact_path`).
+        granularity_m: Override of the pair file's d.
+        scale: Override of the pair file's s.
+        force: Rebuild even if an up-to-date artifact exists.
+        progress: Stage progress callback.
+    """
+    from hhm_cli.hands import DEFAULT_PAIR_FILE, validated_build_params
+
+    pair = load_pair(pair_file or DEFAULT_PAIR_FILE)
+    params = pair.build
+    if granularity_m is not None or scale is not None:
+        params = validated_build_params(
+            granularity_m if granularity_m is not None else params.granularity_m,
+            scale if scale is not None else params.scale,
+            params.tip_step_m,
+        )
+        pair = replace(pair, build=params)
+    path = Path(output) if output is not None else default_artifact_path(pair, params)
+    t0 = time.perf_counter()
+    if path.is_file() and not force:
+        existing = read_artifact(path)
+        if existing.input_sha256 == input_hash(collect_inputs(pair), params):
+            return BuildResult(existing, path, True, time.perf_counter() - t0)
+    artifact = build_artifact(pair, params, progress)
+    write_artifact(artifact, path)
+    return BuildResult(artifact, path, False, time.perf_counter() - t0)

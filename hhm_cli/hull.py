@@ -1,0 +1,282 @@
+"""Thumb-finger convex hulls and the joint-Cartesian transition (paper eqs. 7-11, 17).
+
+- :func:`convex_hull` — the hull ``H`` of the contact point cloud ``P`` (eq. 7, qhull via
+  scipy) with its facet equations;
+- :func:`volumetric_centroid` — the centroid ``g`` as the mean of the grid points inside H
+  (eq. 8);
+- :func:`scaled_hull` — ``H_s = s (h - g) + g`` (eq. 9);
+- :class:`RbfTransition` — the transition ``f`` (eq. 10) as the paper computes it: a linear
+  radial-basis-function interpolant (``phi(r) = r`` plus a linear polynomial tail, paper ref.
+  [22]) with value 1 at the vertices of H and 0 at the vertices of H_s; evaluated as 1 inside
+  H, 0 outside H_s and the RBF clipped to [0, 1] in between;
+- :class:`RadialTransition` — the same nodes "linearly interpolated" literally: along every
+  ray from g, f falls linearly from 1 on the boundary of H to 0 on the boundary of H_s. It is
+  continuous everywhere, which the RBF is not (it overshoots between the vertices: values up to
+  2 on the facets of H_s, see docs/build.md), so it is the default transition;
+- :func:`pair_gain` — ``f_TI = min(f_T, f_I)`` (eq. 11) and the sigmoid
+  ``k = (1 - cos(pi f_TI)) / 2`` (eq. 17).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from scipy.spatial import ConvexHull, QhullError
+
+from hhm_cli.errors import BuildError
+
+INSIDE_TOL_M = 1e-12
+"""Tolerance of the half-space tests (metres), far below any voxel."""
+
+
+@dataclass(frozen=True)
+class Hull:
+    """A convex polytope: vertices, triangular faces and outward facet equations.
+
+    ``equations[i] = (n_x, n_y, n_z, c)`` with unit outward normal n: a point x is inside when
+    ``n . x + c <= 0`` for every facet.
+    """
+
+    vertices_m: np.ndarray
+    """(V, 3)."""
+    faces: np.ndarray
+    """(F, 3) indices into ``vertices_m``, counter-clockwise seen from outside."""
+    equations: np.ndarray
+    """(F, 4)."""
+
+    @property
+    def volume_m3(self) -> float:
+        """Volume by the divergence theorem over the triangulated boundary."""
+        tri = self.vertices_m[self.faces]
+        return float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+
+    def signed_distance(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) largest facet distance: <= 0 inside, > 0 outside (a lower bound of the
+        Euclidean distance outside)."""
+        pts = np.atleast_2d(points_m)
+        return (pts @ self.equations[:, :3].T + self.equations[:, 3]).max(axis=1)
+
+    def contains(self, points_m: np.ndarray, tol: float = INSIDE_TOL_M) -> np.ndarray:
+        """(N,) True for points inside or on the hull."""
+        return self.signed_distance(points_m) <= tol
+
+
+def convex_hull(points_m: np.ndarray) -> Hull:
+    """The convex hull of a point cloud (eq. 7).
+
+    Raises:
+        BuildError: If the points are too few or flat to span a volume.
+    """
+    if len(points_m) < 4:
+        raise BuildError(f"{len(points_m)} points cannot span a convex hull (need 4)")
+    try:
+        qh = ConvexHull(points_m)
+    except QhullError as exc:
+        raise BuildError(f"the points span no volume ({str(exc).splitlines()[0]})") from exc
+    used = qh.vertices
+    remap = np.full(len(points_m), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    faces = remap[qh.simplices]
+    vertices = points_m[used].astype(float)
+    # qhull's simplices are not consistently oriented: orient each face along its normal.
+    tri = vertices[faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    flip = np.einsum("ij,ij->i", normal, qh.equations[:, :3]) < 0
+    faces[flip] = faces[flip][:, [0, 2, 1]]
+    return Hull(vertices_m=vertices, faces=faces, equations=qh.equations.copy())
+
+
+@dataclass(frozen=True)
+class GridInterior:
+    """The grid points inside a hull (``D_MH = D ∩ B_MH``): how many, and their mean."""
+
+    count: int
+    """n_V of eq. (8)."""
+    centroid_m: np.ndarray
+    """g of eq. (8)."""
+
+
+def grid_interior(hull: Hull, origin_m: np.ndarray, granularity_m: float) -> GridInterior:
+    """Count and mean of the grid points ``origin + d * ijk`` inside or on ``hull`` (eq. 8).
+
+    Exact and fast: along each grid line parallel to x, a convex hull holds one interval
+    ``[x_lo, x_hi]`` given in closed form by its facet inequalities; the grid points of the
+    interval are an arithmetic series, whose count and sum are closed-form too.
+    """
+    d = granularity_m
+    lo = np.floor((hull.vertices_m.min(axis=0) - origin_m) / d).astype(int)
+    hi = np.ceil((hull.vertices_m.max(axis=0) - origin_m) / d).astype(int)
+    ys = origin_m[1] + d * np.arange(lo[1], hi[1] + 1)
+    zs = origin_m[2] + d * np.arange(lo[2], hi[2] + 1)
+    yy, zz = (a.ravel() for a in np.meshgrid(ys, zs, indexing="ij"))
+    n = hull.equations[:, :3]
+    # facet j: n_x x <= -(n_y y + n_z z + c) =: rhs
+    rhs = -(np.outer(yy, n[:, 1]) + np.outer(zz, n[:, 2]) + hull.equations[:, 3]) + 1e-9 * d
+    nx = n[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = rhs / nx
+    x_hi = np.where(nx > 0, bound, np.inf).min(axis=1)
+    x_lo = np.where(nx < 0, bound, -np.inf).max(axis=1)
+    # facets with n_x == 0 constrain (y, z) only
+    flat = np.abs(nx) <= 1e-15
+    if flat.any():
+        ok = (rhs[:, flat] >= 0).all(axis=1)
+        x_hi = np.where(ok, x_hi, -np.inf)
+    i_lo = np.ceil((x_lo - origin_m[0]) / d - 1e-9)
+    i_hi = np.floor((x_hi - origin_m[0]) / d + 1e-9)
+    line = np.isfinite(i_lo) & np.isfinite(i_hi) & (i_hi >= i_lo)
+    cnt = np.where(line, i_hi - i_lo + 1, 0.0)
+    total = cnt.sum()
+    if total == 0:
+        raise BuildError("no grid point lies inside the hull")
+    i_sum = np.zeros_like(cnt)
+    i_sum[line] = (i_lo[line] + i_hi[line]) * cnt[line] / 2.0
+    centroid = np.array(
+        [
+            origin_m[0] + d * i_sum.sum() / total,
+            (yy * cnt).sum() / total,
+            (zz * cnt).sum() / total,
+        ]
+    )
+    return GridInterior(count=int(total), centroid_m=centroid)
+
+
+def volumetric_centroid(hull: Hull, origin_m: np.ndarray, granularity_m: float) -> np.ndarray:
+    """Centroid ``g`` of eq. (8): the mean of the grid points inside the hull."""
+    return grid_interior(hull, origin_m, granularity_m).centroid_m
+
+
+def scaled_hull(hull: Hull, centroid_m: np.ndarray, scale: float) -> Hull:
+    """``H_s = {s (h - g) + g}`` (eq. 9); facet normals unchanged, offsets moved.
+
+    For ``y = g + (x - g) / s``: ``n.y + c <= 0  <=>  n.x + s c + (s - 1) n.g <= 0``.
+    """
+    vertices = scale * (hull.vertices_m - centroid_m) + centroid_m
+    eq = hull.equations.copy()
+    eq[:, 3] = scale * hull.equations[:, 3] + (scale - 1.0) * (hull.equations[:, :3] @ centroid_m)
+    return Hull(vertices_m=vertices, faces=hull.faces.copy(), equations=eq)
+
+
+@dataclass(frozen=True)
+class RbfTransition:
+    """The transition ``f`` of eq. (10) for one thumb-finger pair of the master hand.
+
+    ``f(x) = sum_i w_i |x - n_i| + c_0 + c_xyz . x`` interpolates ``(h_s,i, 0)`` and
+    ``(h_i, 1)``; :meth:`value` adds the cases of eq. (17): 1 inside H, 0 outside H_s.
+    """
+
+    nodes_m: np.ndarray
+    """(M, 3) the vertices of H_s then of H."""
+    node_values: np.ndarray
+    """(M,) 0 for H_s vertices, 1 for H vertices."""
+    weights: np.ndarray
+    """(M,) RBF weights w_i."""
+    poly: np.ndarray
+    """(4,) polynomial tail (c_0, c_x, c_y, c_z)."""
+    inner: Hull
+    outer: Hull
+
+    @classmethod
+    def fit(cls, inner: Hull, outer: Hull) -> RbfTransition:
+        """Solve the RBF interpolation system ``[[Phi, P], [P^T, 0]] [w; c] = [f; 0]``."""
+        nodes = np.vstack([outer.vertices_m, inner.vertices_m])
+        values = np.concatenate([np.zeros(len(outer.vertices_m)), np.ones(len(inner.vertices_m))])
+        m = len(nodes)
+        phi = np.linalg.norm(nodes[:, None, :] - nodes[None, :, :], axis=-1)
+        p = np.column_stack([np.ones(m), nodes])
+        system = np.zeros((m + 4, m + 4))
+        system[:m, :m] = phi
+        system[:m, m:] = p
+        system[m:, :m] = p.T
+        rhs = np.concatenate([values, np.zeros(4)])
+        try:
+            sol = scipy.linalg.solve(system, rhs, assume_a="sym")
+        except (np.linalg.LinAlgError, scipy.linalg.LinAlgError) as exc:
+            raise BuildError(f"the RBF interpolation system is singular ({exc})") from exc
+        return cls(nodes, values, sol[:m], sol[m:], inner, outer)
+
+    def rbf(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) the raw interpolant (no clipping, no hull cases)."""
+        pts = np.atleast_2d(points_m)
+        dist = np.linalg.norm(pts[:, None, :] - self.nodes_m[None, :, :], axis=-1)
+        return dist @ self.weights + self.poly[0] + pts @ self.poly[1:]
+
+    def value(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) f of eq. (10) with the cases of eq. (17): 1 in H, 0 outside H_s, else the RBF
+        clipped to [0, 1]."""
+        pts = np.atleast_2d(points_m)
+        out = np.zeros(len(pts))
+        in_outer = self.outer.contains(pts)
+        in_inner = self.inner.contains(pts)
+        between = in_outer & ~in_inner
+        out[in_inner] = 1.0
+        if between.any():
+            out[between] = np.clip(self.rbf(pts[between]), 0.0, 1.0)
+        return out
+
+
+@dataclass(frozen=True)
+class RadialTransition:
+    """f of eq. (10) as exact linear interpolation between ``h`` and ``h_s = g + s (h - g)``.
+
+    With the gauge ``sigma(x) = max_j n_j.(x - g) / r_j`` of H about g (``r_j`` the distance
+    from g to facet j), ``sigma = 1`` on the boundary of H and ``s`` on that of H_s, so
+    ``f = clip((s - sigma) / (s - 1), 0, 1)`` is 1 in H, 0 outside H_s, linear along each ray
+    in between, and continuous (piecewise linear) everywhere.
+    """
+
+    centroid_m: np.ndarray
+    gauge_normals: np.ndarray
+    """(F, 3) ``n_j / r_j``."""
+    scale: float
+
+    @classmethod
+    def fit(cls, inner: Hull, centroid_m: np.ndarray, scale: float) -> RadialTransition:
+        dist = -(inner.equations[:, :3] @ centroid_m + inner.equations[:, 3])
+        if (dist <= 0).any():
+            raise BuildError("the centroid is not strictly inside the hull")
+        return cls(centroid_m, inner.equations[:, :3] / dist[:, None], scale)
+
+    def gauge(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) sigma: <= 1 in H, = s on the boundary of H_s."""
+        pts = np.atleast_2d(points_m)
+        return ((pts - self.centroid_m) @ self.gauge_normals.T).max(axis=1)
+
+    def value(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,) f in [0, 1]."""
+        return np.clip((self.scale - self.gauge(points_m)) / (self.scale - 1.0), 0.0, 1.0)
+
+
+TRANSITIONS: tuple[str, ...] = ("radial", "rbf")
+"""Valid transition kinds: ``radial`` (default, continuous) and ``rbf`` (the paper's)."""
+
+
+def sigmoid_gain(f_pair: np.ndarray) -> np.ndarray:
+    """``k = (1 - cos(pi f)) / 2`` (eq. 17): 0 at f = 0, 1 at f = 1, zero slope at both."""
+    return 0.5 * (1.0 - np.cos(np.pi * np.asarray(f_pair)))
+
+
+@dataclass(frozen=True)
+class PairGain:
+    """Transition values of one pair for N frames."""
+
+    f_thumb: np.ndarray
+    f_finger: np.ndarray
+    f_pair: np.ndarray
+    """``f_TI = min(f_T, f_I)`` (eq. 11)."""
+    k: np.ndarray
+    """eq. (17)."""
+
+
+def pair_gain(
+    transition: RbfTransition | RadialTransition,
+    thumb_tip_m: np.ndarray,
+    finger_tip_m: np.ndarray,
+) -> PairGain:
+    """Eqs. (10), (11), (17) for N frames of master thumb and finger tips."""
+    f_t = transition.value(thumb_tip_m)
+    f_f = transition.value(finger_tip_m)
+    f_pair = np.minimum(f_t, f_f)
+    return PairGain(f_t, f_f, f_pair, sigmoid_gain(f_pair))

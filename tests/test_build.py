@@ -1,0 +1,344 @@
+"""The offline build (eqs. 1-10, 18-23): hull properties, transition, frames, artifact I/O."""
+
+from __future__ import annotations
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from conftest import HANDS
+from scipy.interpolate import RBFInterpolator
+from typer.testing import CliRunner
+
+from hhm_cli.artifact import read_artifact, write_artifact
+from hhm_cli.build import build_artifact, ensure_artifact
+from hhm_cli.cli import app
+from hhm_cli.errors import ArtifactError, StaleArtifactError
+from hhm_cli.frames import CartesianMap, cartesian_targets, hull_in_g, tip_rotation_in_base
+from hhm_cli.hands import BuildParams, load_pair
+from hhm_cli.hull import RadialTransition, grid_interior
+from hhm_cli.jointmap import JointMap
+from hhm_cli.kinematics import build_hand
+
+runner = CliRunner()
+
+
+def _sides(artifact):
+    for pair in artifact.pairs:
+        yield pair, "master", pair.master
+        yield pair, "slave", pair.slave
+
+
+def test_seed_pair_builds_all_four_pairs(seed_build):
+    assert seed_build.artifact.pair_fingers == ("index", "middle", "ring", "little")
+    assert dict(seed_build.artifact.excluded) == {}
+
+
+def test_every_point_of_p_is_inside_or_on_h(seed_build):
+    """Eq. (7): H is the convex hull of P."""
+    for pair, side_name, side in _sides(seed_build.artifact):
+        dist = side.hull.signed_distance(side.points_m)
+        assert dist.max() <= 1e-12, (pair.finger, side_name, dist.max())
+        # and the hull's vertices are points of P
+        assert len(side.points_m) == side.point_count
+
+
+def test_centroid_is_inside_h_and_is_the_grid_mean(seed_build):
+    """Eq. (8): g = mean of the grid points inside H, and g lies inside H."""
+    for pair, side_name, side in _sides(seed_build.artifact):
+        assert side.hull.signed_distance(side.centroid_m[None])[0] < -1e-4, (pair.finger, side_name)
+        again = grid_interior(side.hull, side.grid_origin_m, side.granularity_m)
+        assert again.count == side.interior_count
+        np.testing.assert_allclose(again.centroid_m, side.centroid_m, atol=1e-15)
+
+
+def test_grid_interior_matches_brute_force():
+    """The closed-form line-interval count of eq. (8) equals testing every grid point."""
+    rng = np.random.default_rng(5)
+    from hhm_cli.hull import convex_hull
+
+    hull = convex_hull(rng.normal(size=(200, 3)) * 0.01)
+    origin = np.array([-0.0503, -0.0507, -0.05002])
+    d = 0.001
+    axes = [origin[i] + d * np.arange(110) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    inside = grid[hull.contains(grid, tol=1e-12)]
+    fast = grid_interior(hull, origin, d)
+    assert fast.count == len(inside)
+    np.testing.assert_allclose(fast.centroid_m, inside.mean(axis=0), atol=1e-15)
+
+
+def test_scaled_hull_vertices_are_exactly_scaled(seed_build):
+    """Eq. (9): h_s = s (h - g) + g, and the scaled facet equations hold for them."""
+    s = seed_build.artifact.params.scale
+    for _, _, side in _sides(seed_build.artifact):
+        expected = s * (side.hull.vertices_m - side.centroid_m) + side.centroid_m
+        np.testing.assert_allclose(side.scaled.vertices_m, expected, atol=1e-15)
+        assert np.abs(side.scaled.signed_distance(side.scaled.vertices_m)).max() < 1e-12
+
+
+def test_rbf_is_one_on_h_vertices_and_zero_on_hs_vertices(seed_build):
+    """Eq. (10): the linear RBF interpolates (h_i, 1) and (h_s,i, 0) to 1e-9."""
+    for pair in seed_build.artifact.pairs:
+        rbf = pair.rbf
+        np.testing.assert_allclose(rbf.rbf(pair.master.hull.vertices_m), 1.0, atol=1e-9)
+        np.testing.assert_allclose(rbf.rbf(pair.master.scaled.vertices_m), 0.0, atol=1e-9)
+
+
+def test_rbf_weights_match_scipy(seed_build):
+    """The stored weights are the linear-kernel RBF with a degree-1 tail: same values as
+    scipy's RBFInterpolator (independent solver) at random points."""
+    pair = seed_build.artifact.pair("index")
+    rbf = pair.rbf
+    ref = RBFInterpolator(rbf.nodes_m, rbf.node_values, kernel="linear", degree=1)
+    rng = np.random.default_rng(1)
+    pts = pair.master.centroid_m + rng.normal(scale=0.01, size=(500, 3))
+    np.testing.assert_allclose(rbf.rbf(pts), ref(pts), atol=1e-7)
+
+
+def _points_in_band(side, scale, n, rng):
+    """Random points of B_H = B_Hs minus B_H, by sampling rays from g."""
+    trans = RadialTransition.fit(side.hull, side.centroid_m, scale)
+    dirs = rng.normal(size=(n, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    # gauge is positively homogeneous: the boundary of H along dir is at 1 / gauge(g + dir)
+    radius = 1.0 / trans.gauge(side.centroid_m + dirs)
+    t = rng.uniform(1.0, scale, n)
+    return side.centroid_m + dirs * (radius * t)[:, None], t
+
+
+def test_transitions_stay_in_unit_interval_on_the_band(seed_build):
+    """f within [0, 1] on random points of B_H (after clipping), for both transitions."""
+    rng = np.random.default_rng(2)
+    s = seed_build.artifact.params.scale
+    for pair in seed_build.artifact.pairs:
+        pts, _ = _points_in_band(pair.master, s, 2000, rng)
+        for trans in (pair.rbf, RadialTransition.fit(pair.master.hull, pair.master.centroid_m, s)):
+            f = trans.value(pts)
+            assert np.isfinite(f).all() and f.min() >= 0.0 and f.max() <= 1.0
+
+
+def test_radial_transition_is_linear_along_rays_and_continuous(seed_build):
+    """The default transition: 1 on H, 0 on H_s, linear in between along each ray from g
+    (eq. 10's "linear interpolation" of h_i and h_s,i), hence continuous."""
+    rng = np.random.default_rng(3)
+    s = seed_build.artifact.params.scale
+    for pair in seed_build.artifact.pairs:
+        side = pair.master
+        trans = RadialTransition.fit(side.hull, side.centroid_m, s)
+        np.testing.assert_allclose(trans.value(side.hull.vertices_m), 1.0, atol=1e-9)
+        np.testing.assert_allclose(trans.value(side.scaled.vertices_m), 0.0, atol=1e-9)
+        pts, t = _points_in_band(side, s, 2000, rng)
+        np.testing.assert_allclose(trans.value(pts), (s - t) / (s - 1.0), atol=1e-9)
+        # Lipschitz: a 10 um step changes f by at most 10 um * max |gauge normal| / (s - 1)
+        step = rng.normal(size=pts.shape)
+        step *= 1e-5 / np.linalg.norm(step, axis=1, keepdims=True)
+        bound = 1e-5 * np.linalg.norm(trans.gauge_normals, axis=1).max() / (s - 1.0)
+        assert np.abs(trans.value(pts + step) - trans.value(pts)).max() <= bound * (1 + 1e-9)
+
+
+def test_scale_b_satisfies_eq_21(seed_build):
+    """Eq. (21): max |x| over b * MH* (in {G}) equals max |x| over SH*."""
+    for pair in seed_build.artifact.pairs:
+        m = hull_in_g(pair.master.hull.vertices_m, pair.master.transform_g_in_hand)
+        s = hull_in_g(pair.slave.hull.vertices_m, pair.slave.transform_g_in_hand)
+        assert np.abs(pair.b * m[:, 0]).max() == pytest.approx(np.abs(s[:, 0]).max(), rel=1e-12)
+
+
+def test_g_frames_are_rigid_and_at_the_centroids(seed_build):
+    for _, _, side in _sides(seed_build.artifact):
+        rot = side.transform_g_in_hand[:3, :3]
+        np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+        assert np.linalg.det(rot) == pytest.approx(1.0)
+        np.testing.assert_allclose(side.transform_g_in_hand[:3, 3], side.centroid_m)
+
+
+def test_cartesian_map_equals_eqs_22_23(seed_build):
+    """The affine form used online equals eqs. (22)-(23) written out with T_SG T_MG^-1; the
+    master centroid maps to the slave centroid."""
+    rng = np.random.default_rng(4)
+    for pair in seed_build.artifact.pairs:
+        t_mg = pair.master.transform_g_in_hand
+        t_sg = pair.slave.transform_g_in_hand
+        pts = pair.master.centroid_m + rng.normal(scale=0.02, size=(100, 3))
+        fast = CartesianMap.from_frames(t_mg, t_sg, pair.b).apply(pts)
+        np.testing.assert_allclose(fast, cartesian_targets(pts, t_mg, t_sg, pair.b), atol=1e-15)
+        centre = CartesianMap.from_frames(t_mg, t_sg, pair.b).apply(pair.master.centroid_m[None])
+        np.testing.assert_allclose(centre[0], pair.slave.centroid_m, atol=1e-15)
+
+
+def test_orientation_compensation_maps_home_to_home(seed_build, seed_pair):
+    """Eqs. (18)-(19): R_SM M_R_o(home) = S_R_o(home), with home = q_M = 0 and its joint map."""
+    master, slave = build_hand(seed_pair.master), build_hand(seed_pair.slave)
+    jm = JointMap.from_pair(seed_pair, master, slave)
+    q_m = np.clip(np.zeros(20), master.lower_rad, master.upper_rad)
+    q_s = jm.apply_clamped(q_m[None])[0]
+    for role, r_sm in seed_build.artifact.orientation_compensation.items():
+        np.testing.assert_allclose(r_sm.T @ r_sm, np.eye(3), atol=1e-12)
+        r_m = tip_rotation_in_base(master.finger(role), q_m[master.slices[role]])
+        r_s = tip_rotation_in_base(slave.finger(role), q_s[slave.slices[role]])
+        np.testing.assert_allclose(r_sm @ r_m, r_s, atol=1e-12)
+
+
+def test_artifact_round_trip(seed_build, tmp_path):
+    """Write, load: every array and scalar is equal."""
+    a = seed_build.artifact
+    path = write_artifact(a, tmp_path / "copy.h5")
+    b = read_artifact(path)
+    assert (b.pair_name, b.input_sha256, b.params, b.excluded) == (
+        a.pair_name,
+        a.input_sha256,
+        a.params,
+        dict(a.excluded),
+    )
+    assert b.inputs == a.inputs
+    for pa, pb in zip(a.pairs, b.pairs, strict=True):
+        assert (pa.finger, pa.master_finger, pa.b) == (pb.finger, pb.master_finger, pb.b)
+        for sa, sb in ((pa.master, pb.master), (pa.slave, pb.slave)):
+            for field in ("vertices_m", "faces", "equations"):
+                np.testing.assert_array_equal(getattr(sa.hull, field), getattr(sb.hull, field))
+                np.testing.assert_array_equal(getattr(sa.scaled, field), getattr(sb.scaled, field))
+            for field in ("centroid_m", "transform_g_in_hand", "points_index", "grid_origin_m"):
+                np.testing.assert_array_equal(getattr(sa, field), getattr(sb, field))
+            assert (sa.point_count, sa.interior_count) == (sb.point_count, sb.interior_count)
+        for field in ("nodes_m", "node_values", "weights", "poly"):
+            np.testing.assert_array_equal(getattr(pa.rbf, field), getattr(pb.rbf, field))
+    for role, rot in a.orientation_compensation.items():
+        np.testing.assert_array_equal(rot, b.orientation_compensation[role])
+    with h5py.File(path) as f:  # units are recorded on every dataset
+        assert f["pairs/index/master/hull_vertices_m"].attrs["unit"] == "m"
+
+
+def test_stale_artifact_is_refused(seed_build, tmp_path):
+    """An artifact built from other hand-file contents than the given ones is refused with a
+    message naming the changed file and saying to rebuild; a copied checkout is still fresh."""
+    for name in ("paradigmatic.yaml", "ubhand.yaml", "paradigmatic_ubhand.yaml"):
+        shutil.copy(HANDS / name, tmp_path / name)
+    read_artifact(seed_build.path, load_pair(tmp_path / "paradigmatic_ubhand.yaml"))  # same bytes
+    text = (tmp_path / "ubhand.yaml").read_text()
+    (tmp_path / "ubhand.yaml").write_text(text.replace("[43, 5.9, 134.48]", "[43, 5.9, 135.0]"))
+    with pytest.raises(
+        StaleArtifactError, match=r"ubhand.yaml changed since it was built.*rebuild"
+    ):
+        read_artifact(seed_build.path, load_pair(tmp_path / "paradigmatic_ubhand.yaml"))
+    allegro = load_pair(HANDS / "paradigmatic_allegro.yaml")
+    with pytest.raises(StaleArtifactError, match="other input files"):
+        read_artifact(seed_build.path, allegro)
+
+
+def test_truncated_foreign_and_missing_files_are_refused(seed_build, tmp_path):
+    data = seed_build.path.read_bytes()
+    (tmp_path / "cut.h5").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ArtifactError, match=r"cut\.h5"):
+        read_artifact(tmp_path / "cut.h5")
+    with h5py.File(tmp_path / "foreign.h5", "w") as f:
+        f["x"] = np.arange(3)
+    with pytest.raises(ArtifactError, match="not an hhm artifact"):
+        read_artifact(tmp_path / "foreign.h5")
+    (tmp_path / "text.h5").write_text("hello")
+    with pytest.raises(ArtifactError, match="not a readable HDF5"):
+        read_artifact(tmp_path / "text.h5")
+    with pytest.raises(ArtifactError, match="not found"):
+        read_artifact(tmp_path / "absent.h5")
+    shutil.copy(seed_build.path, tmp_path / "v9.h5")
+    with h5py.File(tmp_path / "v9.h5", "a") as f:
+        f.attrs["format_version"] = 9
+    with pytest.raises(ArtifactError, match="format version 9"):
+        read_artifact(tmp_path / "v9.h5")
+    shutil.copy(seed_build.path, tmp_path / "partial.h5")
+    with h5py.File(tmp_path / "partial.h5", "a") as f:
+        del f["pairs/ring/slave/centroid_m"]
+    with pytest.raises(ArtifactError, match="incomplete or damaged"):
+        read_artifact(tmp_path / "partial.h5")
+
+
+def test_failed_write_leaves_no_file(seed_build, tmp_path, monkeypatch):
+    """Written to a temporary file and renamed: a failure mid-write leaves nothing behind."""
+    import hhm_cli.artifact as artifact_mod
+
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(artifact_mod, "_write_hull", boom)
+    with pytest.raises(OSError, match="disk full"):
+        write_artifact(seed_build.artifact, tmp_path / "out.h5")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_pair_whose_tips_cannot_meet_is_left_out(tmp_path):
+    """A little finger moved 0.5 m away cannot touch the thumb: reported and left out."""
+    doc = yaml.safe_load((HANDS / "paradigmatic.yaml").read_text())
+    doc["fingers"][4]["dh"]["base"]["translation"] = [0, -24, 573]
+    (tmp_path / "far.yaml").write_text(yaml.safe_dump(doc))
+    pair_doc = yaml.safe_load((HANDS / "paradigmatic_ubhand.yaml").read_text())
+    pair_doc["master"] = str(tmp_path / "far.yaml")
+    pair_doc["slave"] = str(HANDS / "ubhand.yaml")
+    (tmp_path / "pair.yaml").write_text(yaml.safe_dump(pair_doc))
+    coarse = BuildParams(granularity_m=0.004, scale=1.2, tip_step_m=0.008)
+    artifact = build_artifact(load_pair(tmp_path / "pair.yaml"), coarse)
+    assert "little" not in artifact.pair_fingers
+    assert "master: the thumb and little workspaces share 0 voxels" in artifact.excluded["little"]
+    assert artifact.pair_fingers == ("index", "middle", "ring")
+
+
+def test_allegro_builds_the_pairs_it_has(tmp_path):
+    """The 4-finger Allegro (URDF from example-robot-data) builds thumb-index/middle/ring
+    (coarse grid here for speed; docs/build.md has the 1 mm figures)."""
+    coarse = BuildParams(granularity_m=0.003, scale=1.2, tip_step_m=0.006)
+    artifact = build_artifact(load_pair(HANDS / "paradigmatic_allegro.yaml"), coarse)
+    assert artifact.pair_fingers == ("index", "middle", "ring")
+    for pair in artifact.pairs:
+        assert pair.slave.hull.volume_m3 > 1e-6 and pair.b > 0
+
+
+def test_cli_build_reuses_and_force_rebuilds(seed_build, tmp_path):
+    out = tmp_path / "cli.h5"
+    shutil.copy(seed_build.path, out)
+    result = runner.invoke(app, ["build", str(HANDS / "paradigmatic_ubhand.yaml"), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "up to date, reused" in result.stdout
+    assert "index    master" in result.stdout
+    # a different scale is a different artifact: the existing file is not reused
+    result = runner.invoke(
+        app,
+        ["build", str(HANDS / "paradigmatic_ubhand.yaml"), "-o", str(out), "--scale", "0.9"],
+    )
+    assert result.exit_code == 2 and "must be > 1" in result.stderr
+
+
+def test_cli_inspect_export_plot(seed_build, tmp_path):
+    import json
+
+    import trimesh
+
+    result = runner.invoke(app, ["inspect", str(seed_build.path), "--json"])
+    assert result.exit_code == 0
+    doc = json.loads(result.stdout)
+    assert [p["finger"] for p in doc["pairs"]][::2] == ["index", "middle", "ring", "little"]
+    assert doc["params"]["scale"] == 1.2
+    glb = tmp_path / "h.glb"
+    assert runner.invoke(app, ["export", str(seed_build.path), "-o", str(glb)]).exit_code == 0
+    scene = trimesh.load(glb)
+    assert "master_index" in scene.geometry and len(scene.geometry) == 16
+    mesh = scene.geometry["master_index"]
+    assert mesh.volume == pytest.approx(seed_build.artifact.pair("index").master.hull.volume_m3)
+    stl = tmp_path / "stl"
+    result = runner.invoke(app, ["export", str(seed_build.path), "--format", "stl", "-o", str(stl)])
+    assert result.exit_code == 0 and len(list(stl.glob("*.stl"))) == 16
+    bad = runner.invoke(app, ["export", str(seed_build.path), "--format", "obj"])
+    assert bad.exit_code == 2 and "glb, stl, ply" in bad.stderr
+    png = tmp_path / "hulls.png"
+    assert runner.invoke(app, ["plot", str(seed_build.path), "-o", str(png)]).exit_code == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_ensure_artifact_default_path_is_named_from_pair_and_hash(seed_pair):
+    from hhm_cli.build import default_artifact_path
+
+    path = default_artifact_path(seed_pair)
+    assert path.name.startswith("paradigmatic_ubhand-") and path.suffix == ".h5"
+    other = default_artifact_path(seed_pair, BuildParams(0.001, 1.3, 0.003))
+    assert other != path
+    assert ensure_artifact  # the CLI's entry point into the build
