@@ -14,4 +14,11 @@ joint_map:
   thumb_4: {source: thumb_3}
 build:
   granularity_mm: 1.0
-  scale: 1.2
+  # s of eq. (9). The paper's 1.2 makes a band of a few mm that the authors' 801-frame
+  # motion crosses in 3-4 frames (k jumps by 0.34 per frame); 1.5 spreads each transition
+  # over about 30 frames. docs/mapping.md has both measured.
+  scale: 1.5
+  # The authors' own motion exceeds the master model's limits at its pinches (thumb q2
+  # 130 deg > 120, little q3 120 deg > 110), so the master workspaces are sampled with every
+  # range widened by this much; the hand file keeps the model limits.
+  master_limit_margin: 15

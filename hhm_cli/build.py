@@ -30,7 +30,7 @@ from hhm_cli.artifact import (
 )
 from hhm_cli.errors import BuildError
 from hhm_cli.frames import g_frame, orientation_compensation, scale_b
-from hhm_cli.hands import HANDS_DIR, BuildParams, PairSpec, load_pair
+from hhm_cli.hands import HANDS_DIR, BuildParams, Hand, Joint, PairSpec, load_pair
 from hhm_cli.hull import RbfTransition, convex_hull, grid_interior, scaled_hull
 from hhm_cli.jointmap import JointMap
 from hhm_cli.kinematics import HandKinematics, build_hand, home_frame_axes
@@ -171,9 +171,12 @@ def build_artifact(
     t0 = time.perf_counter()
     master = build_hand(pair.master)
     slave = build_hand(pair.slave)
+    sampled_master = build_hand(widened(pair.master, params.master_limit_margin_rad))
     slave_fingers = [r for r in pair.slave.roles if r != "thumb"]
     master_fingers = [pair.finger_map[r] for r in slave_fingers]
-    m_contacts = _hand_contacts(master, sorted(set(master_fingers)), params, "master", progress)
+    m_contacts = _hand_contacts(
+        sampled_master, sorted(set(master_fingers)), params, "master", progress
+    )
     s_contacts = _hand_contacts(slave, slave_fingers, params, "slave", progress)
 
     pairs: list[PairArtifact] = []
@@ -225,6 +228,22 @@ def build_artifact(
     )
 
 
+def widened(hand: Hand, margin_rad: float) -> Hand:
+    """``hand`` with every joint range widened by ``margin_rad`` on both sides."""
+    if margin_rad == 0.0:
+        return hand
+    fingers = tuple(
+        replace(
+            f,
+            joints=tuple(
+                Joint(j.name, j.lower_rad - margin_rad, j.upper_rad + margin_rad) for j in f.joints
+            ),
+        )
+        for f in hand.fingers
+    )
+    return replace(hand, fingers=fingers)
+
+
 def default_artifact_path(pair: PairSpec, params: BuildParams | None = None) -> Path:
     """``cache/<pair name>-<first 12 hex of the input hash>.h5``."""
     params = params or pair.build
@@ -259,6 +278,7 @@ def ensure_artifact(
             granularity_m if granularity_m is not None else params.granularity_m,
             scale if scale is not None else params.scale,
             params.tip_step_m,
+            master_limit_margin_rad=params.master_limit_margin_rad,
         )
         pair = replace(pair, build=params)
     path = Path(output) if output is not None else default_artifact_path(pair, params)

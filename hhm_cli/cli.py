@@ -118,27 +118,41 @@ def pair_show(
     typer.echo(f"build: {summary.build}")
 
 
-def _progress():
-    """A rich progress display on stderr and the callback that feeds it."""
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+class _Progress:
+    """Rich progress bars on stderr, one per stage; shown only once a stage reports."""
 
-    progress = Progress(
-        TextColumn("{task.description:32s}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>5.1f}%"),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=False,
-    )
-    tasks: dict[str, int] = {}
+    def __init__(self) -> None:
+        self._progress = None
+        self._tasks: dict[str, int] = {}
 
-    def update(stage: str, fraction: float) -> None:
-        if stage not in tasks:
-            tasks[stage] = progress.add_task(stage, total=1.0)
-        progress.update(tasks[stage], completed=fraction)
+    def update(self, stage: str, fraction: float) -> None:
+        if self._progress is None:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    return progress, update
+            self._progress = Progress(
+                TextColumn("{task.description:32s}"),
+                BarColumn(),
+                TextColumn("{task.percentage:>5.1f}%"),
+                TimeElapsedColumn(),
+                console=Console(stderr=True),
+            )
+            self._progress.start()
+        if stage not in self._tasks:
+            self._tasks[stage] = self._progress.add_task(stage, total=1.0)
+        self._progress.update(self._tasks[stage], completed=fraction)
+
+    def __enter__(self) -> _Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._progress is not None:
+            self._progress.stop()
+
+
+def _progress() -> tuple[_Progress, Callable[[str, float], None]]:
+    bars = _Progress()
+    return bars, bars.update
 
 
 def _summary_table(rows) -> str:
@@ -268,6 +282,80 @@ def plot_cmd(
 
     artifact = _run(lambda: read_artifact(artifact_path))
     typer.echo(str(plot_hulls(artifact, output)))
+
+
+@app.command("map")
+def map_cmd(
+    file: Annotated[str, typer.Argument(help="Master joint CSV (radians, header of names), or -.")],
+    output: Annotated[
+        str | None, typer.Option("-o", "--output", help="Output CSV (default: stdout; - too).")
+    ] = None,
+    artifact: Annotated[
+        Path | None, typer.Option("--artifact", help="Artifact (default: build/reuse the pair's).")
+    ] = None,
+    pair: Annotated[
+        Path | None, typer.Option("--pair", help="Pair file (default: the seed pair).")
+    ] = None,
+    with_gains: Annotated[
+        bool, typer.Option("--with-gains", help="Add k per pair and the thumb's pair.")
+    ] = False,
+    skip_bad_rows: Annotated[
+        bool, typer.Option("--skip-bad-rows", help="Report and skip bad rows instead of stopping.")
+    ] = False,
+) -> None:
+    """Map master joint trajectories to slave joints (stdin/stdout with -)."""
+    from hhm_cli.pipeline import load_mapper, map_file, map_stream
+
+    progress, update = _progress()
+    with progress:
+        mapper = _run(lambda: load_mapper(artifact, pair, update))
+    to_stdout = output in (None, "-")
+    if file == "-":
+        report = _run(
+            lambda: map_stream(
+                mapper,
+                sys.stdin,
+                sys.stdout if to_stdout else _open_out(output),
+                with_gains,
+                skip_bad_rows,
+                on_bad_row=lambda row: typer.echo(f"hhm: skipped {row.problem}", err=True),
+            )
+        )
+    else:
+        report = _run(
+            lambda: map_file(
+                mapper, file, sys.stdout if to_stdout else output, with_gains, skip_bad_rows
+            )
+        )
+        for row in report.skipped:
+            typer.echo(f"hhm: skipped {row.problem}", err=True)
+    typer.echo(f"hhm: {report.summary()}", err=True)
+
+
+def _open_out(path: str):
+    return open(path, "w", encoding="utf-8", newline="")
+
+
+motion_app = typer.Typer(help="Generate master test motions.", no_args_is_help=True)
+app.add_typer(motion_app, name="motion")
+
+
+@motion_app.command("tips-to-tips")
+def motion_tips(
+    samples: Annotated[int, typer.Option("--samples", help="Frames (801: the reference).")] = 801,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
+    ] = None,
+) -> None:
+    """The paper's Fig. 6 motion: rest, thumb to each fingertip and back (801 or 8000 frames)."""
+    from hhm_cli.csvio import write_joint_csv, write_rows
+    from hhm_cli.motion import tips_to_tips
+
+    motion = _run(lambda: tips_to_tips(samples))
+    if output is None:
+        write_rows(sys.stdout, motion.joint_names, motion.q)
+    else:
+        write_joint_csv(output, motion.joint_names, motion.q)
 
 
 def main() -> None:

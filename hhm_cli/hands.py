@@ -160,12 +160,16 @@ class BuildParams:
     """s of eq. (9)."""
     tip_step_m: float = 0.003
     """Largest tip displacement of one joint step of the forward sampling (docs/build.md)."""
+    master_limit_margin_rad: float = 0.0
+    """Widening of every master joint range for the master workspaces only: real operators
+    (and the authors' own test motion) exceed a hand model's limits when they pinch."""
 
     def as_dict(self) -> dict[str, float]:
         return {
             "granularity_m": self.granularity_m,
             "scale": self.scale,
             "tip_step_m": self.tip_step_m,
+            "master_limit_margin_rad": self.master_limit_margin_rad,
         }
 
 
@@ -173,12 +177,16 @@ class BuildParams:
 class MappingParams:
     """Online mapping and IK parameters (section II-B, footnote 2)."""
 
-    orientation_weight: float = 0.01
+    orientation_weight: float = 1e-4
     """Weight of the orientation residual relative to the length-normalised position one."""
     posture_weight: float = 1e-4
     """Weight pulling the IK toward the joint-mapped configuration; keeps it unique."""
     max_iterations: int = 60
     tolerance_rad: float = 1e-10
+    transition: str = "radial"
+    """'radial' (continuous, default) or 'rbf' (the paper's RBF of eq. 10), docs/build.md."""
+    pull_into_slave_hull: bool = True
+    """Pull Cartesian targets outside the slave hull onto it (see frames.CartesianMap)."""
 
 
 @dataclass(frozen=True)
@@ -649,16 +657,25 @@ def _joint_map(
 
 
 def _build_params(ctx: _Ctx, raw: Any, ang: float) -> BuildParams:
-    spec = ctx.mapping(raw, "build", optional=("granularity_mm", "scale", "tip_step_mm"))
+    spec = ctx.mapping(
+        raw,
+        "build",
+        optional=("granularity_mm", "scale", "tip_step_mm", "master_limit_margin"),
+    )
     p = BuildParams()
     g = ctx.number(spec.get("granularity_mm", p.granularity_m * 1000), "build.granularity_mm")
     s = ctx.number(spec.get("scale", p.scale), "build.scale")
     step = ctx.number(spec.get("tip_step_mm", p.tip_step_m * 1000), "build.tip_step_mm")
-    return validated_build_params(g / 1000.0, s, step / 1000.0, ctx.fail)
+    margin = ctx.number(spec.get("master_limit_margin", 0.0), "build.master_limit_margin") * ang
+    return validated_build_params(g / 1000.0, s, step / 1000.0, ctx.fail, margin)
 
 
 def validated_build_params(
-    granularity_m: float, scale: float, tip_step_m: float, fail=None
+    granularity_m: float,
+    scale: float,
+    tip_step_m: float,
+    fail=None,
+    master_limit_margin_rad: float = 0.0,
 ) -> BuildParams:
     """Check build parameters (from a pair file or the command line).
 
@@ -678,13 +695,29 @@ def validated_build_params(
         raise _fail("build.scale", f"the hull scale s must be > 1 (eq. 9), got {scale:g}")
     if not 0.1e-3 <= tip_step_m <= 50e-3:
         raise _fail("build.tip_step_mm", f"must be within [0.1, 50] mm, got {tip_step_m * 1e3:g}")
-    return BuildParams(granularity_m=granularity_m, scale=scale, tip_step_m=tip_step_m)
+    if not 0.0 <= master_limit_margin_rad <= math.pi / 4:
+        raise _fail(
+            "build.master_limit_margin",
+            f"must be within [0, 45] deg, got {math.degrees(master_limit_margin_rad):g} deg",
+        )
+    return BuildParams(
+        granularity_m=granularity_m,
+        scale=scale,
+        tip_step_m=tip_step_m,
+        master_limit_margin_rad=master_limit_margin_rad,
+    )
 
 
 def _mapping_params(ctx: _Ctx, raw: Any) -> MappingParams:
     names = ("orientation_weight", "posture_weight", "max_iterations", "tolerance_rad")
-    spec = ctx.mapping(raw, "mapping", optional=names)
+    spec = ctx.mapping(raw, "mapping", optional=(*names, "transition", "pull_into_slave_hull"))
+    pull = spec.get("pull_into_slave_hull", True)
+    if not isinstance(pull, bool):
+        raise ctx.fail("mapping.pull_into_slave_hull", f"expected true or false, got {pull!r}")
     d = MappingParams()
+    transition = ctx.choice(
+        spec.get("transition", d.transition), "mapping.transition", ("radial", "rbf")
+    )
     values = {n: ctx.number(spec.get(n, getattr(d, n)), f"mapping.{n}") for n in names}
     for n in ("orientation_weight", "posture_weight"):
         if values[n] < 0:
@@ -696,6 +729,8 @@ def _mapping_params(ctx: _Ctx, raw: Any) -> MappingParams:
         posture_weight=values["posture_weight"],
         max_iterations=int(values["max_iterations"]),
         tolerance_rad=values["tolerance_rad"],
+        transition=transition,
+        pull_into_slave_hull=pull,
     )
 
 

@@ -54,6 +54,94 @@ class IkResult:
     """(N,) iterations used."""
     converged: np.ndarray
     """(N,) the last step was below the tolerance."""
+    cost: np.ndarray
+    """(N,) the weighted objective ``|r|^2 / 2`` at the solution (compares solutions)."""
+
+
+def _skews(omega: np.ndarray) -> np.ndarray:
+    """Skew matrices of the columns of ``omega`` (..., 3, n) as (..., n, 3, 3)."""
+    w = np.moveaxis(omega, -2, -1)  # (..., n, 3)
+    out = np.zeros((*w.shape[:-1], 3, 3))
+    out[..., 0, 1] = -w[..., 2]
+    out[..., 0, 2] = w[..., 1]
+    out[..., 1, 0] = w[..., 2]
+    out[..., 1, 2] = -w[..., 0]
+    out[..., 2, 0] = -w[..., 1]
+    out[..., 2, 1] = w[..., 0]
+    return out
+
+
+def solve_one(
+    chain: FingerChain,
+    target_position_m: np.ndarray,
+    q_start: np.ndarray,
+    target_rotation: np.ndarray | None = None,
+    q_reference: np.ndarray | None = None,
+    weights: IkWeights = IkWeights(),
+    max_iterations: int = 60,
+    tolerance_rad: float = 1e-10,
+) -> IkResult:
+    """:func:`solve` for one problem, with Pinocchio FK/Jacobian and 2-D numpy only.
+
+    The same iteration as :func:`solve` (tests check they agree to 1e-12 rad); kept separate
+    because the batched version's einsum/stacked-array overhead dominates for N = 1, and the
+    online mapper solves one frame at a time at control rate.
+    """
+    lo, hi = chain.lower_rad, chain.upper_rad
+    q = np.clip(np.array(q_start, dtype=float).reshape(-1), lo, hi)
+    target_p = np.asarray(target_position_m, dtype=float).reshape(3)
+    n = q.size
+    inv_reach = 1.0 / chain.reach_m()
+    w_o = weights.orientation if target_rotation is not None else 0.0
+    w_r = weights.posture if q_reference is not None else 0.0
+    q_ref = None if q_reference is None else np.asarray(q_reference, dtype=float).reshape(-1)
+    target_r = None if target_rotation is None else np.asarray(target_rotation).reshape(3, 3)
+    eye = np.eye(n)
+    iterations = 0
+    converged = False
+    for _ in range(max_iterations):
+        rot, pos = chain.tip_pose(q)
+        jac = chain.tip_jacobian(q)
+        r_p = (pos - target_p) * inv_reach
+        j_p = jac[:3] * inv_reach
+        hess = j_p.T @ j_p
+        grad = j_p.T @ r_p
+        if w_o > 0.0:
+            r_o = (rot - target_r).reshape(9)
+            j_o = (_skews(jac[3:]) @ rot).reshape(n, 9).T  # d vec(R)/dq_j = vec(S(w_j) R)
+            hess += w_o * (j_o.T @ j_o)
+            grad += w_o * (j_o.T @ r_o)
+        if w_r > 0.0:
+            hess += w_r * eye
+            grad += w_r * (q - q_ref)
+        hess += (0.5 * float(r_p @ r_p) + DAMPING_FLOOR) * eye
+        step = -np.linalg.solve(hess, grad)
+        blocked = ((q <= lo) & (step < 0.0)) | ((q >= hi) & (step > 0.0))
+        if blocked.any():
+            free = ~blocked
+            h_b = hess * np.outer(free, free) + np.diag(blocked.astype(float))
+            step = -np.linalg.solve(h_b, grad * free)
+        q_new = np.clip(q + step, lo, hi)
+        moved = float(np.abs(q_new - q).max())
+        q = q_new
+        iterations += 1
+        if moved < tolerance_rad:
+            converged = True
+            break
+    rot, pos = chain.tip_pose(q)
+    error = float(np.linalg.norm(pos - target_p))
+    cost = 0.5 * (error * inv_reach) ** 2
+    if w_o > 0.0:
+        cost += 0.5 * w_o * float(((rot - target_r) ** 2).sum())
+    if w_r > 0.0:
+        cost += 0.5 * w_r * float(((q - q_ref) ** 2).sum())
+    return IkResult(
+        q=q[None],
+        position_error_m=np.array([error]),
+        iterations=np.array([iterations]),
+        converged=np.array([converged]),
+        cost=np.array([cost]),
+    )
 
 
 def _kinematics(chain: FingerChain, q: np.ndarray) -> JacobianBatch:
@@ -121,11 +209,9 @@ def solve(
         if w_o > 0.0:
             rot = kin.rotation
             r_o = (rot - target_rotation[active]).reshape(-1, 9)
-            # d vec(R) / dq_j = vec(omega_j x R): cross each column of R with omega_j
-            omega = kin.angular.transpose(0, 2, 1)  # (A, n, 3)
-            d_rot = np.cross(omega[:, :, None, :], rot.transpose(0, 2, 1)[:, None, :, :])
-            # d_rot[a, j, c, :] = omega_j x R[:, c]  ->  vec index (row, col) = (:, c)
-            j_o = d_rot.transpose(0, 3, 2, 1).reshape(-1, 9, n)
+            # d vec(R) / dq_j = vec(S(omega_j) R), S the skew matrix of the joint's omega
+            d_rot = _skews(kin.angular) @ rot[:, None]  # (A, n, 3, 3)
+            j_o = d_rot.reshape(-1, n, 9).transpose(0, 2, 1)
             hess += w_o * np.einsum("aki,akj->aij", j_o, j_o)
             grad += w_o * np.einsum("aki,ak->ai", j_o, r_o)
         if w_r > 0.0:
@@ -149,9 +235,21 @@ def solve(
         done = moved < tolerance_rad
         converged[active[done]] = True
         active = active[~done]
-    position = chain.tip_positions(q) if n_prob > 1 else chain.tip_pose(q[0])[1][None]
+    if n_prob == 1:
+        rot, pos = chain.tip_pose(q[0])
+        rotation, position = rot[None], pos[None]
+    else:
+        pose = chain.tip_poses(q)
+        rotation, position = pose.rotation, pose.position_m
     offset = position - target_p
     if box_half_m is not None:
         offset = np.sign(offset) * np.maximum(np.abs(offset) - box_half_m, 0.0)
     error = np.linalg.norm(offset, axis=1)
-    return IkResult(q=q, position_error_m=error, iterations=iterations, converged=converged)
+    cost = 0.5 * (error * inv_reach) ** 2
+    if w_o > 0.0:
+        cost = cost + 0.5 * w_o * ((rotation - target_rotation) ** 2).sum(axis=(1, 2))
+    if w_r > 0.0:
+        cost = cost + 0.5 * w_r * ((q - q_reference) ** 2).sum(axis=1)
+    return IkResult(
+        q=q, position_error_m=error, iterations=iterations, converged=converged, cost=cost
+    )

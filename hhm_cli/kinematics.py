@@ -158,6 +158,8 @@ class FingerChain:
             raise KinematicsError(
                 f"finger '{self.role}' has {self.n_joints} joints, got {q.shape[1]} columns"
             )
+        if q.shape[0] == 1:  # one configuration: Pinocchio is faster than array set-up
+            return self.tip_pose(q[0])[1][None]
         steps, tip = self._aligned_steps
         out = np.empty((q.shape[0], 3))
         for start in range(0, q.shape[0], chunk):
@@ -213,7 +215,7 @@ class FingerChain:
         tip_rot = np.stack([_combine(cols, tip_rot_local[:, j]) for j in range(3)], axis=2)
         if not with_jacobian:
             return JacobianBatch(tip_rot, tip_pos, np.empty(0), np.empty(0))
-        linear = np.cross(axes, tip_pos[:, :, None] - origins, axis=1)
+        linear = cross(axes, tip_pos[:, :, None] - origins, axis=1)
         return JacobianBatch(tip_rot, tip_pos, linear, axes)
 
     @functools.cached_property
@@ -270,6 +272,19 @@ def _affine_row(row: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) ->
     if acc is None:
         return np.full_like(x, row[3])
     return acc + row[3] if row[3] != 0.0 else acc
+
+
+def cross(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Cross product along ``axis`` (length 3), written out with views: ``np.cross`` spends
+    most of its time on axis bookkeeping, which dominates small arrays in the IK loop."""
+    ax = axis % a.ndim
+
+    def comp(x: np.ndarray, i: int) -> np.ndarray:
+        return x[(slice(None),) * ax + (i,)]
+
+    a0, a1, a2 = (comp(a, i) for i in range(3))
+    b0, b1, b2 = (comp(b, i) for i in range(3))
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=ax)
 
 
 def _combine(cols: list[np.ndarray], weights: np.ndarray) -> np.ndarray:

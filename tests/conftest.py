@@ -47,3 +47,22 @@ def seed_pair():
     from hhm_cli.hands import load_pair
 
     return load_pair(HANDS / "paradigmatic_ubhand.yaml")
+
+
+@pytest.fixture(scope="session")
+def seed_mapper(seed_build):
+    from hhm_cli.mapping import HybridMapper
+
+    return HybridMapper.from_files(seed_build.path, HANDS / "paradigmatic_ubhand.yaml")
+
+
+@pytest.fixture(scope="session")
+def reference_motion():
+    import numpy as np
+
+    return np.loadtxt(REFERENCE_MOTION, delimiter=",", skiprows=1)
+
+
+@pytest.fixture(scope="session")
+def seed_batch(seed_mapper, reference_motion):
+    return seed_mapper.map_batch(reference_motion)

@@ -1,0 +1,453 @@
+"""The online hybrid joint-Cartesian mapping (paper sec. II-B to II-D, Fig. 3).
+
+Per frame and per thumb-finger pair:
+
+1. master fingertip positions by FK;
+2. the transition of each tip, ``f_T`` and ``f_F`` (eq. 10: 1 inside H, 0 outside H_s), and
+   ``f_TF = min(f_T, f_F)`` (eq. 11);
+3. the sigmoid gain ``k = (1 - cos(pi f_TF)) / 2`` (eq. 17);
+4. the joint mapping ``S_q_Q`` (eq. 24), clamped to the slave limits, and its slave FK
+   ``S_x_Q`` (eqs. 12, 25);
+5. the Cartesian targets ``S_p_C = b (T_SG T_MG^-1 M_p - S_g) + S_g`` (eqs. 22-23);
+6. the blend in Cartesian space ``S_p_input = (1 - k) S_p_Q + k S_p_C`` (eq. 16);
+7. the orientation input ``SM_o = R_SM M_R_o`` (eqs. 18-19), see below;
+8. the slave IK of eq. (14), position first (footnote 2, :mod:`hhm_cli.ik`).
+
+Where the paper is silent or where following it literally would break a property it claims,
+hhm chooses as follows (``docs/mapping.md``):
+
+- **Orientation blend.** Eqs. (18)-(19) switch the orientation input from ``S_o_Q`` to
+  ``SM_o`` as soon as k > 0, a jump that the position-first IK turns into a jump of the
+  redundant joints. hhm interpolates the rotation instead (slerp from ``S_R_Q`` to
+  ``SM_R`` by k). It equals eqs. (18)-(19) at k = 0 and k = 1 and is continuous in between.
+- **k = 0**: the output is the joint-mapped configuration itself (clamped to the slave
+  limits); no IK runs, so the shape error is exactly zero.
+- **The shared thumb**: the thumb follows the pair with the largest k (ties: the lower
+  finger, index before middle...), each finger its own pair.
+- **Master input outside its limits** is mapped as it is (the FK and the joint map are
+  defined everywhere), counted and reported; it is never clamped on the master side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from hhm_cli.artifact import Artifact, read_artifact
+from hhm_cli.errors import ArtifactError, InputDataError
+from hhm_cli.frames import CartesianMap, orientation_map
+from hhm_cli.hands import PairSpec, load_pair
+from hhm_cli.hull import RadialTransition, sigmoid_gain
+from hhm_cli.ik import IkResult, IkWeights, solve, solve_one
+from hhm_cli.jointmap import JointMap
+from hhm_cli.kinematics import FingerChain, HandKinematics, build_hand
+
+CODEBOOK = 1 << 14
+"""Random in-limit configurations per slave finger whose tips seed the Cartesian IK."""
+CODEBOOK_STARTS = 2
+"""Codebook starts per Cartesian IK, besides the joint-mapped configuration."""
+LIMIT_TOL_RAD = 1e-9
+"""Master values within this of a limit are not reported as outside it."""
+SELECT_ITERATIONS = 25
+"""Iterations of the multi-start phase, which only chooses the basin; the winner is then
+solved to the full tolerance."""
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """One mapped frame."""
+
+    q_slave: np.ndarray
+    """(m,) slave joints, within the slave limits, in the slave joint order."""
+    k: dict[str, float]
+    """Gain of eq. (17) per pair (slave finger role)."""
+    f: dict[str, float]
+    """``f_TF`` of eq. (11) per pair."""
+    thumb_pair: str | None
+    """The pair the thumb follows (None when every k is 0)."""
+    ik_residual_m: dict[str, float]
+    """Per slave finger, |tip - target| after IK (0 where k = 0: no IK)."""
+    master_out_of_limits: tuple[str, ...]
+    """Master joints outside their model limits in this frame (mapped anyway)."""
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """N mapped frames."""
+
+    q_slave: np.ndarray
+    """(N, m)."""
+    k: np.ndarray
+    """(N, P) gains, columns in ``pairs`` order."""
+    f: np.ndarray
+    """(N, P) ``f_TF``."""
+    thumb_pair: np.ndarray
+    """(N,) index into ``pairs`` of the pair the thumb follows, -1 for none."""
+    ik_residual_m: np.ndarray
+    """(N, F) per slave finger (columns in ``fingers`` order)."""
+    master_out_of_limits: np.ndarray
+    """(N, n) bool."""
+    pairs: tuple[str, ...]
+    fingers: tuple[str, ...]
+
+    def frame(self, i: int, master_joint_names: tuple[str, ...]) -> FrameResult:
+        """Frame i as a :class:`FrameResult`."""
+        tp = int(self.thumb_pair[i])
+        return FrameResult(
+            q_slave=self.q_slave[i].copy(),
+            k={p: float(self.k[i, j]) for j, p in enumerate(self.pairs)},
+            f={p: float(self.f[i, j]) for j, p in enumerate(self.pairs)},
+            thumb_pair=self.pairs[tp] if tp >= 0 else None,
+            ik_residual_m={r: float(self.ik_residual_m[i, j]) for j, r in enumerate(self.fingers)},
+            master_out_of_limits=tuple(
+                n for n, bad in zip(master_joint_names, self.master_out_of_limits[i]) if bad
+            ),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class _PairRuntime:
+    finger: str
+    master_finger: str
+    transition: object
+    cartesian: CartesianMap
+
+
+@dataclass(frozen=True, eq=False)
+class _FingerRuntime:
+    role: str
+    master_role: str
+    slave: FingerChain
+    master: FingerChain
+    slave_cols: slice
+    master_cols: slice
+    orientation: np.ndarray
+    """C of :func:`hhm_cli.frames.orientation_map`."""
+    pair_index: int
+    """Column of the finger's pair in the pair list (-1: no pair); -2 for the thumb."""
+    codebook_q: np.ndarray
+    """(C, n) in-limit configurations whose tips index the IK starts of the Cartesian solve."""
+    codebook_tree: cKDTree
+
+
+@dataclass
+class _Counters:
+    frames: int = 0
+    frames_out_of_limits: int = 0
+    ik_not_converged: int = 0
+    by_joint: dict[str, int] = field(default_factory=dict)
+
+
+class HybridMapper:
+    """Maps master joint vectors to slave joint vectors with the hybrid mapping.
+
+    Create it with :meth:`from_files` (artifact + pair file) or from loaded objects. ``map``
+    handles one frame and warm-starts its IK from the previous frame (a stream); ``map_batch``
+    handles N frames at once, vectorised, each warm-started from its joint-mapped
+    configuration.
+    """
+
+    def __init__(self, artifact: Artifact, pair: PairSpec) -> None:
+        self.artifact = artifact
+        self.pair = pair
+        self.master: HandKinematics = build_hand(pair.master)
+        self.slave: HandKinematics = build_hand(pair.slave)
+        self.joint_map = JointMap.from_pair(pair, self.master, self.slave)
+        params = pair.mapping
+        self._weights = IkWeights(params.orientation_weight, params.posture_weight)
+        self._max_iter = params.max_iterations
+        self._tol = params.tolerance_rad
+        scale = artifact.params.scale
+        self._pairs: list[_PairRuntime] = []
+        for p in artifact.pairs:
+            if params.transition == "rbf":
+                transition = p.rbf
+            else:
+                transition = RadialTransition.fit(p.master.hull, p.master.centroid_m, scale)
+            cart = CartesianMap.from_frames(
+                p.master.transform_g_in_hand,
+                p.slave.transform_g_in_hand,
+                p.b,
+                p.slave.hull.equations if params.pull_into_slave_hull else None,
+            )
+            self._pairs.append(_PairRuntime(p.finger, p.master_finger, transition, cart))
+        pair_index = {p.finger: j for j, p in enumerate(self._pairs)}
+        self._fingers: list[_FingerRuntime] = []
+        for role in pair.slave.roles:
+            m_role = pair.finger_map[role]
+            if role not in artifact.orientation_compensation:
+                raise ArtifactError(f"artifact has no R_SM for slave finger '{role}'; rebuild")
+            s_chain, m_chain = self.slave.finger(role), self.master.finger(m_role)
+            rng = np.random.default_rng(0)
+            book = rng.uniform(s_chain.lower_rad, s_chain.upper_rad, (CODEBOOK, s_chain.n_joints))
+            self._fingers.append(
+                _FingerRuntime(
+                    role=role,
+                    master_role=m_role,
+                    slave=s_chain,
+                    master=m_chain,
+                    slave_cols=self.slave.slices[role],
+                    master_cols=self.master.slices[m_role],
+                    orientation=orientation_map(
+                        m_chain, s_chain, artifact.orientation_compensation[role]
+                    ),
+                    pair_index=-2 if role == "thumb" else pair_index.get(role, -1),
+                    codebook_q=book,
+                    codebook_tree=cKDTree(s_chain.tip_positions(book)),
+                )
+            )
+        self._previous_cartesian: dict[str, np.ndarray] = {}
+        self.counters = _Counters()
+
+    @classmethod
+    def from_files(
+        cls, artifact_path: str | Path, pair_file: str | Path | None = None
+    ) -> HybridMapper:
+        """Load an artifact and its pair file (default: the pair file it was built from),
+        refusing a stale artifact."""
+        artifact = read_artifact(artifact_path)
+        if pair_file is None:
+            recorded = [i.path for i in artifact.inputs if i.role == "pair"]
+            if not recorded:
+                raise ArtifactError(f"{artifact_path}: records no pair file; pass --pair")
+            pair_file = recorded[0]
+        pair = load_pair(pair_file)
+        from hhm_cli.artifact import check_fresh
+
+        check_fresh(artifact, pair, str(artifact_path))
+        return cls(artifact, pair)
+
+    # ------------------------------------------------------------------ properties
+
+    @property
+    def master_joint_names(self) -> tuple[str, ...]:
+        return self.master.joint_names
+
+    @property
+    def slave_joint_names(self) -> tuple[str, ...]:
+        return self.slave.joint_names
+
+    @property
+    def pair_fingers(self) -> tuple[str, ...]:
+        return tuple(p.finger for p in self._pairs)
+
+    def reset(self) -> None:
+        """Forget the previous frame (the next ``map`` starts from the joint map)."""
+        self._previous_cartesian = {}
+
+    # ------------------------------------------------------------------ mapping
+
+    def map(self, q_master: np.ndarray) -> FrameResult:
+        """Map one frame; the Cartesian IK also warm-starts from the previous frame's."""
+        q = self._check(np.asarray(q_master, dtype=float).reshape(1, -1))
+        result = self._map(q, stream=True)
+        self._count(result)
+        return result.frame(0, self.master_joint_names)
+
+    def map_batch(self, q_master: np.ndarray) -> BatchResult:
+        """Map N frames at once; each frame's IK starts from its joint-mapped configuration."""
+        q = self._check(np.atleast_2d(np.asarray(q_master, dtype=float)))
+        result = self._map(q)
+        self._count(result)
+        return result
+
+    def _check(self, q: np.ndarray) -> np.ndarray:
+        n = len(self.master_joint_names)
+        if q.shape[1] != n:
+            raise InputDataError(f"expected {n} master joints, got {q.shape[1]}")
+        if not np.isfinite(q).all():
+            row, col = np.argwhere(~np.isfinite(q))[0]
+            raise InputDataError(
+                f"frame {row}: master joint '{self.master_joint_names[col]}' is {q[row, col]}"
+            )
+        return q
+
+    def _count(self, result: BatchResult) -> None:
+        c = self.counters
+        c.frames += len(result.q_slave)
+        c.frames_out_of_limits += int(result.master_out_of_limits.any(axis=1).sum())
+        for j in np.flatnonzero(result.master_out_of_limits.any(axis=0)):
+            name = self.master_joint_names[j]
+            c.by_joint[name] = c.by_joint.get(name, 0) + int(
+                result.master_out_of_limits[:, j].sum()
+            )
+
+    def _solve(self, chain: FingerChain, target_p, start, target_r, q_ref) -> IkResult:
+        """The slave IK of eq. (14); one problem goes through the Pinocchio fast path."""
+        fn = solve_one if len(target_p) == 1 else solve
+        if len(target_p) == 1:
+            target_p, start, target_r = target_p[0], start[0], target_r[0]
+            q_ref = None if q_ref is None else q_ref[0]
+        return fn(
+            chain,
+            target_p,
+            start,
+            target_rotation=target_r,
+            q_reference=q_ref,
+            weights=self._weights,
+            max_iterations=self._max_iter,
+            tolerance_rad=self._tol,
+        )
+
+    def _cartesian_solution(
+        self,
+        fr: _FingerRuntime,
+        target_p: np.ndarray,
+        target_r: np.ndarray,
+        q_joint: np.ndarray,
+        stream: bool,
+    ) -> np.ndarray:
+        """q_C: the slave IK of the pure Cartesian targets (k = 1), as a function of the frame.
+
+        Multi-start: from the joint-mapped configuration and from the codebook configurations
+        whose tips are nearest to the target; the start whose cost is lowest after a short
+        solve wins (ties: the first) and is solved to the full tolerance. The posture term
+        toward the joint-mapped configuration resolves the finger's redundancy, so the
+        minima are distinct and the choice does not flip from frame to frame.
+
+        Why multi-start: the joint map may leave the slave in a basin from which the target
+        cannot be reached (the seed pair's thumb map drives thumb_2 to the far limit), so a
+        local IK from it alone would not close the pinch. In a stream the previous frame's
+        q_C, when there is one, is the only start: the solution is tracked.
+        """
+        previous = self._previous_cartesian.get(fr.role) if stream else None
+        if previous is not None:
+            return self._solve(fr.slave, target_p, previous[None], target_r, q_joint).q
+        n_rows = len(target_p)
+        _, near = fr.codebook_tree.query(target_p, k=CODEBOOK_STARTS)
+        starts = [q_joint] + [fr.codebook_q[near[:, j]] for j in range(CODEBOOK_STARTS)]
+        n_starts = len(starts)
+        coarse = solve(
+            fr.slave,
+            np.tile(target_p, (n_starts, 1)),
+            np.concatenate(starts),
+            target_rotation=np.tile(target_r, (n_starts, 1, 1)),
+            q_reference=np.tile(q_joint, (n_starts, 1)),
+            weights=self._weights,
+            max_iterations=SELECT_ITERATIONS,
+            tolerance_rad=1e-7,
+        )
+        best = np.argmin(coarse.cost.reshape(n_starts, n_rows), axis=0)
+        chosen = coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
+        return self._solve(fr.slave, target_p, chosen, target_r, q_joint).q
+
+    def _map(self, q_m: np.ndarray, stream: bool = False) -> BatchResult:
+        n_frames = q_m.shape[0]
+        lower, upper = self.master.lower_rad, self.master.upper_rad
+        # 1e-9 rad: below any sensor, above the rounding noise of CSV files (1e-10 there).
+        out_of_limits = (q_m < lower - LIMIT_TOL_RAD) | (q_m > upper + LIMIT_TOL_RAD)
+
+        # Master fingertip positions (FK) and the gains of eqs. (10), (11), (17).
+        master_tips = {
+            f.role: f.tip_positions(q_m[:, self.master.slices[f.role]]) for f in self.master.fingers
+        }
+        n_pairs = len(self._pairs)
+        f_pair = np.zeros((n_frames, n_pairs))
+        for j, p in enumerate(self._pairs):
+            f_t = p.transition.value(master_tips["thumb"])
+            f_f = p.transition.value(master_tips[p.master_finger])
+            f_pair[:, j] = np.minimum(f_t, f_f)
+        k = sigmoid_gain(f_pair)
+        if n_pairs:
+            thumb_pair = np.argmax(k, axis=1)
+            k_thumb = k[np.arange(n_frames), thumb_pair]
+            thumb_pair = np.where(k_thumb > 0.0, thumb_pair, -1)
+        else:
+            thumb_pair = np.full(n_frames, -1)
+            k_thumb = np.zeros(n_frames)
+
+        # Joint mapping (eq. 24), clamped into the slave limits: the output where k = 0.
+        q_joint = self.joint_map.apply_clamped(q_m)
+        q_out = q_joint.copy()
+        residual = np.zeros((n_frames, len(self._fingers)))
+        thumb_miss = np.zeros((n_frames, 3))  # slave thumb tip minus its target
+        for col, fr in enumerate(self._fingers):
+            if fr.pair_index == -2:
+                gain = k_thumb
+            elif fr.pair_index >= 0:
+                gain = k[:, fr.pair_index]
+            else:
+                continue
+            rows = np.flatnonzero(gain > 0.0)
+            if rows.size == 0:
+                if stream:
+                    self._previous_cartesian.pop(fr.role, None)
+                continue
+            g = gain[rows]
+            qs_joint = q_joint[rows, fr.slave_cols]
+            # Slave FK of the joint-mapped configuration (eqs. 12, 25).
+            if rows.size == 1:
+                rot_q, pos_q = fr.slave.tip_pose(qs_joint[0])
+                rot_q, pos_q = rot_q[None], pos_q[None]
+            else:
+                pose = fr.slave.tip_poses(qs_joint)
+                rot_q, pos_q = pose.rotation, pose.position_m
+            # Cartesian targets (eqs. 22-23) through the pair the finger (thumb) follows.
+            master_tip = master_tips[fr.master_role][rows]
+            if fr.pair_index == -2:
+                pos_c = np.empty((rows.size, 3))
+                for j in np.unique(thumb_pair[rows]):
+                    sel = thumb_pair[rows] == j
+                    pos_c[sel] = self._pairs[j].cartesian.apply(master_tip[sel])
+            else:
+                pos_c = self._pairs[fr.pair_index].cartesian.apply(master_tip)
+            target_p = (1.0 - g)[:, None] * pos_q + g[:, None] * pos_c  # eq. (16)
+            if fr.pair_index >= 0:
+                # The thumb's miss moves the finger it pinches with, so tips still meet.
+                follows = thumb_pair[rows] == fr.pair_index
+                target_p[follows] += g[follows, None] * thumb_miss[rows[follows]]
+            # Orientation (eqs. 18-19), blended by k from the joint-mapped one.
+            qm = q_m[rows, fr.master_cols]
+            if rows.size == 1:
+                rot_m = fr.master.tip_pose(qm[0])[0][None]
+            else:
+                rot_m = fr.master.tip_poses(qm).rotation
+            rot_map = fr.orientation @ rot_m
+            target_r = _slerp(rot_q, rot_map, g)
+            # q_C, then the blend of eq. (16) solved near q_ref(k) = (1 - k) q_Q + k q_C.
+            q_cart = self._cartesian_solution(fr, pos_c, rot_map, qs_joint, stream)
+            if stream:
+                self._previous_cartesian[fr.role] = q_cart[-1]
+            q_ref = (1.0 - g)[:, None] * qs_joint + g[:, None] * q_cart
+            res = self._solve(fr.slave, target_p, q_ref, target_r, q_ref)
+            full = g >= 1.0  # k = 1: q_C is the answer (the blend's optimum there, exactly)
+            if full.any():
+                res = IkResult(
+                    q=np.where(full[:, None], q_cart, res.q),
+                    position_error_m=np.where(
+                        full,
+                        np.linalg.norm(fr.slave.tip_positions(q_cart) - pos_c, axis=1),
+                        res.position_error_m,
+                    ),
+                    iterations=res.iterations,
+                    converged=res.converged,
+                    cost=res.cost,
+                )
+            if fr.pair_index == -2:
+                thumb_miss[rows] = fr.slave.tip_positions(res.q) - target_p
+            self.counters.ik_not_converged += int((~res.converged).sum())
+            q_out[rows, fr.slave_cols] = res.q
+            residual[rows, col] = res.position_error_m
+        if not np.isfinite(q_out).all():  # a bug, never a user error: fail loudly
+            raise FloatingPointError("the mapping produced a non-finite slave joint")
+        return BatchResult(
+            q_slave=q_out,
+            k=k,
+            f=f_pair,
+            thumb_pair=thumb_pair,
+            ik_residual_m=residual,
+            master_out_of_limits=out_of_limits,
+            pairs=self.pair_fingers,
+            fingers=tuple(f.role for f in self._fingers),
+        )
+
+
+def _slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations a fraction t of the way from a to b along the geodesic."""
+    rel = Rotation.from_matrix(np.einsum("nji,njk->nik", rot_a, rot_b)).as_rotvec()
+    step = Rotation.from_rotvec(rel * t[:, None]).as_matrix()
+    return np.einsum("nij,njk->nik", rot_a, step)

@@ -1,0 +1,179 @@
+"""Joint CSV in, mapped slave CSV out: the library behind ``hhm map``.
+
+From a file the frames are mapped in one ``map_batch``; from a stream (stdin) row by row with
+``map`` (IK warm-started frame to frame), each output row flushed, so that
+``producer | hhm map - | consumer`` works live.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from hhm_cli.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
+from hhm_cli.errors import InputDataError
+from hhm_cli.mapping import BatchResult, HybridMapper
+
+
+@dataclass(frozen=True)
+class MapReport:
+    """What a mapping run did, for the closing line on stderr."""
+
+    frames: int
+    skipped: tuple[BadRow, ...] = ()
+    frames_out_of_limits: int = 0
+    out_of_limits_by_joint: dict[str, int] = field(default_factory=dict)
+
+    def summary(self) -> str:
+        text = f"mapped {self.frames} frames"
+        if self.skipped:
+            text += f", skipped {len(self.skipped)} bad rows"
+        if self.frames_out_of_limits:
+            joints = ", ".join(f"{k}: {v}" for k, v in sorted(self.out_of_limits_by_joint.items()))
+            text += (
+                f"; {self.frames_out_of_limits} frames had master joints outside the model "
+                f"limits (mapped as given; {joints})"
+            )
+        return text
+
+
+def load_mapper(
+    artifact: str | Path | None = None,
+    pair_file: str | Path | None = None,
+    progress: Callable[[str, float], None] | None = None,
+) -> HybridMapper:
+    """A mapper from an artifact, or from the (built or reused) default artifact of a pair."""
+    if artifact is not None:
+        return HybridMapper.from_files(artifact, pair_file)
+    from hhm_cli.build import ensure_artifact
+
+    result = ensure_artifact(pair_file, progress=progress)
+    return HybridMapper(result.artifact, _pair(pair_file))
+
+
+def _pair(pair_file):
+    from hhm_cli.hands import DEFAULT_PAIR_FILE, load_pair
+
+    return load_pair(pair_file or DEFAULT_PAIR_FILE)
+
+
+def output_header(mapper: HybridMapper, with_gains: bool) -> list[str]:
+    header = list(mapper.slave_joint_names)
+    if with_gains:
+        header += [f"k_{p}" for p in mapper.pair_fingers] + ["thumb_pair"]
+    return header
+
+
+def _gain_cells(mapper: HybridMapper, result: BatchResult, i: int) -> str:
+    tp = int(result.thumb_pair[i])
+    name = mapper.pair_fingers[tp] if tp >= 0 else "none"
+    return ",".join(f"{v:.12g}" for v in result.k[i]) + f",{name}"
+
+
+def _report(mapper: HybridMapper, frames: int, skipped, out_of_limits: np.ndarray) -> MapReport:
+    by_joint = {
+        mapper.master_joint_names[j]: int(out_of_limits[:, j].sum())
+        for j in np.flatnonzero(out_of_limits.any(axis=0))
+    }
+    return MapReport(
+        frames=frames,
+        skipped=tuple(skipped),
+        frames_out_of_limits=int(out_of_limits.any(axis=1).sum()),
+        out_of_limits_by_joint=by_joint,
+    )
+
+
+def map_file(
+    mapper: HybridMapper,
+    input_path: str | Path,
+    output: str | Path | TextIO,
+    with_gains: bool = False,
+    skip_bad_rows: bool = False,
+) -> MapReport:
+    """Map a whole CSV file in one batch; write a file atomically, or to a text stream."""
+    bad: list[BadRow] | None = [] if skip_bad_rows else None
+    q = read_joint_csv(input_path, mapper.master_joint_names, bad)
+    result = mapper.map_batch(q)
+    rows = result.q_slave
+    header = output_header(mapper, with_gains)
+    if with_gains:
+        lines = [
+            format_row(rows[i]) + "," + _gain_cells(mapper, result, i) for i in range(len(rows))
+        ]
+        text = ",".join(header) + "\n" + "\n".join(lines) + "\n"
+        if isinstance(output, (str, Path)):
+            _write_text_atomic(Path(output), text)
+        else:
+            output.write(text)
+    elif isinstance(output, (str, Path)):
+        write_joint_csv(output, header, rows)
+    else:
+        output.write(",".join(header) + "\n")
+        output.write("".join(format_row(r) + "\n" for r in rows))
+    return _report(mapper, len(rows), bad or (), result.master_out_of_limits)
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    import os
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def map_stream(
+    mapper: HybridMapper,
+    source: TextIO,
+    sink: TextIO,
+    with_gains: bool = False,
+    skip_bad_rows: bool = False,
+    source_name: str = "<stdin>",
+    on_bad_row: Callable[[BadRow], None] | None = None,
+) -> MapReport:
+    """Map a CSV stream row by row, flushing each output row (for live pipelines)."""
+    reader = JointCsvReader(source, source_name, mapper.master_joint_names)
+    sink.write(",".join(output_header(mapper, with_gains)) + "\n")
+    sink.flush()
+    bad: list[BadRow] = []
+    frames = 0
+    out_of_limits = []
+    mapper.reset()
+    # rows() raises on the first bad row unless given a list; here each is handled at once.
+    for cells in reader._reader:
+        line = reader._reader.line_num
+        if not cells or all(not c.strip() for c in cells):
+            continue
+        try:
+            values = reader.parse(cells, line)
+        except InputDataError as exc:
+            if not skip_bad_rows:
+                raise
+            row = BadRow(line, str(exc))
+            bad.append(row)
+            if on_bad_row is not None:
+                on_bad_row(row)
+            continue
+        frame = mapper.map(values)
+        line_out = format_row(frame.q_slave)
+        if with_gains:
+            k = ",".join(f"{frame.k[p]:.12g}" for p in mapper.pair_fingers)
+            line_out += f",{k},{frame.thumb_pair or 'none'}"
+        sink.write(line_out + "\n")
+        sink.flush()
+        frames += 1
+        out_of_limits.append(
+            np.array([n in frame.master_out_of_limits for n in mapper.master_joint_names])
+        )
+    ool = (
+        np.array(out_of_limits) if out_of_limits else np.zeros((0, len(mapper.master_joint_names)))
+    )
+    return _report(mapper, frames, bad, ool.astype(bool))

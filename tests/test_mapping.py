@@ -1,0 +1,179 @@
+"""The online hybrid mapping (eqs. 11-25) on the seed pair and the authors' test motion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hhm_cli.errors import InputDataError
+from hhm_cli.hull import sigmoid_gain
+from hhm_cli.ik import IkWeights, solve, solve_one
+
+CONTACTS = ((100, "index"), (300, "middle"), (500, "ring"), (700, "little"))
+
+
+def _tip_distance_mm(hand, q, finger):
+    thumb = hand.finger("thumb").tip_positions(q[:, hand.slices["thumb"]])
+    other = hand.finger(finger).tip_positions(q[:, hand.slices[finger]])
+    return np.linalg.norm(thumb - other, axis=1) * 1e3
+
+
+def test_pinches_close(seed_mapper, seed_batch, reference_motion):
+    """Rows 100, 300, 500: slave tips within 1 mm; row 700 within the master's 2.75 mm + 1."""
+    for row, finger in CONTACTS:
+        slave = _tip_distance_mm(seed_mapper.slave, seed_batch.q_slave[[row]], finger)[0]
+        master = _tip_distance_mm(seed_mapper.master, reference_motion[[row]], finger)[0]
+        limit = 1.0 if row != 700 else master + 1.0
+        assert slave <= limit, (row, finger, slave)
+        assert seed_batch.k[row, seed_mapper.pair_fingers.index(finger)] == 1.0
+
+
+def test_joint_mapping_alone_leaves_the_gap_of_kinematics_md(seed_mapper, reference_motion):
+    """Eq. (24) alone (unclamped, as the reference code): 32, 47, 52, 58 mm at the contacts."""
+    expected = (32.0, 46.5, 51.8, 57.7)
+    for (row, finger), mm in zip(CONTACTS, expected):
+        q = seed_mapper.joint_map.apply(reference_motion[[row]])
+        assert _tip_distance_mm(seed_mapper.slave, q, finger)[0] == pytest.approx(mm, abs=0.1)
+
+
+def test_shape_is_kept_exactly_where_every_k_is_zero(seed_mapper, seed_batch, reference_motion):
+    """k = 0: the output is the joint-mapped configuration (eq. 24, clamped), bit for bit."""
+    far = (seed_batch.k == 0).all(axis=1)
+    assert far.sum() > 300
+    joint = seed_mapper.joint_map.apply_clamped(reference_motion[far])
+    np.testing.assert_array_equal(seed_batch.q_slave[far], joint)
+    np.testing.assert_array_equal(seed_batch.ik_residual_m[far], 0.0)
+
+
+def test_gain_is_smooth_over_the_motion(seed_batch):
+    """k (eq. 17) never jumps by more than 0.2 between consecutive frames."""
+    assert np.abs(np.diff(seed_batch.k, axis=0)).max() <= 0.2
+
+
+def test_slave_joint_steps_are_bounded_by_master_steps(seed_batch, reference_motion):
+    """Fingers: no slave joint moves more than 5x the largest master joint step of the frame.
+
+    The thumb is bounded by 11x instead: the seed pair's reference joint map (thumb_2 =
+    m1 + 90 deg) puts the slave thumb on the far side of its range (-60 deg) from every
+    configuration that reaches the pinch (thumb_2 about +55 deg), so the transition must
+    carry it about 115 deg across the frames where k rises (docs/mapping.md).
+    """
+    master_step = np.abs(np.diff(reference_motion, axis=0)).max(axis=1)
+    slave_step = np.abs(np.diff(seed_batch.q_slave, axis=0))
+    ratio = slave_step / np.maximum(master_step, 1e-12)[:, None]
+    assert ratio[:, 4:].max() <= 5.0
+    assert ratio[:, :4].max() <= 11.0
+
+
+def test_stream_and_batch_agree(seed_mapper, seed_batch, reference_motion):
+    """map (warm-started frame to frame) == map_batch within 1e-6 rad on the whole motion."""
+    seed_mapper.reset()
+    stream = np.array([seed_mapper.map(q).q_slave for q in reference_motion])
+    assert np.abs(stream - seed_batch.q_slave).max() <= 1e-6
+
+
+def test_thumb_follows_the_pair_with_the_largest_gain(seed_mapper, seed_batch):
+    k = seed_batch.k
+    active = k.max(axis=1) > 0
+    np.testing.assert_array_equal(seed_batch.thumb_pair[active], np.argmax(k[active], axis=1))
+    assert (seed_batch.thumb_pair[~active] == -1).all()
+    frame = seed_mapper.map_batch(seed_mapper.master.lower_rad[None] * 0)  # any frame
+    assert frame.thumb_pair.shape == (1,)
+
+
+def test_gain_is_the_sigmoid_of_the_pair_transition(seed_batch):
+    """Eqs. (11), (17): k = (1 - cos(pi f_TF)) / 2 with f_TF in [0, 1]."""
+    assert seed_batch.f.min() >= 0.0 and seed_batch.f.max() <= 1.0
+    np.testing.assert_allclose(seed_batch.k, sigmoid_gain(seed_batch.f), atol=1e-15)
+
+
+def test_master_outside_limits_is_mapped_and_reported(seed_mapper, reference_motion):
+    """Row 700 has little_3 = 120 deg > 110: reported, and mapped from the raw value."""
+    row = reference_motion[700]
+    frame = seed_mapper.map_batch(row[None]).frame(0, seed_mapper.master_joint_names)
+    assert "little_3" in frame.master_out_of_limits
+    # not clamped on the master side: a different value beyond the limit maps differently
+    other = row.copy()
+    other[18] = np.radians(125)
+    q_a = seed_mapper.joint_map.apply(row[None])[0, 18]
+    q_b = seed_mapper.joint_map.apply(other[None])[0, 18]
+    assert q_a != q_b
+
+
+def test_single_frame_result_is_named(seed_mapper, reference_motion):
+    seed_mapper.reset()
+    frame = seed_mapper.map(reference_motion[100])
+    assert set(frame.k) == {"index", "middle", "ring", "little"}
+    assert frame.thumb_pair == "index" and frame.k["index"] == 1.0
+    assert frame.ik_residual_m["index"] < 1e-4 and frame.ik_residual_m["little"] == 0.0
+    assert frame.q_slave.shape == (20,)
+
+
+def test_bad_frames_raise_input_errors(seed_mapper):
+    with pytest.raises(InputDataError, match="expected 20 master joints, got 3"):
+        seed_mapper.map(np.zeros(3))
+    q = np.zeros(20)
+    q[5] = np.nan
+    with pytest.raises(InputDataError, match="index_2"):
+        seed_mapper.map(q)
+
+
+def test_random_configurations_map_inside_slave_limits(seed_mapper):
+    """100,000 random master configurations (limits widened by 50 % each side) map to finite
+    slave joints within the slave limits."""
+    rng = np.random.default_rng(11)
+    lo, hi = seed_mapper.master.lower_rad, seed_mapper.master.upper_rad
+    span = hi - lo
+    q = rng.uniform(lo - 0.5 * span, hi + 0.5 * span, size=(100_000, 20))
+    out = seed_mapper.map_batch(q).q_slave
+    assert np.isfinite(out).all()
+    assert (out >= seed_mapper.slave.lower_rad).all() and (out <= seed_mapper.slave.upper_rad).all()
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.floats(-4.0, 4.0), min_size=20, max_size=20))
+def test_any_master_frame_maps_safely(seed_mapper, values):
+    """Property: any finite master frame (in or far beyond limits) maps, in a stream, to
+    finite slave joints within the slave limits."""
+    frame = seed_mapper.map(np.array(values))
+    assert np.isfinite(frame.q_slave).all()
+    assert (frame.q_slave >= seed_mapper.slave.lower_rad).all()
+    assert (frame.q_slave <= seed_mapper.slave.upper_rad).all()
+
+
+def test_ik_single_and_batched_paths_agree(seed_mapper):
+    """solve_one (Pinocchio) and solve (numpy batch) are the same iteration."""
+    chain = seed_mapper.slave.finger("thumb")
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q_goal = rng.uniform(chain.lower_rad, chain.upper_rad)
+        rot, pos = chain.tip_pose(q_goal)
+        start = rng.uniform(chain.lower_rad, chain.upper_rad)
+        ref = rng.uniform(chain.lower_rad, chain.upper_rad)
+        kw = dict(weights=IkWeights(1e-3, 1e-4), max_iterations=40)
+        a = solve_one(chain, pos, start, rot, ref, **kw)
+        b = solve(
+            chain,
+            np.stack([pos, pos]),
+            np.stack([start, start]),
+            np.stack([rot, rot]),
+            np.stack([ref, ref]),
+            **kw,
+        )
+        np.testing.assert_allclose(a.q[0], b.q[0], atol=1e-9)
+        np.testing.assert_allclose(a.cost[0], b.cost[0], rtol=1e-6, atol=1e-15)
+
+
+def test_ik_reaches_reachable_targets_and_respects_limits(seed_mapper):
+    chain = seed_mapper.slave.finger("index")
+    rng = np.random.default_rng(3)
+    goal = rng.uniform(chain.lower_rad, chain.upper_rad, (200, 4))
+    targets = chain.tip_positions(goal)
+    res = solve(chain, targets, np.clip(goal + rng.normal(0, 0.2, goal.shape), -9, 9))
+    assert np.median(res.position_error_m) < 1e-9
+    far = targets + np.array([0.5, 0, 0])  # 50 cm away: unreachable, still a valid answer
+    res = solve(chain, far, goal)
+    assert (res.q >= chain.lower_rad).all() and (res.q <= chain.upper_rad).all()
+    assert (res.position_error_m > 0.3).all()
