@@ -246,7 +246,12 @@ class RadialTransition:
 
     def value(self, points_m: np.ndarray) -> np.ndarray:
         """(N,) f in [0, 1]."""
-        return np.clip((self.scale - self.gauge(points_m)) / (self.scale - 1.0), 0.0, 1.0)
+        pts = np.atleast_2d(points_m)
+        if len(pts) == 1:  # one frame: skip the array machinery of clip
+            sigma = float((self.gauge_normals @ (pts[0] - self.centroid_m)).max())
+            f = (self.scale - sigma) / (self.scale - 1.0)
+            return np.array([min(1.0, max(0.0, f))])
+        return np.clip((self.scale - self.gauge(pts)) / (self.scale - 1.0), 0.0, 1.0)
 
 
 TRANSITIONS: tuple[str, ...] = ("radial", "rbf")

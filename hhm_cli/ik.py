@@ -96,32 +96,39 @@ def solve_one(
     w_r = weights.posture if q_reference is not None else 0.0
     q_ref = None if q_reference is None else np.asarray(q_reference, dtype=float).reshape(-1)
     target_r = None if target_rotation is None else np.asarray(target_rotation).reshape(3, 3)
-    eye = np.eye(n)
+    diag = np.arange(n)
+    skew = np.zeros((n, 3, 3))
     iterations = 0
     converged = False
     for _ in range(max_iterations):
-        rot, pos = chain.tip_pose(q)
-        jac = chain.tip_jacobian(q)
+        rot, pos, jac = chain.tip_pose_jacobian(q)
         r_p = (pos - target_p) * inv_reach
         j_p = jac[:3] * inv_reach
         hess = j_p.T @ j_p
         grad = j_p.T @ r_p
         if w_o > 0.0:
-            r_o = (rot - target_r).reshape(9)
-            j_o = (_skews(jac[3:]) @ rot).reshape(n, 9).T  # d vec(R)/dq_j = vec(S(w_j) R)
-            hess += w_o * (j_o.T @ j_o)
-            grad += w_o * (j_o.T @ r_o)
+            w = jac[3:]
+            skew[:, 0, 1] = -w[2]
+            skew[:, 0, 2] = w[1]
+            skew[:, 1, 0] = w[2]
+            skew[:, 1, 2] = -w[0]
+            skew[:, 2, 0] = -w[1]
+            skew[:, 2, 1] = w[0]
+            j_o = (skew @ rot).reshape(n, 9)  # row j: vec(S(w_j) R) = d vec(R) / dq_j
+            hess += w_o * (j_o @ j_o.T)
+            grad += w_o * (j_o @ (rot - target_r).reshape(9))
         if w_r > 0.0:
-            hess += w_r * eye
+            hess[diag, diag] += w_r
             grad += w_r * (q - q_ref)
-        hess += (0.5 * float(r_p @ r_p) + DAMPING_FLOOR) * eye
+        hess[diag, diag] += 0.5 * float(r_p @ r_p) + DAMPING_FLOOR
         step = -np.linalg.solve(hess, grad)
         blocked = ((q <= lo) & (step < 0.0)) | ((q >= hi) & (step > 0.0))
         if blocked.any():
             free = ~blocked
-            h_b = hess * np.outer(free, free) + np.diag(blocked.astype(float))
+            h_b = hess * np.outer(free, free)
+            h_b[diag[blocked], diag[blocked]] = 1.0
             step = -np.linalg.solve(h_b, grad * free)
-        q_new = np.clip(q + step, lo, hi)
+        q_new = np.minimum(np.maximum(q + step, lo), hi)
         moved = float(np.abs(q_new - q).max())
         q = q_new
         iterations += 1

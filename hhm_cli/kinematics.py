@@ -82,13 +82,17 @@ class FingerChain:
     def n_joints(self) -> int:
         return len(self.joints)
 
-    @property
+    @functools.cached_property
     def lower_rad(self) -> np.ndarray:
-        return np.array([j.lower_rad for j in self.joints])
+        out = np.array([j.lower_rad for j in self.joints])
+        out.flags.writeable = False
+        return out
 
-    @property
+    @functools.cached_property
     def upper_rad(self) -> np.ndarray:
-        return np.array([j.upper_rad for j in self.joints])
+        out = np.array([j.upper_rad for j in self.joints])
+        out.flags.writeable = False
+        return out
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -122,27 +126,43 @@ class FingerChain:
 
     # ---------------------------------------------------------------- one configuration
 
+    @functools.cached_property
+    def _hand_rt(self) -> tuple[np.ndarray, np.ndarray]:
+        hand = self.transform_model_in_hand
+        return np.ascontiguousarray(hand[:3, :3]), np.ascontiguousarray(hand[:3, 3])
+
     def tip_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip (rotation, position) in the hand frame for one configuration (Pinocchio)."""
         data = self._data
         pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
         placement = data.oMf[self.tip_frame_id]
-        hand = self.transform_model_in_hand
-        return hand[:3, :3] @ placement.rotation, hand[:3, :3] @ placement.translation + hand[:3, 3]
+        rot, t = self._hand_rt
+        return rot @ placement.rotation, rot @ placement.translation + t
 
     def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """(6, n) tip Jacobian in the hand frame, ``[linear; angular]`` (Pinocchio,
         LOCAL_WORLD_ALIGNED: velocity of the tip point, axes of the hand frame)."""
+        return self.tip_pose_jacobian(q)[2]
+
+    def tip_pose_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tip rotation, position and (6, n) Jacobian in the hand frame from one Pinocchio
+        call (``computeFrameJacobian`` also places the frame): the IK's inner loop."""
         data = self._data
-        q = np.asarray(q, dtype=float)
         jac = pin.computeFrameJacobian(
-            self.model, data, q, self.tip_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            self.model,
+            data,
+            np.asarray(q, dtype=float),
+            self.tip_frame_id,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
         )
-        rot = self.transform_model_in_hand[:3, :3]
-        out = np.empty_like(jac)
-        out[:3] = rot @ jac[:3]
-        out[3:] = rot @ jac[3:]
-        return out
+        placement = data.oMf[self.tip_frame_id]
+        rot, t = self._hand_rt
+        n = jac.shape[1]
+        return (
+            rot @ placement.rotation,
+            rot @ placement.translation + t,
+            (rot @ jac.reshape(2, 3, n)).reshape(6, n),
+        )
 
     # ---------------------------------------------------------------- N configurations
 
@@ -226,6 +246,10 @@ class FingerChain:
 
     def reach_m(self) -> float:
         """Upper bound of the distance from the first joint origin to the tip."""
+        return self._reach
+
+    @functools.cached_property
+    def _reach(self) -> float:
         lengths = [np.linalg.norm(p[:3, 3]) for p in self.joint_placements[1:]]
         return float(sum(lengths) + np.linalg.norm(self.tip_placement[:3, 3]))
 

@@ -52,7 +52,7 @@ CODEBOOK_STARTS = 2
 """Codebook starts per Cartesian IK, besides the joint-mapped configuration."""
 LIMIT_TOL_RAD = 1e-9
 """Master values within this of a limit are not reported as outside it."""
-SELECT_ITERATIONS = 25
+SELECT_ITERATIONS = 12
 """Iterations of the multi-start phase, which only chooses the basin; the winner is then
 solved to the full tolerance."""
 
