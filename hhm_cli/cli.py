@@ -42,6 +42,11 @@ def _run(fn: Callable[[], T]) -> T:
         raise typer.Exit(2) from None
 
 
+def _fail(exc: HhmError) -> None:
+    typer.echo(f"hhm: error: {exc}", err=True)
+    raise typer.Exit(2)
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"hhm {__version__}")
@@ -356,6 +361,153 @@ def motion_tips(
         write_rows(sys.stdout, motion.joint_names, motion.q)
     else:
         write_joint_csv(output, motion.joint_names, motion.q)
+
+
+@app.command("serve")
+def serve_cmd(
+    artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact to serve.")] = None,
+    pair: Annotated[
+        Path | None,
+        typer.Option("--pair", help="Pair file (its default artifact is built/reused)."),
+    ] = None,
+    name: Annotated[str, typer.Option("--name", help="Service name in the keys.")] = "hand",
+    listen: Annotated[
+        list[str] | None, typer.Option("--listen", help="Endpoint to listen on (repeatable).")
+    ] = None,
+    connect: Annotated[
+        list[str] | None, typer.Option("--connect", help="Endpoint to connect to (repeatable).")
+    ] = None,
+    config: Annotated[Path | None, typer.Option("--config", help="Zenoh config (json5).")] = None,
+    encoding: Annotated[
+        str, typer.Option("--encoding", help="Output: binary, json or jointstate.")
+    ] = "binary",
+    multicast: Annotated[
+        bool, typer.Option("--multicast", help="Enable multicast scouting.")
+    ] = False,
+) -> None:
+    """Serve the mapping live over Zenoh: master joints in, slave joints out."""
+    import signal
+    import threading
+
+    from hhm_cli.pipeline import load_mapper
+    from hhm_cli.transport import DEFAULT_ENDPOINT, MappingService
+
+    progress, update = _progress()
+    with progress:
+        mapper = _run(lambda: load_mapper(artifact, pair, update))
+    artifact_name = str(artifact) if artifact else mapper.artifact.pair_name
+    service = _run(
+        lambda: MappingService(
+            mapper,
+            artifact_name,
+            name=name,
+            listen=listen or ([] if connect else [DEFAULT_ENDPOINT]),
+            connect=connect or [],
+            config_file=config,
+            output_encoding=encoding,
+            multicast=multicast,
+        )
+    )
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    _run(service.start)
+    k = service.keys
+    typer.echo(
+        f"hhm serve: ready: subscribed {k.master}, publishing {k.slave} ({encoding}), "
+        f"info {k.info}, status {k.status}, alive {k.alive}"
+    )
+    sys.stdout.flush()
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        service.stop()
+    typer.echo(f"hhm serve: stopped after {service.counters.mapped} frames", err=True)
+
+
+def _client(name: str, connect: list[str] | None):
+    from hhm_cli.transport import DEFAULT_ENDPOINT, ServiceKeys, open_session, zenoh_config
+
+    session = _run(lambda: open_session(zenoh_config(connect=connect or [DEFAULT_ENDPOINT])))
+    return session, ServiceKeys.for_name(name)
+
+
+@app.command("send")
+def send_cmd(
+    file: Annotated[str, typer.Argument(help="Master joint CSV, or - for stdin.")],
+    rate: Annotated[float, typer.Option("--rate", help="Frames per second (0: unpaced).")] = 100.0,
+    encoding: Annotated[
+        str, typer.Option("--encoding", help="binary, json or jointstate.")
+    ] = "binary",
+    name: Annotated[str, typer.Option("--name", help="Service name.")] = "hand",
+    connect: Annotated[
+        list[str] | None, typer.Option("--connect", help="Service endpoint (repeatable).")
+    ] = None,
+) -> None:
+    """Publish a master joint CSV as a stream to a running `hhm serve`."""
+    from hhm_cli.codecs import ENCODINGS
+    from hhm_cli.csvio import JointCsvReader, read_joint_csv
+    from hhm_cli.errors import HhmError
+    from hhm_cli.transport import fetch_info, send_rows
+
+    if encoding not in ENCODINGS:
+        _run(
+            lambda: (_ for _ in ()).throw(
+                HhmError(f"unknown encoding '{encoding}' (valid: {', '.join(ENCODINGS)})")
+            )
+        )
+    session, keys = _client(name, connect)
+    try:
+        info = _run(lambda: fetch_info(session, keys))
+        names = tuple(info["master_joint_names"])
+        if file == "-":
+            reader = _run(lambda: JointCsvReader(sys.stdin, "<stdin>", names))
+            rows = (r.values for r in reader.rows())
+        else:
+            rows = _run(lambda: read_joint_csv(file, names))
+        sent = _run(lambda: send_rows(session, keys, names, rows, rate, encoding))
+    finally:
+        session.close()
+    typer.echo(f"hhm send: {sent} frames to {keys.master}", err=True)
+
+
+@app.command("echo")
+def echo_cmd(
+    count: Annotated[int | None, typer.Option("--count", help="Stop after N frames.")] = None,
+    encoding: Annotated[
+        str | None, typer.Option("--encoding", help="Accept only this encoding (default: any).")
+    ] = None,
+    name: Annotated[str, typer.Option("--name", help="Service name.")] = "hand",
+    connect: Annotated[
+        list[str] | None, typer.Option("--connect", help="Service endpoint (repeatable).")
+    ] = None,
+) -> None:
+    """Print the slave stream of a running `hhm serve` as CSV on stdout."""
+    import signal
+    import threading
+
+    from hhm_cli.csvio import format_row
+    from hhm_cli.transport import echo_rows, fetch_info
+
+    session, keys = _client(name, connect)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        info = _run(lambda: fetch_info(session, keys))
+        names = tuple(info["slave_joint_names"])
+        typer.echo(",".join(names))
+        sys.stdout.flush()
+
+        def emit(message) -> None:
+            sys.stdout.write(format_row(message.position) + "\n")
+            sys.stdout.flush()
+
+        received = echo_rows(session, keys, names, emit, count, stop, encoding)
+    finally:
+        session.close()
+    typer.echo(f"hhm echo: {received} frames from {keys.slave}", err=True)
 
 
 def main() -> None:

@@ -1,0 +1,115 @@
+"""A 1 kHz master stream through a running ``hhm serve``: latency, drops, memory growth.
+
+Run: ``python benchmarks/bench_serve.py [--seconds 60] [--rate 1000]``. The service runs as a
+subprocess on a free loopback port; this process publishes the 801-frame motion in a loop
+(stamps = send time) and subscribes to the slave stream. Latency is receive time minus the
+source stamp. Targets (issue 6): p50 < 1 ms, p99 < 3 ms, zero drops, RSS growth < 20 MB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import numpy as np
+from _common import machine
+
+from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
+from hhm_cli.motion import tips_to_tips
+from hhm_cli.pipeline import load_mapper
+from hhm_cli.transport import open_session, zenoh_config
+
+
+def rss_mb(pid: int, field: str = "VmRSS") -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(field):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main() -> None:
+    import zenoh
+
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--rate", type=float, default=1000.0)
+    args = parser.parse_args()
+    load_mapper()  # build or reuse the default artifact before timing anything
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    endpoint = f"tcp/127.0.0.1:{port}"
+    serve = subprocess.Popen(
+        [sys.executable, "-m", "hhm_cli", "serve", "--listen", endpoint],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        assert "ready" in serve.stdout.readline()
+        session = open_session(zenoh_config(connect=[endpoint]))
+        latencies: list[float] = []
+        seen: list[int] = []
+        lock = threading.Lock()
+
+        def on_sample(sample) -> None:
+            now = time.time_ns()
+            msg = decode(bytes(sample.payload.to_bytes()), "binary")
+            with lock:
+                latencies.append((now - msg.stamp_ns) / 1e6)
+                seen.append(msg.seq)
+
+        session.declare_subscriber("hhm/hand/slave/joints", on_sample)
+        pub = session.declare_publisher(
+            "hhm/hand/master/joints", encoding=zenoh.Encoding(ZENOH_ENCODING["binary"])
+        )
+        time.sleep(1.0)
+        motion = tips_to_tips(801).q
+        # warm-up: one pass at the target rate, then measure memory from here
+        rss_start = rss_mb(serve.pid)
+        period = 1.0 / args.rate
+        n_frames = int(args.seconds * args.rate)
+        t0 = time.perf_counter()
+        for seq in range(n_frames):
+            delay = t0 + seq * period - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            row = motion[seq % len(motion)]
+            pub.put(encode(JointMessage(seq, time.time_ns(), row), "binary"))
+        time.sleep(1.0)
+        send_s = time.perf_counter() - t0
+        info = json.loads(bytes(next(iter(session.get("hhm/hand/info"))).ok.payload.to_bytes()))
+        rss_end = rss_mb(serve.pid)
+        rss_peak = rss_mb(serve.pid, "VmHWM")
+        session.close()
+    finally:
+        serve.terminate()
+        serve.wait(timeout=10)
+    lat = np.array(latencies)
+    counters = info["counters"]
+    print(f"machine: {machine()}")
+    print(f"{n_frames} frames at {args.rate:g} Hz over {send_s:.1f} s (the motion in a loop)")
+    print(
+        f"received {len(seen)} mapped frames; service: mapped {counters['mapped']}, "
+        f"dropped stale {counters['dropped_stale']}, rejected {sum(counters['rejected'].values())}"
+    )
+    if lat.size:
+        print(
+            f"send-to-receive latency of delivered frames: p50 {np.percentile(lat, 50):.2f} ms, "
+            f"p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms"
+        )
+    print(
+        f"service RSS {rss_start:.0f} -> {rss_end:.0f} MB (growth {rss_end - rss_start:+.1f} MB, "
+        f"peak {rss_peak:.0f} MB)"
+    )
+
+
+if __name__ == "__main__":
+    main()

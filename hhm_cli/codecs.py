@@ -1,0 +1,203 @@
+"""Joint messages on the wire: compact binary, JSON, and ROS 2 ``sensor_msgs/msg/JointState``.
+
+``docs/serve.md`` documents the forms byte for byte. Every decoder either returns a
+:class:`JointMessage` or raises :class:`DecodeError` with a ``kind`` (the service counts
+rejections by kind); none returns a partial or non-finite message.
+
+- ``binary`` (default; Zenoh encoding ``application/octet-stream;hhm/joints/v1``): a 32-byte
+  little-endian header then float64 positions in the artifact's joint order.
+- ``json`` (``application/json``): ``{"seq", "stamp_ns", "names", "position"}``.
+- ``jointstate`` (``application/cdr;sensor_msgs/msg/JointState``): ROS 2 CDR through the
+  ``rosbags`` type store (``pip install 'hhm[ros]'``), as zenoh-bridge-ros2dds carries it.
+  JointState has no sequence number (ROS 2 dropped ``Header.seq``), so the stamp orders the
+  stream and the sequence number is taken from ``header.frame_id`` when it is ``seq=<n>``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from hhm_cli.errors import InputDataError, TransportError
+
+ENCODINGS: tuple[str, ...] = ("binary", "json", "jointstate")
+BINARY_MAGIC = b"HHMJ"
+BINARY_VERSION = 1
+_HEADER = struct.Struct("<4sB3xQqI4x")  # magic, version, pad, seq, stamp_ns, count, pad
+ZENOH_ENCODING = {
+    "binary": "application/octet-stream;hhm/joints/v1",
+    "json": "application/json",
+    "jointstate": "application/cdr;sensor_msgs/msg/JointState",
+}
+REJECT_KINDS: tuple[str, ...] = (
+    "undecodable",
+    "unknown-encoding",
+    "wrong-length",
+    "wrong-names",
+    "non-finite",
+    "out-of-order",
+)
+
+
+class DecodeError(InputDataError):
+    """A message that cannot become a frame; ``kind`` is one of :data:`REJECT_KINDS`."""
+
+    def __init__(self, kind: str, problem: str) -> None:
+        self.kind = kind
+        super().__init__(f"{kind}: {problem}")
+
+
+@dataclass(frozen=True)
+class JointMessage:
+    """One frame of joints with its sequence number and source stamp."""
+
+    seq: int
+    stamp_ns: int
+    position: np.ndarray
+    names: tuple[str, ...] | None = None
+    """Joint names carried by the message (json, jointstate); None for binary."""
+
+
+def encoding_of(zenoh_encoding: str) -> str:
+    """Which form a Zenoh encoding string names; raises DecodeError('unknown-encoding')."""
+    base = zenoh_encoding.split(";", 1)[0]
+    if base == "application/octet-stream":
+        return "binary"
+    if base in ("application/json", "text/json"):
+        return "json"
+    if base == "application/cdr":
+        return "jointstate"
+    raise DecodeError(
+        "unknown-encoding",
+        f"'{zenoh_encoding}' (accepted: {', '.join(ZENOH_ENCODING.values())})",
+    )
+
+
+def encode(message: JointMessage, form: str) -> bytes:
+    """Serialise ``message`` in ``form`` (one of :data:`ENCODINGS`)."""
+    position = np.ascontiguousarray(message.position, dtype="<f8")
+    if form == "binary":
+        header = _HEADER.pack(
+            BINARY_MAGIC, BINARY_VERSION, message.seq, message.stamp_ns, position.size
+        )
+        return header + position.tobytes()
+    if form == "json":
+        doc = {
+            "seq": message.seq,
+            "stamp_ns": message.stamp_ns,
+            "names": list(message.names or ()),
+            "position": [float(v) for v in position],
+        }
+        return json.dumps(doc).encode()
+    if form == "jointstate":
+        store, js, header, time = _ros_types()
+        msg = js(
+            header=header(
+                stamp=time(sec=message.stamp_ns // 10**9, nanosec=message.stamp_ns % 10**9),
+                frame_id=f"seq={message.seq}",
+            ),
+            name=list(message.names or ()),
+            position=position.astype(np.float64),
+            velocity=np.zeros(0, dtype=np.float64),
+            effort=np.zeros(0, dtype=np.float64),
+        )
+        return bytes(store.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+    raise TransportError(f"unknown encoding '{form}' (valid: {', '.join(ENCODINGS)})")
+
+
+def decode(payload: bytes, form: str) -> JointMessage:
+    """Parse a payload in ``form``; raises :class:`DecodeError` for anything unusable."""
+    if form == "binary":
+        if len(payload) < _HEADER.size:
+            raise DecodeError("undecodable", f"{len(payload)} bytes, shorter than the header")
+        magic, version, seq, stamp, count = _HEADER.unpack_from(payload)
+        if magic != BINARY_MAGIC or version != BINARY_VERSION:
+            raise DecodeError("undecodable", f"not an hhm joints v{BINARY_VERSION} message")
+        body = len(payload) - _HEADER.size
+        if body != 8 * count:
+            raise DecodeError("undecodable", f"header says {count} joints, body has {body} bytes")
+        position = np.frombuffer(payload, dtype="<f8", offset=_HEADER.size, count=count)
+        return _checked(JointMessage(seq, stamp, position.astype(float)))
+    if form == "json":
+        try:
+            doc = json.loads(payload)
+            seq = int(doc["seq"])
+            stamp = int(doc["stamp_ns"])
+            names = doc.get("names")
+            position = np.array(doc["position"], dtype=float)
+        except (ValueError, TypeError, KeyError, UnicodeDecodeError) as exc:
+            raise DecodeError("undecodable", f"bad JSON joint message ({exc})") from None
+        if position.ndim != 1:
+            raise DecodeError("undecodable", "'position' must be a list of numbers")
+        names = tuple(str(n) for n in names) if names else None
+        return _checked(JointMessage(seq, stamp, position, names))
+    if form == "jointstate":
+        store = _ros_types()[0]
+        try:
+            msg = store.deserialize_cdr(payload, "sensor_msgs/msg/JointState")
+        except Exception as exc:  # rosbags raises several types for malformed CDR
+            raise DecodeError("undecodable", f"bad JointState CDR ({type(exc).__name__})") from None
+        stamp = int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+        frame_id = str(msg.header.frame_id)
+        seq = int(frame_id[4:]) if frame_id.startswith("seq=") and frame_id[4:].isdigit() else -1
+        names = tuple(str(n) for n in msg.name) or None
+        return _checked(JointMessage(seq, stamp, np.asarray(msg.position, dtype=float), names))
+    raise DecodeError("unknown-encoding", f"'{form}' (valid: {', '.join(ENCODINGS)})")
+
+
+def _checked(message: JointMessage) -> JointMessage:
+    if not np.isfinite(message.position).all():
+        bad = int(np.flatnonzero(~np.isfinite(message.position))[0])
+        raise DecodeError("non-finite", f"position[{bad}] is {message.position[bad]}")
+    if message.names is not None and len(message.names) != len(message.position):
+        raise DecodeError(
+            "wrong-length", f"{len(message.names)} names for {len(message.position)} positions"
+        )
+    return message
+
+
+def arrange(message: JointMessage, joint_names: tuple[str, ...]) -> np.ndarray:
+    """The message's positions in ``joint_names`` order; DecodeError if they do not fit."""
+    if len(message.position) != len(joint_names):
+        raise DecodeError(
+            "wrong-length", f"{len(message.position)} joints, expected {len(joint_names)}"
+        )
+    if message.names is None:
+        return message.position
+    if set(message.names) != set(joint_names) or len(set(message.names)) != len(joint_names):
+        missing = [n for n in joint_names if n not in message.names]
+        unknown = [n for n in message.names if n not in joint_names]
+        raise DecodeError("wrong-names", f"missing {missing[:3]}, unknown {unknown[:3]}")
+    index = {n: i for i, n in enumerate(message.names)}
+    return message.position[[index[n] for n in joint_names]]
+
+
+def _ros_types():
+    try:
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise TransportError(
+            "the jointstate encoding needs rosbags: pip install 'hhm[ros]'"
+        ) from None
+    global _STORE
+    if _STORE is None:
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        _STORE = (
+            store,
+            store.types["sensor_msgs/msg/JointState"],
+            store.types["std_msgs/msg/Header"],
+            store.types["builtin_interfaces/msg/Time"],
+        )
+    return _STORE
+
+
+_STORE = None
+
+
+def finite_or_none(value: float) -> float | None:
+    """JSON-safe float for status messages."""
+    return value if math.isfinite(value) else None

@@ -1,0 +1,417 @@
+"""Live mapping over Eclipse Zenoh: the ``hhm serve`` service and its ``send``/``echo`` tools.
+
+The service opens an embedded Zenoh peer (no router needed; loopback by default, multicast
+scouting off unless asked), subscribes to the master joints and publishes the mapped slave
+joints. The subscriber callback only decodes and validates; a worker thread maps. The latest
+master frame wins: a frame that arrives while the previous one still waits is dropped
+(counted as stale), so a slow frame never queues into lag. Bad input never stops the service:
+each kind of rejection is counted, logged at most once a second, and nothing is published for
+it; the output is within the slave limits by construction of the mapper.
+
+Keys (``<name>`` defaults to ``hand``)::
+
+    hhm/<name>/master/joints   subscribed   master frames (binary, json or jointstate)
+    hhm/<name>/slave/joints    published    slave frames, the input's seq and stamp
+    hhm/<name>/info            queryable    JSON: version, artifact, joint names, pairs, counters
+    hhm/<name>/alive           liveliness token while the service runs
+    hhm/<name>/status          published    JSON once a second: rates, counters, latency, state
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from hhm_cli import __version__
+from hhm_cli.codecs import (
+    ENCODINGS,
+    REJECT_KINDS,
+    ZENOH_ENCODING,
+    DecodeError,
+    JointMessage,
+    arrange,
+    decode,
+    encode,
+    encoding_of,
+)
+from hhm_cli.errors import TransportError
+from hhm_cli.mapping import HybridMapper
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+STALE_AFTER_S = 1.0
+
+
+@dataclass(frozen=True)
+class ServiceKeys:
+    """The key expressions of one service."""
+
+    master: str
+    slave: str
+    info: str
+    alive: str
+    status: str
+
+    @classmethod
+    def for_name(cls, name: str) -> ServiceKeys:
+        base = f"hhm/{name}"
+        return cls(
+            f"{base}/master/joints",
+            f"{base}/slave/joints",
+            f"{base}/info",
+            f"{base}/alive",
+            f"{base}/status",
+        )
+
+
+def zenoh_config(
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    config_file: str | Path | None = None,
+    multicast: bool = False,
+) -> zenoh.Config:
+    """A peer-mode config: explicit endpoints, multicast scouting off unless asked."""
+    try:
+        conf = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("scouting/multicast/enabled", "true" if multicast else "false")
+        if listen:
+            conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        if connect:
+            conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    except zenoh.ZError as exc:
+        raise TransportError(f"bad Zenoh configuration: {_first_line(exc)}") from None
+    return conf
+
+
+def open_session(conf: zenoh.Config) -> zenoh.Session:
+    """Open a session; a port in use or a bad endpoint becomes a one-line TransportError."""
+    try:
+        return zenoh.open(conf)
+    except zenoh.ZError as exc:
+        raise TransportError(f"cannot open the Zenoh session: {_first_line(exc)}") from None
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).split(" at /", 1)[0]
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+@dataclass
+class Counters:
+    """What the service has seen; reported in status and info."""
+
+    received: int = 0
+    mapped: int = 0
+    dropped_stale: int = 0
+    sequence_gaps: int = 0
+    rejected: dict[str, int] = field(default_factory=lambda: {k: 0 for k in REJECT_KINDS})
+    errors: int = 0
+
+    def as_dict(self) -> dict:
+        return {
+            "received": self.received,
+            "mapped": self.mapped,
+            "dropped_stale": self.dropped_stale,
+            "sequence_gaps": self.sequence_gaps,
+            "rejected": dict(self.rejected),
+            "errors": self.errors,
+        }
+
+
+class MappingService:
+    """The live mapper: Zenoh in, :class:`HybridMapper` in the middle, Zenoh out."""
+
+    def __init__(
+        self,
+        mapper: HybridMapper,
+        artifact_path: str,
+        name: str = "hand",
+        listen: Sequence[str] = (DEFAULT_ENDPOINT,),
+        connect: Sequence[str] = (),
+        config_file: str | Path | None = None,
+        output_encoding: str = "binary",
+        multicast: bool = False,
+        log: Callable[[str], None] | None = None,
+    ) -> None:
+        if output_encoding not in ENCODINGS:
+            raise TransportError(
+                f"unknown encoding '{output_encoding}' (valid: {', '.join(ENCODINGS)})"
+            )
+        self.mapper = mapper
+        self.artifact_path = artifact_path
+        self.keys = ServiceKeys.for_name(name)
+        self.output_encoding = output_encoding
+        self._conf = zenoh_config(listen, connect, config_file, multicast)
+        self._log = log or (lambda text: print(text, file=sys.stderr, flush=True))
+        self.counters = Counters()
+        self._lock = threading.Condition()
+        self._pending: JointMessage | None = None
+        self._stop = threading.Event()
+        self._last_seq: int | None = None
+        self._last_stamp: int | None = None
+        self._last_input_t: float | None = None
+        self._latency_s: deque[float] = deque(maxlen=2000)
+        self._in_times: deque[float] = deque(maxlen=5000)
+        self._out_times: deque[float] = deque(maxlen=5000)
+        self._last_log: dict[str, float] = {}
+        self._state = "STALE"
+        self._session: zenoh.Session | None = None
+        self._threads: list[threading.Thread] = []
+
+    # ----------------------------------------------------------------- lifecycle
+
+    def start(self) -> None:
+        """Open the session and declare everything; returns once the service is ready."""
+        session = open_session(self._conf)
+        self._session = session
+        try:
+            self._publisher = session.declare_publisher(
+                self.keys.slave, encoding=zenoh.Encoding(ZENOH_ENCODING[self.output_encoding])
+            )
+            self._status_pub = session.declare_publisher(
+                self.keys.status, encoding=zenoh.Encoding.APPLICATION_JSON
+            )
+            self._subscriber = session.declare_subscriber(self.keys.master, self._on_sample)
+            self._queryable = session.declare_queryable(self.keys.info, self._on_query)
+            self._token = session.liveliness().declare_token(self.keys.alive)
+        except zenoh.ZError as exc:
+            self.stop()
+            raise TransportError(f"cannot declare the service keys: {_first_line(exc)}") from None
+        for target in (self._work, self._report):
+            thread = threading.Thread(target=target, daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def stop(self) -> None:
+        """Stop the threads and close the session (a callback subscriber otherwise keeps the
+        process alive at exit)."""
+        self._stop.set()
+        with self._lock:
+            self._lock.notify_all()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        if self._session is not None and not self._session.is_closed():
+            self._session.close()
+
+    # ----------------------------------------------------------------- input
+
+    def _reject(self, kind: str, problem: str) -> None:
+        self.counters.rejected[kind] = self.counters.rejected.get(kind, 0) + 1
+        now = time.monotonic()
+        if now - self._last_log.get(kind, -10.0) >= 1.0:
+            self._last_log[kind] = now
+            total = self.counters.rejected[kind]
+            self._log(f"hhm serve: rejected ({total} so far): {problem}")
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        now = time.monotonic()
+        self.counters.received += 1
+        self._in_times.append(now)
+        try:
+            form = encoding_of(str(sample.encoding))
+            message = decode(bytes(sample.payload.to_bytes()), form)
+            position = arrange(message, self.mapper.master_joint_names)
+        except DecodeError as exc:
+            self._reject(exc.kind, str(exc))
+            return
+        except Exception as exc:  # e.g. rosbags missing: reported, never fatal
+            self._reject("undecodable", f"{type(exc).__name__}: {exc}")
+            return
+        order = message.seq if message.seq >= 0 else None
+        with self._lock:
+            if order is not None and self._last_seq is not None and order <= self._last_seq:
+                self._reject("out-of-order", f"seq {order} after {self._last_seq}")
+                return
+            if (
+                order is None
+                and self._last_stamp is not None
+                and message.stamp_ns <= self._last_stamp
+            ):
+                self._reject("out-of-order", f"stamp {message.stamp_ns} after {self._last_stamp}")
+                return
+            if order is not None and self._last_seq is not None and order > self._last_seq + 1:
+                self.counters.sequence_gaps += 1
+            if order is not None:
+                self._last_seq = order
+            self._last_stamp = message.stamp_ns
+            self._last_input_t = now
+            if self._pending is not None:
+                self.counters.dropped_stale += 1
+            self._pending = JointMessage(message.seq, message.stamp_ns, position)
+            self._pending_t = now
+            self._lock.notify()
+
+    def _work(self) -> None:
+        names = self.mapper.slave_joint_names
+        while not self._stop.is_set():
+            with self._lock:
+                while self._pending is None and not self._stop.is_set():
+                    self._lock.wait(timeout=0.2)
+                if self._stop.is_set():
+                    return
+                message, received_t = self._pending, self._pending_t
+                self._pending = None
+            try:
+                frame = self.mapper.map(message.position)
+                out = JointMessage(message.seq, message.stamp_ns, frame.q_slave, names)
+                self._publisher.put(encode(out, self.output_encoding))
+            except Exception as exc:  # never fall over mid-stream; report and carry on
+                self.counters.errors += 1
+                self._state = "ERROR"
+                self._reject("undecodable", f"mapping failed: {type(exc).__name__}: {exc}")
+                continue
+            done = time.monotonic()
+            self.counters.mapped += 1
+            self._latency_s.append(done - received_t)
+            self._out_times.append(done)
+
+    # ----------------------------------------------------------------- health
+
+    def status(self) -> dict:
+        """The status document (also published once a second)."""
+        now = time.monotonic()
+        age = None if self._last_input_t is None else now - self._last_input_t
+        if self.counters.errors and self._state == "ERROR":
+            state = "ERROR"
+        elif age is None or age > STALE_AFTER_S:
+            state = "STALE"
+        else:
+            state = "OK"
+        lat = np.array(self._latency_s) * 1e3
+        return {
+            "state": state,
+            "input_rate_hz": sum(1 for t in self._in_times if now - t <= 1.0),
+            "output_rate_hz": sum(1 for t in self._out_times if now - t <= 1.0),
+            "frames_mapped": self.counters.mapped,
+            "dropped_stale": self.counters.dropped_stale,
+            "rejected": dict(self.counters.rejected),
+            "sequence_gaps": self.counters.sequence_gaps,
+            "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
+            "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None,
+            "last_input_age_s": age,
+        }
+
+    def info(self) -> dict:
+        """The info document (the ``hhm/<name>/info`` reply)."""
+        artifact = self.mapper.artifact
+        return {
+            "hhm_version": __version__,
+            "artifact": self.artifact_path,
+            "artifact_input_sha256": artifact.input_sha256,
+            "pair": artifact.pair_name,
+            "master_joint_names": list(self.mapper.master_joint_names),
+            "slave_joint_names": list(self.mapper.slave_joint_names),
+            "pairs": list(self.mapper.pair_fingers),
+            "input_encodings": dict(ZENOH_ENCODING),
+            "output_encoding": ZENOH_ENCODING[self.output_encoding],
+            "keys": self.keys.__dict__,
+            "counters": self.counters.as_dict(),
+        }
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        query.reply(
+            self.keys.info, json.dumps(self.info()), encoding=zenoh.Encoding.APPLICATION_JSON
+        )
+
+    def _report(self) -> None:
+        while not self._stop.wait(1.0):
+            doc = self.status()
+            if self._state == "ERROR" and doc["state"] != "ERROR":
+                self._state = doc["state"]
+            try:
+                self._status_pub.put(json.dumps(doc))
+            except zenoh.ZError:
+                return
+
+
+# --------------------------------------------------------------------------------------------
+# Pipeline tools
+# --------------------------------------------------------------------------------------------
+
+
+def fetch_info(session: zenoh.Session, keys: ServiceKeys, timeout_s: float = 5.0) -> dict:
+    """Ask a running service for its info document; wait for it to come up."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.info, timeout=1.0):
+            if reply.ok is not None:
+                return json.loads(bytes(reply.ok.payload.to_bytes()))
+        time.sleep(0.1)
+    raise TransportError(f"no hhm service answered on {keys.info} within {timeout_s:g} s")
+
+
+def send_rows(
+    session: zenoh.Session,
+    keys: ServiceKeys,
+    names: tuple[str, ...],
+    rows,
+    rate_hz: float,
+    form: str = "binary",
+) -> int:
+    """Publish master rows at ``rate_hz`` (0: as fast as possible); returns the count."""
+    publisher = session.declare_publisher(
+        keys.master, encoding=zenoh.Encoding(ZENOH_ENCODING[form])
+    )
+    deadline = time.monotonic() + 3.0  # let the route to the service's subscriber settle
+    while not publisher.matching_status.matching and time.monotonic() < deadline:
+        time.sleep(0.02)
+    period = 1.0 / rate_hz if rate_hz > 0 else 0.0
+    start = time.perf_counter()
+    sent = 0
+    for seq, row in enumerate(rows):
+        if period:
+            delay = start + seq * period - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        message = JointMessage(seq, time.time_ns(), np.asarray(row, dtype=float), names)
+        publisher.put(encode(message, form))
+        sent += 1
+    publisher.undeclare()
+    return sent
+
+
+def echo_rows(
+    session: zenoh.Session,
+    keys: ServiceKeys,
+    slave_names: tuple[str, ...],
+    emit: Callable[[JointMessage], None],
+    count: int | None,
+    stop: threading.Event,
+    only_encoding: str | None = None,
+) -> int:
+    """Receive slave frames and hand each to ``emit`` until ``count`` or ``stop``; with
+    ``only_encoding``, frames in other encodings are ignored."""
+    received = 0
+    done = threading.Event()
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        nonlocal received
+        if done.is_set():
+            return
+        try:
+            form = encoding_of(str(sample.encoding))
+            if only_encoding is not None and form != only_encoding:
+                return
+            message = decode(bytes(sample.payload.to_bytes()), form)
+            position = arrange(message, slave_names)
+        except DecodeError:
+            return
+        emit(JointMessage(message.seq, message.stamp_ns, position, slave_names))
+        received += 1
+        if count is not None and received >= count:
+            done.set()
+
+    subscriber = session.declare_subscriber(keys.slave, on_sample)
+    while not done.is_set() and not stop.is_set():
+        done.wait(0.1)
+    subscriber.undeclare()
+    return received

@@ -1,0 +1,275 @@
+"""`hhm serve`: live mapping over Zenoh (loopback, explicit endpoints, no multicast)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+import zenoh
+from conftest import HANDS, REFERENCE_MOTION
+
+from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
+from hhm_cli.transport import MappingService, ServiceKeys, open_session, zenoh_config
+
+PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _hhm(*args: str, **kw) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "hhm_cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
+
+
+def _wait_ready(proc: subprocess.Popen, timeout: float = 60.0) -> str:
+    line = proc.stdout.readline()
+    assert "ready" in line, line + proc.stderr.read()
+    return line
+
+
+def test_end_to_end_matches_hhm_map(seed_build, seed_batch):
+    """serve as a subprocess, send the 801-frame motion with `hhm send`, receive with an
+    independent subscriber: every frame, in order, equal to map_batch within 1e-6 rad."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    serve = _hhm("serve", "--artifact", str(seed_build.path), "--pair", PAIR, "--listen", endpoint)
+    try:
+        _wait_ready(serve)
+        session = open_session(zenoh_config(connect=[endpoint]))
+        got: list[JointMessage] = []
+        done = threading.Event()
+
+        def on_sample(sample):
+            got.append(decode(bytes(sample.payload.to_bytes()), "binary"))
+            if len(got) == 801:
+                done.set()
+
+        sub = session.declare_subscriber("hhm/hand/slave/joints", on_sample)
+        send = _hhm("send", str(REFERENCE_MOTION), "--rate", "50", "--connect", endpoint)
+        assert send.wait(timeout=120) == 0, send.stderr.read()
+        assert done.wait(timeout=30), f"received {len(got)} of 801"
+        sub.undeclare()
+        info = json.loads(bytes(next(iter(session.get("hhm/hand/info"))).ok.payload.to_bytes()))
+        session.close()
+        assert [m.seq for m in got] == list(range(801))
+        out = np.array([m.position for m in got])
+        assert np.abs(out - seed_batch.q_slave).max() <= 1e-6
+        assert info["counters"]["dropped_stale"] == 0 and info["counters"]["mapped"] == 801
+        serve.send_signal(signal.SIGTERM)
+        assert serve.wait(timeout=10) == 0  # clean exit on SIGTERM, session closed, no hang
+    finally:
+        if serve.poll() is None:
+            serve.kill()
+
+
+@pytest.fixture
+def service(seed_mapper, seed_build):
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    logs: list[str] = []
+    svc = MappingService(
+        seed_mapper, str(seed_build.path), name="t", listen=[endpoint], log=logs.append
+    )
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    received: list[JointMessage] = []
+    statuses: list[dict] = []
+    client.declare_subscriber(
+        svc.keys.slave, lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary"))
+    )
+    client.declare_subscriber(
+        svc.keys.status, lambda s: statuses.append(json.loads(bytes(s.payload.to_bytes())))
+    )
+    time.sleep(0.5)
+    yield svc, client, received, statuses, logs
+    client.close()
+    svc.stop()
+
+
+def _put(client, key, payload, form):
+    client.put(key, payload, encoding=zenoh.Encoding(ZENOH_ENCODING.get(form, form)))
+
+
+def _wait(pred, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_bad_input_is_rejected_by_kind_and_service_keeps_mapping(service, reference_motion):
+    svc, client, received, _, logs = service
+    key = svc.keys.master
+    names = svc.mapper.master_joint_names
+    good = reference_motion[0]
+    _put(client, key, encode(JointMessage(5, 1, good), "binary"), "binary")
+    assert _wait(lambda: len(received) == 1)
+    bad = [
+        ("wrong-length", encode(JointMessage(6, 2, good[:7]), "binary"), "binary"),
+        (
+            "wrong-names",
+            encode(JointMessage(7, 3, good, tuple("x" + n for n in names)), "json"),
+            "json",
+        ),
+        ("non-finite", encode(JointMessage(8, 4, np.r_[good[:-1], np.nan]), "binary"), "binary"),
+        ("undecodable", b"\x00\x01garbage", "binary"),
+        ("undecodable", b"{not json", "json"),
+        ("unknown-encoding", b"1,2,3", "text/csv"),
+        ("out-of-order", encode(JointMessage(3, 5, good), "binary"), "binary"),
+    ]
+    for _, payload, form in bad:
+        _put(client, key, payload, form)
+    expected = {}
+    for kind, _, _ in bad:
+        expected[kind] = expected.get(kind, 0) + 1
+    assert _wait(lambda: all(svc.counters.rejected[k] == v for k, v in expected.items()))
+    time.sleep(0.3)
+    assert len(received) == 1  # nothing published for a rejected message
+    # still mapping good frames (JSON with names in another order is fine too)
+    order = list(reversed(names))
+    named = JointMessage(9, 6, good[[names.index(n) for n in order]], tuple(order))
+    _put(client, key, encode(named, "json"), "json")
+    assert _wait(lambda: len(received) == 2)
+    assert received[-1].seq == 9 and received[-1].stamp_ns == 6  # input's seq and stamp
+    np.testing.assert_allclose(received[-1].position, received[0].position, atol=1e-9)
+    slave = svc.mapper.slave
+    assert (received[-1].position >= slave.lower_rad).all()
+    assert 1 <= sum("rejected" in line for line in logs) <= len(expected)  # rate-limited logs
+
+
+def test_sequence_gaps_are_counted(service, reference_motion):
+    svc, client, received, _, _ = service
+    for seq in (0, 1, 5):
+        _put(
+            client,
+            svc.keys.master,
+            encode(JointMessage(seq, seq, reference_motion[0]), "binary"),
+            "binary",
+        )
+        time.sleep(0.05)
+    assert _wait(lambda: len(received) == 3)
+    assert svc.counters.sequence_gaps == 1
+
+
+def test_info_reply(service):
+    svc, client, _, _, _ = service
+    reply = next(iter(client.get(svc.keys.info))).ok
+    assert str(reply.encoding).startswith("application/json")
+    info = json.loads(bytes(reply.payload.to_bytes()))
+    assert info["slave_joint_names"][:2] == ["thumb_1", "thumb_2"]
+    assert len(info["master_joint_names"]) == 20
+    assert info["pairs"] == ["index", "middle", "ring", "little"]
+    assert info["artifact_input_sha256"] == svc.mapper.artifact.input_sha256
+    assert set(info["input_encodings"]) == {"binary", "json", "jointstate"}
+    assert "rejected" in info["counters"]
+
+
+def test_liveliness_token(service):
+    svc, client, _, _, _ = service
+    replies = list(client.liveliness().get(svc.keys.alive))
+    assert [str(r.ok.key_expr) for r in replies] == [svc.keys.alive]
+
+
+def test_status_once_a_second_and_stale_after_input_stops(service, reference_motion):
+    svc, client, _received, statuses, _ = service
+    for seq in range(20):
+        _put(
+            client,
+            svc.keys.master,
+            encode(JointMessage(seq, seq, reference_motion[seq]), "binary"),
+            "binary",
+        )
+        time.sleep(0.01)
+    assert _wait(lambda: any(s["state"] == "OK" for s in statuses), timeout=3)
+    ok = next(s for s in statuses if s["state"] == "OK")
+    for field in (
+        "input_rate_hz",
+        "output_rate_hz",
+        "frames_mapped",
+        "dropped_stale",
+        "rejected",
+        "sequence_gaps",
+        "latency_ms_p50",
+        "latency_ms_p99",
+        "last_input_age_s",
+    ):
+        assert field in ok
+    assert ok["frames_mapped"] >= 1 and ok["latency_ms_p50"] > 0
+    assert _wait(lambda: statuses[-1]["state"] == "STALE", timeout=4)
+
+
+def test_jointstate_cdr_round_trip_with_rosbags(seed_mapper):
+    """Our JointState bytes decode with rosbags' own type store, and rosbags' bytes decode
+    with ours (ROS 2 sensor_msgs/msg/JointState in CDR)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    names = seed_mapper.slave_joint_names
+    msg = JointMessage(42, 1_700_000_000_123_456_789, np.linspace(0, 1, 20), names)
+    raw = encode(msg, "jointstate")
+    ros = store.deserialize_cdr(raw, "sensor_msgs/msg/JointState")
+    assert list(ros.name) == list(names)
+    np.testing.assert_array_equal(ros.position, msg.position)
+    assert (ros.header.stamp.sec, ros.header.stamp.nanosec) == (1_700_000_000, 123_456_789)
+    back = decode(bytes(store.serialize_cdr(ros, "sensor_msgs/msg/JointState")), "jointstate")
+    assert (back.seq, back.stamp_ns, back.names) == (42, msg.stamp_ns, names)
+    np.testing.assert_array_equal(back.position, msg.position)
+
+
+def test_binary_and_json_round_trip():
+    msg = JointMessage(7, -3, np.array([0.5, -1.25, 3.0]), None)
+    raw = encode(msg, "binary")
+    assert len(raw) == 32 + 3 * 8 and raw[:4] == b"HHMJ"
+    back = decode(raw, "binary")
+    assert (back.seq, back.stamp_ns) == (7, -3)
+    np.testing.assert_array_equal(back.position, msg.position)
+    back = decode(encode(JointMessage(1, 2, msg.position, ("a", "b", "c")), "json"), "json")
+    assert back.names == ("a", "b", "c")
+
+
+def test_startup_errors_exit_2(seed_build, tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_text("not hdf5")
+    proc = _hhm("serve", "--artifact", str(bad), "--listen", f"tcp/127.0.0.1:{free_port()}")
+    assert proc.wait(timeout=60) == 2 and "not a readable HDF5" in proc.stderr.read()
+    proc = _hhm("serve", "--artifact", str(seed_build.path), "--pair", PAIR, "--listen", "bogus/x")
+    assert proc.wait(timeout=60) == 2 and "cannot open the Zenoh session" in proc.stderr.read()
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        proc = _hhm(
+            "serve",
+            "--artifact",
+            str(seed_build.path),
+            "--pair",
+            PAIR,
+            "--listen",
+            f"tcp/127.0.0.1:{port}",
+        )
+        assert proc.wait(timeout=60) == 2
+        err = proc.stderr.read()
+        assert "Address already in use" in err and err.count("\n") == 1
+
+
+def test_keys_are_named_after_the_service():
+    keys = ServiceKeys.for_name("left")
+    assert keys.master == "hhm/left/master/joints" and keys.status == "hhm/left/status"
