@@ -15,4 +15,8 @@ joint_map:
   joint_15.0: {source: thumb_4}
 build:
   granularity_mm: 1.0
-  scale: 1.2
+  # As for the seed pair (docs/mapping.md): a wider transition band for the 801/8000-frame
+  # motion, and master workspaces sampled 15 deg beyond the model limits, which the test
+  # motion exceeds at its contacts.
+  scale: 1.5
+  master_limit_margin: 15

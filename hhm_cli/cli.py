@@ -510,6 +510,43 @@ def echo_cmd(
     typer.echo(f"hhm echo: {received} frames from {keys.slave}", err=True)
 
 
+@app.command("compare")
+def compare_cmd(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output folder.")],
+    motion: Annotated[
+        Path | None, typer.Option("--motion", help="Master CSV (default: 8000-frame tips-to-tips).")
+    ] = None,
+    pair: Annotated[Path | None, typer.Option("--pair", help="Pair file.")] = None,
+    artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact.")] = None,
+    poses: Annotated[
+        bool, typer.Option("--poses", help="Also the gestures and grasps (Figs. 8-9).")
+    ] = False,
+) -> None:
+    """Hybrid vs direct joint, direct Cartesian and virtual-object mappings (Figs. 6-7)."""
+    from hhm_cli.compare import run_comparison, run_poses, write_report
+    from hhm_cli.csvio import read_joint_csv
+    from hhm_cli.motion import tips_to_tips
+    from hhm_cli.pipeline import load_mapper
+
+    progress, update = _progress()
+    with progress:
+        mapper = _run(lambda: load_mapper(artifact, pair, update))
+        if motion is None:
+            m = tips_to_tips(8000)
+            q, labels, name = m.q, m.pair, "tips-to-tips, 8000 frames"
+        else:
+            q = _run(lambda: read_joint_csv(motion, mapper.master_joint_names))
+            labels, name = None, motion.name
+        title = f"{mapper.pair.name}: {name}"
+        result = _run(lambda: run_comparison(mapper, q, labels, update))
+        report = write_report(result, output, title)
+        files = list(report.files)
+        if poses:
+            files += run_poses(mapper, output / "poses")[1]
+    for f in files:
+        typer.echo(str(f))
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="hhm")

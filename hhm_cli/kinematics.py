@@ -139,6 +139,16 @@ class FingerChain:
         rot, t = self._hand_rt
         return rot @ placement.rotation, rot @ placement.translation + t
 
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """(n + 1, 3) joint origins then the tip, hand frame, for one configuration (for
+        stick-figure drawings)."""
+        data = self._data
+        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        rot, t = self._hand_rt
+        pts = [data.oMi[i].translation for i in range(1, self.model.njoints)]
+        pts.append(data.oMf[self.tip_frame_id].translation)
+        return np.array(pts) @ rot.T + t
+
     def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """(6, n) tip Jacobian in the hand frame, ``[linear; angular]`` (Pinocchio,
         LOCAL_WORLD_ALIGNED: velocity of the tip point, axes of the hand frame)."""
