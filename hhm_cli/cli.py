@@ -316,16 +316,21 @@ def map_cmd(
         mapper = _run(lambda: load_mapper(artifact, pair, update))
     to_stdout = output in (None, "-")
     if file == "-":
-        report = _run(
-            lambda: map_stream(
+
+        def stream(sink: object) -> object:
+            return map_stream(
                 mapper,
                 sys.stdin,
-                sys.stdout if to_stdout else _open_out(output),
+                sink,
                 with_gains,
                 skip_bad_rows,
                 on_bad_row=lambda row: typer.echo(f"hhm: skipped {row.problem}", err=True),
             )
-        )
+
+        if to_stdout:
+            report = _run(lambda: stream(sys.stdout))
+        else:
+            report = _run(lambda: _stream_to_file(Path(output), stream))
     else:
         report = _run(
             lambda: map_file(
@@ -337,8 +342,19 @@ def map_cmd(
     typer.echo(f"hhm: {report.summary()}", err=True)
 
 
-def _open_out(path: str):
-    return open(path, "w", encoding="utf-8", newline="")
+def _stream_to_file(path: Path, stream: Callable):
+    """Stream into a temporary file renamed on success: an error leaves no partial file."""
+    import os
+
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("w", encoding="utf-8", newline="") as sink:
+            report = stream(sink)
+        os.replace(tmp, path)
+        return report
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 motion_app = typer.Typer(help="Generate master test motions.", no_args_is_help=True)

@@ -94,7 +94,7 @@ class FingerChain:
         out.flags.writeable = False
         return out
 
-    @property
+    @functools.cached_property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(j.name for j in self.joints)
 
@@ -393,26 +393,22 @@ def _load_full_model(path: Path, fmt: str) -> pin.Model:
 def _build_model_chain(hand_path: Path, index: int, finger: Finger, chain: ModelChain):
     key = f"fingers[{index}].model"
     full = _load_full_model(chain.model_path, chain.model_format)
-    frame_names = [f.name for f in full.frames]
-    if not full.existFrame(chain.tip_frame):
-        raise HandFileError(
-            hand_path,
-            f"{key}.tip_frame",
-            f"frame '{chain.tip_frame}' not in {chain.model_path.name} "
-            f"(frames: {', '.join(n for n in frame_names if n != 'universe')})",
-        )
-    tip_fid = full.getFrameId(chain.tip_frame)
+
+    def frame_id(name: str, field: str) -> int:
+        if not full.existFrame(name):
+            names = ", ".join(f.name for f in full.frames if f.name != "universe")
+            raise HandFileError(
+                hand_path,
+                f"{key}.{field}",
+                f"frame '{name}' not in {chain.model_path.name} (frames: {names})",
+            )
+        return full.getFrameId(name)
+
+    tip_fid = frame_id(chain.tip_frame, "tip_frame")
     tip_joint = full.frames[tip_fid].parentJoint
     base_joint = 0
     if chain.base_frame is not None:
-        if not full.existFrame(chain.base_frame):
-            raise HandFileError(
-                hand_path,
-                f"{key}.base_frame",
-                f"frame '{chain.base_frame}' not in {chain.model_path.name} "
-                f"(frames: {', '.join(n for n in frame_names if n != 'universe')})",
-            )
-        base_joint = full.frames[full.getFrameId(chain.base_frame)].parentJoint
+        base_joint = full.frames[frame_id(chain.base_frame, "base_frame")].parentJoint
     path: list[int] = []
     j = tip_joint
     while j != base_joint:
@@ -532,15 +528,15 @@ class HandKinematics:
     hand: Hand
     fingers: tuple[FingerChain, ...]
 
-    @property
+    @functools.cached_property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(n for f in self.fingers for n in f.joint_names)
 
-    @property
+    @functools.cached_property
     def lower_rad(self) -> np.ndarray:
         return np.concatenate([f.lower_rad for f in self.fingers])
 
-    @property
+    @functools.cached_property
     def upper_rad(self) -> np.ndarray:
         return np.concatenate([f.upper_rad for f in self.fingers])
 

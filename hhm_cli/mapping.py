@@ -269,8 +269,11 @@ class HybridMapper:
     def _count(self, result: BatchResult) -> None:
         c = self.counters
         c.frames += len(result.q_slave)
-        c.frames_out_of_limits += int(result.master_out_of_limits.any(axis=1).sum())
-        for j in np.flatnonzero(result.master_out_of_limits.any(axis=0)):
+        bad = result.master_out_of_limits
+        if not bad.any():
+            return
+        c.frames_out_of_limits += int(bad.any(axis=1).sum())
+        for j in np.flatnonzero(bad.any(axis=0)):
             name = self.master_joint_names[j]
             c.by_joint[name] = c.by_joint.get(name, 0) + int(
                 result.master_out_of_limits[:, j].sum()
@@ -348,9 +351,10 @@ class HybridMapper:
         n_pairs = len(self._pairs)
         f_pair = np.zeros((n_frames, n_pairs))
         for j, p in enumerate(self._pairs):
-            f_t = p.transition.value(master_tips["thumb"])
-            f_f = p.transition.value(master_tips[p.master_finger])
-            f_pair[:, j] = np.minimum(f_t, f_f)
+            # thumb and finger tips through the pair's transition in one evaluation
+            tips = np.vstack([master_tips["thumb"], master_tips[p.master_finger]])
+            both = p.transition.value(tips)
+            f_pair[:, j] = np.minimum(both[:n_frames], both[n_frames:])
         k = sigmoid_gain(f_pair)
         if n_pairs:
             thumb_pair = np.argmax(k, axis=1)

@@ -147,3 +147,14 @@ def test_motion_generator_reproduces_the_reference(tmp_path):
     np.testing.assert_allclose(big.q[0], ref[0]) and np.testing.assert_allclose(big.q[-1], ref[-1])
     result = runner.invoke(app, ["motion", "tips-to-tips", "--samples", "3"])
     assert result.exit_code == 2 and "at least 9" in result.stderr
+
+
+def test_stdin_to_file_leaves_no_partial_file_on_error(seed_build, tmp_path):
+    lines = [*REFERENCE_MOTION.read_text().splitlines()[:5], "1,2,3"]
+    out = tmp_path / "out.csv"
+    result = runner.invoke(app, _args(seed_build, "-", "-o", str(out)), input="\n".join(lines))
+    assert result.exit_code == 2 and "line 6: 3 cells" in result.stderr
+    assert list(tmp_path.iterdir()) == []
+    good = "\n".join(lines[:5]) + "\n"
+    assert runner.invoke(app, _args(seed_build, "-", "-o", str(out)), input=good).exit_code == 0
+    assert _read(out.read_text()).shape == (4, 20)
