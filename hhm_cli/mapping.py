@@ -50,7 +50,7 @@ CODEBOOK = 1 << 14
 """Random in-limit configurations per slave finger whose tips seed the Cartesian IK."""
 CODEBOOK_STARTS = 2
 """Codebook starts per Cartesian IK, besides the joint-mapped configuration."""
-LIMIT_TOL_RAD = 1e-9
+LIMIT_TOL_RAD = 1e-6
 """Master values within this of a limit are not reported as outside it."""
 SELECT_ITERATIONS = 12
 """Iterations of the multi-start phase, which only chooses the basin; the winner is then
@@ -341,7 +341,8 @@ class HybridMapper:
     def _map(self, q_m: np.ndarray, stream: bool = False) -> BatchResult:
         n_frames = q_m.shape[0]
         lower, upper = self.master.lower_rad, self.master.upper_rad
-        # 1e-9 rad: below any sensor, above the rounding noise of CSV files (1e-10 there).
+        # 1e-6 rad: far below any sensor, above the rounding noise in recorded files (the
+        # reference key poses carry -1e-8 rad on thumb_4).
         out_of_limits = (q_m < lower - LIMIT_TOL_RAD) | (q_m > upper + LIMIT_TOL_RAD)
 
         # Master fingertip positions (FK) and the gains of eqs. (10), (11), (17).

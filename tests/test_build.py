@@ -13,7 +13,7 @@ from scipy.interpolate import RBFInterpolator
 from typer.testing import CliRunner
 
 from hhm_cli.artifact import read_artifact, write_artifact
-from hhm_cli.build import build_artifact, ensure_artifact
+from hhm_cli.build import build_artifact
 from hhm_cli.cli import app
 from hhm_cli.errors import ArtifactError, StaleArtifactError
 from hhm_cli.frames import CartesianMap, cartesian_targets, hull_in_g, tip_rotation_in_base
@@ -341,4 +341,3 @@ def test_ensure_artifact_default_path_is_named_from_pair_and_hash(seed_pair):
     assert path.name.startswith("paradigmatic_ubhand-") and path.suffix == ".h5"
     other = default_artifact_path(seed_pair, BuildParams(0.001, 1.3, 0.003))
     assert other != path
-    assert ensure_artifact  # the CLI's entry point into the build

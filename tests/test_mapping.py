@@ -79,8 +79,24 @@ def test_thumb_follows_the_pair_with_the_largest_gain(seed_mapper, seed_batch):
     active = k.max(axis=1) > 0
     np.testing.assert_array_equal(seed_batch.thumb_pair[active], np.argmax(k[active], axis=1))
     assert (seed_batch.thumb_pair[~active] == -1).all()
-    frame = seed_mapper.map_batch(seed_mapper.master.lower_rad[None] * 0)  # any frame
-    assert frame.thumb_pair.shape == (1,)
+
+
+def test_thumb_tie_goes_to_the_lower_finger(seed_build, seed_pair, reference_motion):
+    """With index and middle both at k = 1 the thumb follows the index (the lower finger)."""
+    import dataclasses
+
+    from hhm_cli.mapping import HybridMapper
+
+    class Inside:
+        def value(self, points):
+            return np.ones(len(np.atleast_2d(points)))
+
+    mapper = HybridMapper(seed_build.artifact, seed_pair)
+    for j in (0, 1):
+        mapper._pairs[j] = dataclasses.replace(mapper._pairs[j], transition=Inside())
+    batch = mapper.map_batch(reference_motion[:3])
+    assert (batch.k[:, :2] == 1.0).all()
+    assert (batch.thumb_pair == 0).all()
 
 
 def test_gain_is_the_sigmoid_of_the_pair_transition(seed_batch):

@@ -273,3 +273,15 @@ def test_startup_errors_exit_2(seed_build, tmp_path):
 def test_keys_are_named_after_the_service():
     keys = ServiceKeys.for_name("left")
     assert keys.master == "hhm/left/master/joints" and keys.status == "hhm/left/status"
+
+
+def test_tools_fail_cleanly_without_a_service(tmp_path):
+    """`hhm echo`/`hhm send` with no service on the endpoint: one line, exit 2."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    proc = _hhm("echo", "--count", "1", "--connect", endpoint)
+    assert proc.wait(timeout=60) == 2
+    err = proc.stderr.read()
+    assert "no hhm service answered on hhm/hand/info" in err and err.count("\n") == 1
+    proc = _hhm("send", str(REFERENCE_MOTION), "--encoding", "xml", "--connect", endpoint)
+    assert proc.wait(timeout=60) == 2
+    assert "unknown encoding 'xml' (valid: binary, json, jointstate)" in proc.stderr.read()
