@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.linalg
 from scipy.spatial import ConvexHull, QhullError
@@ -245,13 +246,33 @@ class RadialTransition:
         return ((pts - self.centroid_m) @ self.gauge_normals.T).max(axis=1)
 
     def value(self, points_m: np.ndarray) -> np.ndarray:
-        """(N,) f in [0, 1]."""
-        pts = np.atleast_2d(points_m)
-        if len(pts) == 1:  # one frame: skip the array machinery of clip
-            sigma = float((self.gauge_normals @ (pts[0] - self.centroid_m)).max())
-            f = (self.scale - sigma) / (self.scale - 1.0)
-            return np.array([min(1.0, max(0.0, f))])
-        return np.clip((self.scale - self.gauge(pts)) / (self.scale - 1.0), 0.0, 1.0)
+        """(N,) f in [0, 1] (a compiled loop: one pass over the facets per point)."""
+        pts = points_m if points_m.ndim == 2 else np.atleast_2d(points_m)
+        out = np.empty(len(pts))
+        _radial_kernel(
+            np.ascontiguousarray(pts, dtype=float),
+            self.gauge_normals,
+            self.centroid_m,
+            self.scale,
+            out,
+        )
+        return out
+
+
+@numba.njit(cache=True)
+def _radial_kernel(points, normals, centroid, scale, out):
+    """``clip((s - sigma(x)) / (s - 1), 0, 1)`` per point, sigma the gauge about g."""
+    for k in range(points.shape[0]):
+        d0 = points[k, 0] - centroid[0]
+        d1 = points[k, 1] - centroid[1]
+        d2 = points[k, 2] - centroid[2]
+        sigma = -np.inf
+        for j in range(normals.shape[0]):
+            v = normals[j, 0] * d0 + normals[j, 1] * d1 + normals[j, 2] * d2
+            if v > sigma:
+                sigma = v
+        f = (scale - sigma) / (scale - 1.0)
+        out[k] = min(1.0, max(0.0, f))
 
 
 TRANSITIONS: tuple[str, ...] = ("radial", "rbf")

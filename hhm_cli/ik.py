@@ -18,17 +18,22 @@ and the solver converges quickly in the remaining, orientation-only directions.
 Joint limits are always respected: every iterate is clamped into the box, and a joint at a
 bound whose step would push it outward is frozen for that step so the others take over.
 
-Every function works on N problems at once (numpy); ``solve`` with N = 1 uses Pinocchio for FK
-and the Jacobian, which is faster than numpy for one configuration.
+One compiled kernel (numba) does the work for one problem or N: the iteration is about 35
+small-matrix operations, which cost 1-3 us each in numpy but nanoseconds compiled, and the
+online mapper runs up to four solves per frame at control rate. The kernel's forward
+kinematics runs on the same axis-aligned step arrays as the batch FK of
+:mod:`hhm_cli.kinematics`, which is tested against Pinocchio; the tests check the kernel's pose
+and Jacobian against Pinocchio too.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from hhm_cli.kinematics import FingerChain, JacobianBatch
+from hhm_cli.kinematics import FingerChain
 
 DAMPING_FLOOR = 1e-9
 """``w_n`` of the robust damping (dimensionless; position residuals are divided by the reach)."""
@@ -49,7 +54,7 @@ class IkResult:
     q: np.ndarray
     """(N, n) within the joint limits."""
     position_error_m: np.ndarray
-    """(N,) |p(q) - p*|."""
+    """(N,) |p(q) - p*| (with a box target: the tip's offset from the box)."""
     iterations: np.ndarray
     """(N,) iterations used."""
     converged: np.ndarray
@@ -58,105 +63,236 @@ class IkResult:
     """(N,) the weighted objective ``|r|^2 / 2`` at the solution (compares solutions)."""
 
 
-def _skews(omega: np.ndarray) -> np.ndarray:
-    """Skew matrices of the columns of ``omega`` (..., 3, n) as (..., n, 3, 3)."""
-    w = np.moveaxis(omega, -2, -1)  # (..., n, 3)
-    out = np.zeros((*w.shape[:-1], 3, 3))
-    out[..., 0, 1] = -w[..., 2]
-    out[..., 0, 2] = w[..., 1]
-    out[..., 1, 0] = w[..., 2]
-    out[..., 1, 2] = -w[..., 0]
-    out[..., 2, 0] = -w[..., 1]
-    out[..., 2, 1] = w[..., 0]
-    return out
+# --------------------------------------------------------------------------------------------
+# Compiled kernels
+# --------------------------------------------------------------------------------------------
 
 
-def solve_one(
-    chain: FingerChain,
-    target_position_m: np.ndarray,
-    q_start: np.ndarray,
-    target_rotation: np.ndarray | None = None,
-    q_reference: np.ndarray | None = None,
-    weights: IkWeights = IkWeights(),
-    max_iterations: int = 60,
-    tolerance_rad: float = 1e-10,
-) -> IkResult:
-    """:func:`solve` for one problem, with Pinocchio FK/Jacobian and 2-D numpy only.
+@numba.njit(cache=True, fastmath=False)
+def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w):
+    """Tip pose and geometric Jacobian of ``T = A_1 Rz(q_1) ... A_n Rz(q_n) B`` (hand frame)
+    into the given output arrays."""
+    n = q.shape[0]
+    r = np.empty((3, 3))
+    t = np.empty(3)
+    origins = np.empty((n, 3))
+    for a in range(3):
+        t[a] = steps[0, a, 3]
+        for b in range(3):
+            r[a, b] = steps[0, a, b]
+    tmp = np.empty((3, 3))
+    for i in range(n):
+        if i > 0:
+            for a in range(3):
+                acc = t[a]
+                for b in range(3):
+                    acc += r[a, b] * steps[i, b, 3]
+                t[a] = acc
+            for a in range(3):
+                for b in range(3):
+                    acc = 0.0
+                    for c in range(3):
+                        acc += r[a, c] * steps[i, c, b]
+                    tmp[a, b] = acc
+            r[:, :] = tmp
+        for a in range(3):
+            jac_w[a, i] = r[a, 2]
+            origins[i, a] = t[a]
+        c_q = np.cos(q[i])
+        s_q = np.sin(q[i])
+        for a in range(3):
+            x0 = r[a, 0]
+            x1 = r[a, 1]
+            r[a, 0] = c_q * x0 + s_q * x1
+            r[a, 1] = c_q * x1 - s_q * x0
+    for a in range(3):
+        acc = t[a]
+        for b in range(3):
+            acc += r[a, b] * tip_local[b]
+        pos[a] = acc
+        for b in range(3):
+            acc = 0.0
+            for c in range(3):
+                acc += r[a, c] * tip_rot_local[c, b]
+            rot[a, b] = acc
+    for i in range(n):
+        d0 = pos[0] - origins[i, 0]
+        d1 = pos[1] - origins[i, 1]
+        d2 = pos[2] - origins[i, 2]
+        w0, w1, w2 = jac_w[0, i], jac_w[1, i], jac_w[2, i]
+        jac_p[0, i] = w1 * d2 - w2 * d1
+        jac_p[1, i] = w2 * d0 - w0 * d2
+        jac_p[2, i] = w0 * d1 - w1 * d0
 
-    The same iteration as :func:`solve` (tests check they agree to 1e-12 rad); kept separate
-    because the batched version's einsum/stacked-array overhead dominates for N = 1, and the
-    online mapper solves one frame at a time at control rate.
-    """
-    lo, hi = chain.lower_rad, chain.upper_rad
-    q = np.clip(np.array(q_start, dtype=float).reshape(-1), lo, hi)
-    target_p = np.asarray(target_position_m, dtype=float).reshape(3)
-    n = q.size
-    inv_reach = 1.0 / chain.reach_m()
-    w_o = weights.orientation if target_rotation is not None else 0.0
-    w_r = weights.posture if q_reference is not None else 0.0
-    q_ref = None if q_reference is None else np.asarray(q_reference, dtype=float).reshape(-1)
-    target_r = None if target_rotation is None else np.asarray(target_rotation).reshape(3, 3)
-    diag = np.arange(n)
-    skew = np.zeros((n, 3, 3))
-    iterations = 0
-    converged = False
-    for _ in range(max_iterations):
-        rot, pos, jac = chain.tip_pose_jacobian(q)
-        r_p = (pos - target_p) * inv_reach
-        j_p = jac[:3] * inv_reach
-        hess = j_p.T @ j_p
-        grad = j_p.T @ r_p
-        if w_o > 0.0:
-            w = jac[3:]
-            skew[:, 0, 1] = -w[2]
-            skew[:, 0, 2] = w[1]
-            skew[:, 1, 0] = w[2]
-            skew[:, 1, 2] = -w[0]
-            skew[:, 2, 0] = -w[1]
-            skew[:, 2, 1] = w[0]
-            j_o = (skew @ rot).reshape(n, 9)  # row j: vec(S(w_j) R) = d vec(R) / dq_j
-            hess += w_o * (j_o @ j_o.T)
-            grad += w_o * (j_o @ (rot - target_r).reshape(9))
-        if w_r > 0.0:
-            hess[diag, diag] += w_r
-            grad += w_r * (q - q_ref)
-        hess[diag, diag] += 0.5 * float(r_p @ r_p) + DAMPING_FLOOR
-        step = -np.linalg.solve(hess, grad)
-        blocked = ((q <= lo) & (step < 0.0)) | ((q >= hi) & (step > 0.0))
-        if blocked.any():
-            free = ~blocked
-            h_b = hess * np.outer(free, free)
-            h_b[diag[blocked], diag[blocked]] = 1.0
-            step = -np.linalg.solve(h_b, grad * free)
-        q_new = np.minimum(np.maximum(q + step, lo), hi)
-        moved = float(np.abs(q_new - q).max())
-        q = q_new
-        iterations += 1
-        if moved < tolerance_rad:
-            converged = True
-            break
-    rot, pos = chain.tip_pose(q)
-    error = float(np.linalg.norm(pos - target_p))
-    cost = 0.5 * (error * inv_reach) ** 2
-    if w_o > 0.0:
-        cost += 0.5 * w_o * float(((rot - target_r) ** 2).sum())
-    if w_r > 0.0:
-        cost += 0.5 * w_r * float(((q - q_ref) ** 2).sum())
-    return IkResult(
-        q=q[None],
-        position_error_m=np.array([error]),
-        iterations=np.array([iterations]),
-        converged=np.array([converged]),
-        cost=np.array([cost]),
+
+@numba.njit(cache=True)
+def _solve_kernel(
+    steps,
+    tip_local,
+    tip_rot_local,
+    lo,
+    hi,
+    inv_reach,
+    target_p,
+    target_r,
+    use_rot,
+    q_ref,
+    use_ref,
+    q_start,
+    w_o,
+    w_r,
+    max_iterations,
+    tolerance,
+    box_half,
+    q_out,
+    err_out,
+    it_out,
+    conv_out,
+    cost_out,
+):
+    n_prob, n = q_start.shape
+    rot = np.empty((3, 3))
+    pos = np.empty(3)
+    jac_p = np.empty((3, n))
+    jac_w = np.empty((3, n))
+    hess = np.empty((n, n))
+    grad = np.empty(n)
+    j_o = np.empty((9, n))
+    r_p = np.empty(3)
+    q = np.empty(n)
+    for k in range(n_prob):
+        for j in range(n):
+            q[j] = min(max(q_start[k, j], lo[j]), hi[j])
+        iterations = 0
+        converged = False
+        for _ in range(max_iterations):
+            _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w)
+            for a in range(3):
+                off = pos[a] - target_p[k, a]
+                keep = 1.0
+                if box_half > 0.0:
+                    if abs(off) > box_half:
+                        off = off - box_half if off > 0 else off + box_half
+                    else:
+                        off = 0.0
+                        keep = 0.0
+                r_p[a] = off * inv_reach
+                for j in range(n):
+                    jac_p[a, j] *= inv_reach * keep
+            e_p = 0.0
+            for a in range(3):
+                e_p += r_p[a] * r_p[a]
+            for i in range(n):
+                g = 0.0
+                for a in range(3):
+                    g += jac_p[a, i] * r_p[a]
+                grad[i] = g
+                for j in range(n):
+                    h = 0.0
+                    for a in range(3):
+                        h += jac_p[a, i] * jac_p[a, j]
+                    hess[i, j] = h
+            if use_rot:
+                # d vec(R)/dq_j = vec(S(w_j) R): column c of S(w) R is w x R[:, c]
+                for j in range(n):
+                    w0, w1, w2 = jac_w[0, j], jac_w[1, j], jac_w[2, j]
+                    for c in range(3):
+                        x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
+                        j_o[0 * 3 + c, j] = w1 * x2 - w2 * x1
+                        j_o[1 * 3 + c, j] = w2 * x0 - w0 * x2
+                        j_o[2 * 3 + c, j] = w0 * x1 - w1 * x0
+                for i in range(n):
+                    g = 0.0
+                    for m in range(9):
+                        g += j_o[m, i] * (rot[m // 3, m % 3] - target_r[k, m // 3, m % 3])
+                    grad[i] += w_o * g
+                    for j in range(n):
+                        h = 0.0
+                        for m in range(9):
+                            h += j_o[m, i] * j_o[m, j]
+                        hess[i, j] += w_o * h
+            if use_ref:
+                for i in range(n):
+                    hess[i, i] += w_r
+                    grad[i] += w_r * (q[i] - q_ref[k, i])
+            damping = 0.5 * e_p + 1e-9
+            for i in range(n):
+                hess[i, i] += damping
+            step = -np.linalg.solve(hess, grad)
+            blocked_any = False
+            for j in range(n):
+                if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
+                    blocked_any = True
+            if blocked_any:
+                for j in range(n):
+                    if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
+                        for m in range(n):
+                            hess[j, m] = 0.0
+                            hess[m, j] = 0.0
+                        hess[j, j] = 1.0
+                        grad[j] = 0.0
+                step = -np.linalg.solve(hess, grad)
+            moved = 0.0
+            for j in range(n):
+                new = min(max(q[j] + step[j], lo[j]), hi[j])
+                moved = max(moved, abs(new - q[j]))
+                q[j] = new
+            iterations += 1
+            if moved < tolerance:
+                converged = True
+                break
+        _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w)
+        err = 0.0
+        for a in range(3):
+            off = pos[a] - target_p[k, a]
+            if box_half > 0.0:
+                off = max(abs(off) - box_half, 0.0)
+            err += off * off
+        err = np.sqrt(err)
+        cost = 0.5 * (err * inv_reach) ** 2
+        if use_rot:
+            acc = 0.0
+            for a in range(3):
+                for b in range(3):
+                    d = rot[a, b] - target_r[k, a, b]
+                    acc += d * d
+            cost += 0.5 * w_o * acc
+        if use_ref:
+            acc = 0.0
+            for j in range(n):
+                d = q[j] - q_ref[k, j]
+                acc += d * d
+            cost += 0.5 * w_r * acc
+        for j in range(n):
+            q_out[k, j] = q[j]
+        err_out[k] = err
+        it_out[k] = iterations
+        conv_out[k] = converged
+        cost_out[k] = cost
+
+
+def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    steps, tip_local = chain._aligned_steps
+    return (
+        np.ascontiguousarray(steps),
+        np.ascontiguousarray(tip_local),
+        np.ascontiguousarray(chain._tip_rotation_aligned),
     )
 
 
-def _kinematics(chain: FingerChain, q: np.ndarray) -> JacobianBatch:
-    if q.shape[0] == 1:
-        rot, pos = chain.tip_pose(q[0])
-        jac = chain.tip_jacobian(q[0])
-        return JacobianBatch(rot[None], pos[None], jac[None, :3], jac[None, 3:])
-    return chain.tip_jacobians(q)
+def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel's tip rotation, position and (6, n) Jacobian for one configuration (for
+    testing it against Pinocchio)."""
+    steps, tip_local, tip_rot = _arrays(chain)
+    n = chain.n_joints
+    rot, pos = np.empty((3, 3)), np.empty(3)
+    jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
+    _pose_jacobian(steps, tip_local, tip_rot, np.asarray(q, dtype=float), rot, pos, jac_p, jac_w)
+    return rot, pos, np.vstack([jac_p, jac_w])
+
+
+_EMPTY_R = np.zeros((1, 3, 3))
+_EMPTY_Q = np.zeros((1, 1))
 
 
 def solve(
@@ -188,75 +324,72 @@ def solve(
     Returns:
         The solutions; never raises for an unreachable target (the error is reported).
     """
-    lo, hi = chain.lower_rad, chain.upper_rad
-    q = np.clip(np.array(q_start, dtype=float, ndmin=2), lo, hi)
-    target_p = np.atleast_2d(target_position_m)
-    n_prob, n = q.shape
-    inv_reach = 1.0 / chain.reach_m()
-    w_o = weights.orientation if target_rotation is not None else 0.0
-    w_r = weights.posture if q_reference is not None else 0.0
-    iterations = np.zeros(n_prob, dtype=np.int64)
-    converged = np.zeros(n_prob, dtype=bool)
-    active = np.arange(n_prob)
-    eye = np.eye(n)
-    for _ in range(max_iterations):
-        if active.size == 0:
-            break
-        qa = q[active]
-        kin = _kinematics(chain, qa)
-        offset = kin.position_m - target_p[active]
-        j_p = kin.linear * inv_reach  # (A, 3, n)
-        if box_half_m is not None:
-            outside = np.abs(offset) > box_half_m
-            offset = np.where(outside, offset - np.sign(offset) * box_half_m, 0.0)
-            j_p = j_p * outside[:, :, None]
-        r_p = offset * inv_reach  # (A, 3)
-        hess = np.einsum("aki,akj->aij", j_p, j_p)
-        grad = np.einsum("aki,ak->ai", j_p, r_p)
-        if w_o > 0.0:
-            rot = kin.rotation
-            r_o = (rot - target_rotation[active]).reshape(-1, 9)
-            # d vec(R) / dq_j = vec(S(omega_j) R), S the skew matrix of the joint's omega
-            d_rot = _skews(kin.angular) @ rot[:, None]  # (A, n, 3, 3)
-            j_o = d_rot.reshape(-1, n, 9).transpose(0, 2, 1)
-            hess += w_o * np.einsum("aki,akj->aij", j_o, j_o)
-            grad += w_o * np.einsum("aki,ak->ai", j_o, r_o)
-        if w_r > 0.0:
-            hess += w_r * eye
-            grad += w_r * (qa - q_reference[active])
-        damping = 0.5 * np.einsum("ak,ak->a", r_p, r_p) + DAMPING_FLOOR
-        hess += damping[:, None, None] * eye
-        step = -np.linalg.solve(hess, grad[..., None])[..., 0]
-        # Freeze joints at a bound that the step would push outward, then solve again.
-        blocked = ((qa <= lo) & (step < 0.0)) | ((qa >= hi) & (step > 0.0))
-        if blocked.any():
-            rows = blocked.any(axis=1)
-            free = ~blocked[rows]
-            h_b = hess[rows] * (free[:, :, None] & free[:, None, :]) + eye * ~free[:, None, :]
-            g_b = grad[rows] * free
-            step[rows] = -np.linalg.solve(h_b, g_b[..., None])[..., 0]
-        q_new = np.clip(qa + step, lo, hi)
-        moved = np.abs(q_new - qa).max(axis=1)
-        q[active] = q_new
-        iterations[active] += 1
-        done = moved < tolerance_rad
-        converged[active[done]] = True
-        active = active[~done]
-    if n_prob == 1:
-        rot, pos = chain.tip_pose(q[0])
-        rotation, position = rot[None], pos[None]
-    else:
-        pose = chain.tip_poses(q)
-        rotation, position = pose.rotation, pose.position_m
-    offset = position - target_p
-    if box_half_m is not None:
-        offset = np.sign(offset) * np.maximum(np.abs(offset) - box_half_m, 0.0)
-    error = np.linalg.norm(offset, axis=1)
-    cost = 0.5 * (error * inv_reach) ** 2
-    if w_o > 0.0:
-        cost = cost + 0.5 * w_o * ((rotation - target_rotation) ** 2).sum(axis=(1, 2))
-    if w_r > 0.0:
-        cost = cost + 0.5 * w_r * ((q - q_reference) ** 2).sum(axis=1)
-    return IkResult(
-        q=q, position_error_m=error, iterations=iterations, converged=converged, cost=cost
+    q0 = np.ascontiguousarray(np.atleast_2d(q_start), dtype=float)
+    n_prob, n = q0.shape
+    target_p = np.ascontiguousarray(np.atleast_2d(target_position_m), dtype=float)
+    use_rot = target_rotation is not None and weights.orientation > 0.0
+    use_ref = q_reference is not None and weights.posture > 0.0
+    target_r = (
+        np.ascontiguousarray(np.reshape(target_rotation, (n_prob, 3, 3)), dtype=float)
+        if use_rot
+        else _EMPTY_R
+    )
+    q_ref = (
+        np.ascontiguousarray(np.reshape(q_reference, (n_prob, n)), dtype=float)
+        if use_ref
+        else _EMPTY_Q
+    )
+    steps, tip_local, tip_rot = _arrays(chain)
+    q_out = np.empty((n_prob, n))
+    err = np.empty(n_prob)
+    its = np.empty(n_prob, dtype=np.int64)
+    conv = np.empty(n_prob, dtype=np.bool_)
+    cost = np.empty(n_prob)
+    _solve_kernel(
+        steps,
+        tip_local,
+        tip_rot,
+        np.ascontiguousarray(chain.lower_rad),
+        np.ascontiguousarray(chain.upper_rad),
+        1.0 / chain.reach_m(),
+        target_p,
+        target_r,
+        use_rot,
+        q_ref,
+        use_ref,
+        q0,
+        float(weights.orientation),
+        float(weights.posture),
+        int(max_iterations),
+        float(tolerance_rad),
+        float(box_half_m) if box_half_m is not None else 0.0,
+        q_out,
+        err,
+        its,
+        conv,
+        cost,
+    )
+    return IkResult(q=q_out, position_error_m=err, iterations=its, converged=conv, cost=cost)
+
+
+def solve_one(
+    chain: FingerChain,
+    target_position_m: np.ndarray,
+    q_start: np.ndarray,
+    target_rotation: np.ndarray | None = None,
+    q_reference: np.ndarray | None = None,
+    weights: IkWeights = IkWeights(),
+    max_iterations: int = 60,
+    tolerance_rad: float = 1e-10,
+) -> IkResult:
+    """:func:`solve` for one problem given as 1-D arrays (the online mapper's call)."""
+    return solve(
+        chain,
+        np.reshape(target_position_m, (1, 3)),
+        np.reshape(q_start, (1, -1)),
+        None if target_rotation is None else np.reshape(target_rotation, (1, 3, 3)),
+        None if q_reference is None else np.reshape(q_reference, (1, -1)),
+        weights,
+        max_iterations,
+        tolerance_rad,
     )

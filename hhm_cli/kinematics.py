@@ -19,6 +19,7 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -183,14 +184,17 @@ class FingerChain:
         in cache, skipping the structural zeros of the affine steps: this is what makes tens of
         millions of workspace samples affordable (see benchmarks/bench_fk.py).
         """
-        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if not (isinstance(q, np.ndarray) and q.ndim == 2 and q.dtype == np.float64):
+            q = np.atleast_2d(np.asarray(q, dtype=float))
         if q.shape[1] != self.n_joints:
             raise KinematicsError(
                 f"finger '{self.role}' has {self.n_joints} joints, got {q.shape[1]} columns"
             )
-        if q.shape[0] == 1:  # one configuration: Pinocchio is faster than array set-up
-            return self.tip_pose(q[0])[1][None]
         steps, tip = self._aligned_steps
+        if q.shape[0] <= SMALL_BATCH:  # few configurations: compiled loop, no array set-up
+            out = np.empty((q.shape[0], 3))
+            _tip_positions_small(steps, tip, np.ascontiguousarray(q), out)
+            return out
         out = np.empty((q.shape[0], 3))
         for start in range(0, q.shape[0], chunk):
             qc = q[start : start + chunk]
@@ -271,6 +275,31 @@ class FingerChain:
     def transform_base_in_hand(self) -> np.ndarray:
         """(4, 4) frame of the first joint at q = 0 in the hand frame (finger base frame)."""
         return self.transform_model_in_hand @ self.joint_placements[0]
+
+
+SMALL_BATCH = 64
+"""Up to this many configurations, tip positions come from a compiled loop (the online
+mapper's single frames); above it, from the vectorised numpy recursion."""
+
+
+@numba.njit(cache=True)
+def _tip_positions_small(steps, tip_local, q, out):
+    """Tip positions of ``T = A_1 Rz(q_1) ... A_n Rz(q_n) B`` by the backward recursion."""
+    n = q.shape[1]
+    for k in range(q.shape[0]):
+        x, y, z = tip_local[0], tip_local[1], tip_local[2]
+        for i in range(n - 1, -1, -1):
+            c = np.cos(q[k, i])
+            s = np.sin(q[k, i])
+            xr = c * x - s * y
+            yr = s * x + c * y
+            x = steps[i, 0, 0] * xr + steps[i, 0, 1] * yr + steps[i, 0, 2] * z + steps[i, 0, 3]
+            y2 = steps[i, 1, 0] * xr + steps[i, 1, 1] * yr + steps[i, 1, 2] * z + steps[i, 1, 3]
+            z = steps[i, 2, 0] * xr + steps[i, 2, 1] * yr + steps[i, 2, 2] * z + steps[i, 2, 3]
+            y = y2
+        out[k, 0] = x
+        out[k, 1] = y
+        out[k, 2] = z
 
 
 def _align_to_z(axis: np.ndarray) -> np.ndarray:

@@ -33,9 +33,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 from hhm_cli.artifact import Artifact, read_artifact
 from hhm_cli.errors import ArtifactError, InputDataError
@@ -97,14 +97,15 @@ class BatchResult:
     def frame(self, i: int, master_joint_names: tuple[str, ...]) -> FrameResult:
         """Frame i as a :class:`FrameResult`."""
         tp = int(self.thumb_pair[i])
+        bad = self.master_out_of_limits[i]
         return FrameResult(
             q_slave=self.q_slave[i].copy(),
-            k={p: float(self.k[i, j]) for j, p in enumerate(self.pairs)},
-            f={p: float(self.f[i, j]) for j, p in enumerate(self.pairs)},
+            k=dict(zip(self.pairs, self.k[i].tolist())),
+            f=dict(zip(self.pairs, self.f[i].tolist())),
             thumb_pair=self.pairs[tp] if tp >= 0 else None,
-            ik_residual_m={r: float(self.ik_residual_m[i, j]) for j, r in enumerate(self.fingers)},
-            master_out_of_limits=tuple(
-                n for n, bad in zip(master_joint_names, self.master_out_of_limits[i]) if bad
+            ik_residual_m=dict(zip(self.fingers, self.ik_residual_m[i].tolist())),
+            master_out_of_limits=(
+                tuple(n for n, b in zip(master_joint_names, bad) if b) if bad.any() else ()
             ),
         )
 
@@ -202,6 +203,37 @@ class HybridMapper:
             )
         self._previous_cartesian: dict[str, np.ndarray] = {}
         self.counters = _Counters()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load (or compile) every kernel once now, not in the first frames of a stream."""
+        home = np.clip(
+            np.zeros(len(self.master_joint_names)), self.master.lower_rad, self.master.upper_rad
+        )
+        self._map(home[None])
+        for fr in self._fingers:
+            q = fr.slave.lower_rad[None]
+            rot, pos = fr.slave.tip_pose(q[0])
+            for n in (1, 3):
+                solve(
+                    fr.slave,
+                    np.repeat(pos[None], n, 0),
+                    np.repeat(q, n, 0),
+                    np.repeat(rot[None], n, 0),
+                    np.repeat(q, n, 0),
+                    self._weights,
+                    2,
+                )
+                solve(
+                    fr.slave,
+                    np.repeat(pos[None], n, 0),
+                    np.repeat(q, n, 0),
+                    None,
+                    None,
+                    self._weights,
+                    2,
+                )
+            _slerp(rot[None], rot[None], np.array([0.5]))
 
     @classmethod
     def from_files(
@@ -353,7 +385,7 @@ class HybridMapper:
         f_pair = np.zeros((n_frames, n_pairs))
         for j, p in enumerate(self._pairs):
             # thumb and finger tips through the pair's transition in one evaluation
-            tips = np.vstack([master_tips["thumb"], master_tips[p.master_finger]])
+            tips = np.concatenate((master_tips["thumb"], master_tips[p.master_finger]))
             both = p.transition.value(tips)
             f_pair[:, j] = np.minimum(both[:n_frames], both[n_frames:])
         k = sigmoid_gain(f_pair)
@@ -370,7 +402,10 @@ class HybridMapper:
         q_out = q_joint.copy()
         residual = np.zeros((n_frames, len(self._fingers)))
         thumb_miss = np.zeros((n_frames, 3))  # slave thumb tip minus its target
-        for col, fr in enumerate(self._fingers):
+        any_gain = bool(n_pairs) and bool((k > 0.0).any())
+        if not any_gain and stream:
+            self._previous_cartesian.clear()
+        for col, fr in enumerate(self._fingers if any_gain else ()):
             if fr.pair_index == -2:
                 gain = k_thumb
             elif fr.pair_index >= 0:
@@ -453,6 +488,61 @@ class HybridMapper:
 
 def _slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotations a fraction t of the way from a to b along the geodesic."""
-    rel = Rotation.from_matrix(np.einsum("nji,njk->nik", rot_a, rot_b)).as_rotvec()
-    step = Rotation.from_rotvec(rel * t[:, None]).as_matrix()
-    return np.einsum("nij,njk->nik", rot_a, step)
+    out = np.empty((len(t), 3, 3))
+    _slerp_kernel(
+        np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b), np.ascontiguousarray(t), out
+    )
+    return out
+
+
+@numba.njit(cache=True)
+def _slerp_kernel(rot_a, rot_b, t, out):
+    """``R_a exp(t log(R_a^T R_b))`` per row, with the axis-angle log/exp in closed form."""
+    rel = np.empty((3, 3))
+    step = np.empty((3, 3))
+    for k in range(t.shape[0]):
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += rot_a[k, m, i] * rot_b[k, m, j]
+                rel[i, j] = acc
+        cos_angle = min(1.0, max(-1.0, 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)))
+        angle = np.arccos(cos_angle)
+        ax = rel[2, 1] - rel[1, 2]
+        ay = rel[0, 2] - rel[2, 0]
+        az = rel[1, 0] - rel[0, 1]
+        norm = np.sqrt(ax * ax + ay * ay + az * az)
+        if norm < 1e-9:
+            if angle < 1e-6:  # identity: nothing to interpolate
+                ax, ay, az, norm = 0.0, 0.0, 1.0, 1.0
+                angle = 0.0
+            else:  # angle near pi: axis from the diagonal of R + I
+                ax = np.sqrt(max(0.0, 0.5 * (rel[0, 0] + 1.0)))
+                ay = np.sqrt(max(0.0, 0.5 * (rel[1, 1] + 1.0)))
+                az = np.sqrt(max(0.0, 0.5 * (rel[2, 2] + 1.0)))
+                if rel[0, 1] < 0.0:
+                    ay = -ay
+                if rel[0, 2] < 0.0:
+                    az = -az
+                norm = np.sqrt(ax * ax + ay * ay + az * az)
+        ux, uy, uz = ax / norm, ay / norm, az / norm
+        theta = t[k] * angle
+        c = np.cos(theta)
+        s = np.sin(theta)
+        v = 1.0 - c
+        step[0, 0] = c + ux * ux * v
+        step[0, 1] = ux * uy * v - uz * s
+        step[0, 2] = ux * uz * v + uy * s
+        step[1, 0] = uy * ux * v + uz * s
+        step[1, 1] = c + uy * uy * v
+        step[1, 2] = uy * uz * v - ux * s
+        step[2, 0] = uz * ux * v - uy * s
+        step[2, 1] = uz * uy * v + ux * s
+        step[2, 2] = c + uz * uz * v
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += rot_a[k, i, m] * step[m, j]
+                out[k, i, j] = acc

@@ -159,27 +159,33 @@ def test_any_master_frame_maps_safely(seed_mapper, values):
     assert (frame.q_slave <= seed_mapper.slave.upper_rad).all()
 
 
-def test_ik_single_and_batched_paths_agree(seed_mapper):
-    """solve_one (Pinocchio) and solve (numpy batch) are the same iteration."""
-    chain = seed_mapper.slave.finger("thumb")
+def test_ik_kernel_kinematics_equal_pinocchio(seed_mapper):
+    """The compiled IK kernel's tip pose and Jacobian equal Pinocchio's (every slave finger,
+    random in-limit configurations), so the IK solves the same kinematics as the FK."""
+    from hhm_cli.ik import pose_jacobian
+
     rng = np.random.default_rng(2)
-    for _ in range(10):
-        q_goal = rng.uniform(chain.lower_rad, chain.upper_rad)
-        rot, pos = chain.tip_pose(q_goal)
-        start = rng.uniform(chain.lower_rad, chain.upper_rad)
-        ref = rng.uniform(chain.lower_rad, chain.upper_rad)
-        kw = dict(weights=IkWeights(1e-3, 1e-4), max_iterations=40)
-        a = solve_one(chain, pos, start, rot, ref, **kw)
-        b = solve(
-            chain,
-            np.stack([pos, pos]),
-            np.stack([start, start]),
-            np.stack([rot, rot]),
-            np.stack([ref, ref]),
-            **kw,
-        )
-        np.testing.assert_allclose(a.q[0], b.q[0], atol=1e-9)
-        np.testing.assert_allclose(a.cost[0], b.cost[0], rtol=1e-6, atol=1e-15)
+    for chain in seed_mapper.slave.fingers:
+        for _ in range(50):
+            q = rng.uniform(chain.lower_rad, chain.upper_rad)
+            rot, pos, jac = pose_jacobian(chain, q)
+            rot_p, pos_p, jac_p = chain.tip_pose_jacobian(q)
+            np.testing.assert_allclose(rot, rot_p, atol=1e-12)
+            np.testing.assert_allclose(pos, pos_p, atol=1e-12)
+            np.testing.assert_allclose(jac, jac_p, atol=1e-12)
+
+
+def test_ik_one_and_many_problems_give_the_same_answer(seed_mapper):
+    """solve_one(x) == solve([x, y])[0]: problems in a batch do not interact."""
+    chain = seed_mapper.slave.finger("thumb")
+    rng = np.random.default_rng(4)
+    goal = rng.uniform(chain.lower_rad, chain.upper_rad, (2, 4))
+    rot, pos = zip(*(chain.tip_pose(g) for g in goal))
+    start = rng.uniform(chain.lower_rad, chain.upper_rad, (2, 4))
+    kw = dict(weights=IkWeights(1e-3, 1e-4), max_iterations=40)
+    one = solve_one(chain, pos[0], start[0], rot[0], start[0], **kw)
+    many = solve(chain, np.array(pos), start, np.array(rot), start, **kw)
+    np.testing.assert_array_equal(one.q[0], many.q[0])
 
 
 def test_ik_reaches_reachable_targets_and_respects_limits(seed_mapper):
