@@ -30,6 +30,7 @@ hhm chooses as follows (``docs/mapping.md``):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -263,9 +264,13 @@ class HybridMapper:
     def slave_joint_names(self) -> tuple[str, ...]:
         return self.slave.joint_names
 
-    @property
+    @functools.cached_property
     def pair_fingers(self) -> tuple[str, ...]:
         return tuple(p.finger for p in self._pairs)
+
+    @functools.cached_property
+    def _finger_roles(self) -> tuple[str, ...]:
+        return tuple(f.role for f in self._fingers)
 
     def reset(self) -> None:
         """Forget the previous frame (the next ``map`` starts from the joint map)."""
@@ -276,9 +281,51 @@ class HybridMapper:
     def map(self, q_master: np.ndarray) -> FrameResult:
         """Map one frame; the Cartesian IK also warm-starts from the previous frame's."""
         q = self._check(np.asarray(q_master, dtype=float).reshape(1, -1))
+        far = self._far_frame(q)
+        if far is not None:
+            return far
         result = self._map(q, stream=True)
         self._count(result)
         return result.frame(0, self.master_joint_names)
+
+    def _far_frame(self, q: np.ndarray) -> FrameResult | None:
+        """The result of a frame whose tips are outside every scaled hull (every f = 0),
+        which is the joint map itself, without the batch machinery; None otherwise.
+
+        Most frames of a stream are of this kind, so it is worth its own few lines; the
+        general path gives the same answer (the stream/batch agreement test covers these
+        frames too).
+        """
+        tips = {
+            f.role: f.tip_positions(q[:, self.master.slices[f.role]]) for f in self.master.fingers
+        }
+        thumb = tips["thumb"]
+        for p in self._pairs:
+            both = p.transition.value(np.concatenate((thumb, tips[p.master_finger])))
+            if both[0] > 0.0 and both[1] > 0.0:
+                return None
+        self._previous_cartesian.clear()
+        row = q[0]
+        bad = (row < self.master.lower_rad - LIMIT_TOL_RAD) | (
+            row > self.master.upper_rad + LIMIT_TOL_RAD
+        )
+        names = self.master_joint_names
+        out_of_limits = tuple(n for n, b in zip(names, bad) if b) if bad.any() else ()
+        c = self.counters
+        c.frames += 1
+        if out_of_limits:
+            c.frames_out_of_limits += 1
+            for n in out_of_limits:
+                c.by_joint[n] = c.by_joint.get(n, 0) + 1
+        zeros = dict.fromkeys(self.pair_fingers, 0.0)
+        return FrameResult(
+            q_slave=self.joint_map.apply_clamped(q)[0],
+            k=zeros,
+            f=dict(zeros),
+            thumb_pair=None,
+            ik_residual_m=dict.fromkeys(self._finger_roles, 0.0),
+            master_out_of_limits=out_of_limits,
+        )
 
     def map_batch(self, q_master: np.ndarray) -> BatchResult:
         """Map N frames at once; each frame's IK starts from its joint-mapped configuration."""
@@ -482,7 +529,7 @@ class HybridMapper:
             ik_residual_m=residual,
             master_out_of_limits=out_of_limits,
             pairs=self.pair_fingers,
-            fingers=tuple(f.role for f in self._fingers),
+            fingers=self._finger_roles,
         )
 
 
