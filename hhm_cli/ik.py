@@ -272,12 +272,14 @@ def _solve_kernel(
 
 
 def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    steps, tip_local = chain._aligned_steps
-    return (
-        np.ascontiguousarray(steps),
-        np.ascontiguousarray(tip_local),
-        np.ascontiguousarray(chain._tip_rotation_aligned),
-    )
+    return chain.kernel_arrays[:3]
+
+
+def _as2d(a, rows: int, cols: int) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.shape != (rows, cols) or not a.flags.c_contiguous:
+        a = np.ascontiguousarray(np.reshape(a, (rows, cols)), dtype=float)
+    return a
 
 
 def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -324,9 +326,11 @@ def solve(
     Returns:
         The solutions; never raises for an unreachable target (the error is reported).
     """
-    q0 = np.ascontiguousarray(np.atleast_2d(q_start), dtype=float)
-    n_prob, n = q0.shape
-    target_p = np.ascontiguousarray(np.atleast_2d(target_position_m), dtype=float)
+    n = chain.n_joints
+    q0 = np.asarray(q_start, dtype=float)
+    n_prob = q0.size // n
+    q0 = _as2d(q0, n_prob, n)
+    target_p = _as2d(target_position_m, n_prob, 3)
     use_rot = target_rotation is not None and weights.orientation > 0.0
     use_ref = q_reference is not None and weights.posture > 0.0
     target_r = (
@@ -339,7 +343,7 @@ def solve(
         if use_ref
         else _EMPTY_Q
     )
-    steps, tip_local, tip_rot = _arrays(chain)
+    steps, tip_local, tip_rot, lower, upper = chain.kernel_arrays
     q_out = np.empty((n_prob, n))
     err = np.empty(n_prob)
     its = np.empty(n_prob, dtype=np.int64)
@@ -349,8 +353,8 @@ def solve(
         steps,
         tip_local,
         tip_rot,
-        np.ascontiguousarray(chain.lower_rad),
-        np.ascontiguousarray(chain.upper_rad),
+        lower,
+        upper,
         1.0 / chain.reach_m(),
         target_p,
         target_r,

@@ -253,6 +253,15 @@ class FingerChain:
         return JacobianBatch(tip_rot, tip_pos, linear, axes)
 
     @functools.cached_property
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """Contiguous (steps, tip_local, tip_rot_local, lower, upper) for compiled kernels."""
+        steps, tip_local = self._aligned_steps
+        return tuple(
+            np.ascontiguousarray(a, dtype=float)
+            for a in (steps, tip_local, self._tip_rotation_aligned, self.lower_rad, self.upper_rad)
+        )
+
+    @functools.cached_property
     def _tip_rotation_aligned(self) -> np.ndarray:
         """Rotation part of ``B = Q_n M_tip``."""
         q_last = _align_to_z(self.joint_axes[-1])

@@ -482,11 +482,12 @@ class HybridMapper:
                     pos_c[sel] = self._pairs[j].cartesian.apply(master_tip[sel])
             else:
                 pos_c = self._pairs[fr.pair_index].cartesian.apply(master_tip)
-            target_p = (1.0 - g)[:, None] * pos_q + g[:, None] * pos_c  # eq. (16)
             if fr.pair_index >= 0:
                 # The thumb's miss moves the finger it pinches with, so tips still meet.
                 follows = thumb_pair[rows] == fr.pair_index
-                target_p[follows] += g[follows, None] * thumb_miss[rows[follows]]
+                if follows.any():
+                    pos_c = pos_c + follows[:, None] * thumb_miss[rows]
+            target_p = (1.0 - g)[:, None] * pos_q + g[:, None] * pos_c  # eq. (16)
             # Orientation (eqs. 18-19), blended by k from the joint-mapped one.
             qm = q_m[rows, fr.master_cols]
             if rows.size == 1:
@@ -494,31 +495,25 @@ class HybridMapper:
             else:
                 rot_m = fr.master.tip_poses(qm).rotation
             rot_map = fr.orientation @ rot_m
-            target_r = _slerp(rot_q, rot_map, g)
-            # q_C, then the blend of eq. (16) solved near q_ref(k) = (1 - k) q_Q + k q_C.
+            # q_C, then the blend of eq. (16) solved near q_ref(k) = (1 - k) q_Q + k q_C;
+            # where k = 1 the answer is q_C itself (the blend's optimum there, exactly).
             q_cart = self._cartesian_solution(fr, pos_c, rot_map, qs_joint, stream)
             if stream:
                 self._previous_cartesian[fr.role] = q_cart[-1]
-            q_ref = (1.0 - g)[:, None] * qs_joint + g[:, None] * q_cart
-            res = self._solve(fr.slave, target_p, q_ref, target_r, q_ref)
-            full = g >= 1.0  # k = 1: q_C is the answer (the blend's optimum there, exactly)
-            if full.any():
-                res = IkResult(
-                    q=np.where(full[:, None], q_cart, res.q),
-                    position_error_m=np.where(
-                        full,
-                        np.linalg.norm(fr.slave.tip_positions(q_cart) - pos_c, axis=1),
-                        res.position_error_m,
-                    ),
-                    iterations=res.iterations,
-                    converged=res.converged,
-                    cost=res.cost,
-                )
+            q_fin = q_cart.copy()
+            partial = g < 1.0
+            if partial.any():
+                gp = g[partial]
+                q_ref = (1.0 - gp)[:, None] * qs_joint[partial] + gp[:, None] * q_cart[partial]
+                target_r = _slerp(rot_q[partial], rot_map[partial], gp)
+                res = self._solve(fr.slave, target_p[partial], q_ref, target_r, q_ref)
+                q_fin[partial] = res.q
+                self.counters.ik_not_converged += int((~res.converged).sum())
+            reached = fr.slave.tip_positions(q_fin)
             if fr.pair_index == -2:
-                thumb_miss[rows] = fr.slave.tip_positions(res.q) - target_p
-            self.counters.ik_not_converged += int((~res.converged).sum())
-            q_out[rows, fr.slave_cols] = res.q
-            residual[rows, col] = res.position_error_m
+                thumb_miss[rows] = reached - target_p
+            q_out[rows, fr.slave_cols] = q_fin
+            residual[rows, col] = np.linalg.norm(reached - target_p, axis=1)
         if not np.isfinite(q_out).all():  # a bug, never a user error: fail loudly
             raise FloatingPointError("the mapping produced a non-finite slave joint")
         return BatchResult(
