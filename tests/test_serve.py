@@ -48,9 +48,13 @@ def test_end_to_end_matches_hhm_map(seed_build, seed_batch):
     independent subscriber: every frame, in order, equal to map_batch within 1e-6 rad."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
+    started = time.monotonic()
     serve = _hhm("serve", "--artifact", str(seed_build.path), "--pair", PAIR, "--listen", endpoint)
     try:
-        _wait_ready(serve)
+        line = _wait_ready(serve)
+        # 1.4 s measured here (docs/serve.md); the bound leaves room for a loaded CI machine
+        assert time.monotonic() - started < 5.0
+        assert "hhm/hand/master/joints" in line and "hhm/hand/slave/joints" in line
         session = open_session(zenoh_config(connect=[endpoint]))
         got: list[JointMessage] = []
         done = threading.Event()
