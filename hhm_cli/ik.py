@@ -10,10 +10,12 @@ where L is the finger's reach (so position errors are dimensionless), the orient
 the Frobenius distance of the tip rotation to its target (exact Jacobian, smooth everywhere) and
 the posture term pulls gently toward a reference configuration (the joint-mapped one), which
 makes the solution unique where the finger is redundant for the task. Position priority
-(paper footnote 2) comes from the weights: with ``w_o = 1e-2`` an orientation error of one
-radian costs as much as a position error of a tenth of the reach, and the damping follows the
-*position* error only (``lambda = |r_p|^2 / 2 + w_n``), so it vanishes once the position is met
-and the solver converges quickly in the remaining, orientation-only directions.
+(paper footnote 2) comes from the weights: with the mapper's ``w_o = 1e-4``
+(``MappingParams``) an orientation error of one radian costs as much as a position error of
+1 % of the reach, and the damping follows the *position* error only
+(``lambda = |r_p|^2 / 2 + w_n``), so it vanishes once the position is met. Where the
+orientation target cannot be met exactly, convergence in the remaining directions is linear
+(about 12 iterations to 1e-10 rad), which is why the kernel is compiled.
 
 Joint limits are always respected: every iterate is clamped into the box, and a joint at a
 bound whose step would push it outward is frozen for that step so the others take over.
