@@ -152,3 +152,21 @@ def test_derived_g_axes_are_right_handed_and_point_to_the_palm():
             assert np.linalg.det(axes) == pytest.approx(1.0)
     master = _kin(HANDS / "paradigmatic.yaml").finger("index")
     np.testing.assert_allclose(home_frame_axes(master), np.eye(3), atol=1e-12)
+
+
+def test_mjcf_chain_loads_with_limits_and_fk():
+    """A finger inside an MJCF model: joints and limits from the model, FK hand-checked
+    (index: hinges about y at z = 0.08 and 0.13 m, tip 0.04 m further)."""
+    kin = _kin(SHADOW_HAND.parent / "two_finger_mjcf.yaml")
+    assert kin.joint_names == ("th_j1", "th_j2", "if_j1", "if_j2")
+    index = kin.finger("index")
+    np.testing.assert_allclose(index.lower_rad, [0.0, 0.0])
+    np.testing.assert_allclose(index.upper_rad, [1.5, 1.5])
+    tips = index.tip_positions(np.array([[0.0, 0.0], [np.pi / 2, 0.0], [np.pi / 2, np.pi / 2]]))
+    np.testing.assert_allclose(tips[0], [0.0, 0.0, 0.17], atol=1e-12)
+    np.testing.assert_allclose(tips[1], [0.09, 0.0, 0.08], atol=1e-12)
+    np.testing.assert_allclose(tips[2], [0.05, 0.0, 0.04], atol=1e-12)
+    for q in np.random.default_rng(0).uniform(index.lower_rad, index.upper_rad, (20, 2)):
+        np.testing.assert_allclose(
+            index.tip_positions(q[None])[0], index.tip_pose(q)[1], atol=1e-12
+        )
