@@ -314,8 +314,8 @@ def solve(
 
     Args:
         chain: The finger.
-        target_position_m: (N, 3) tip position targets, hand frame.
-        q_start: (N, n) initial configurations (clamped into the limits first).
+        target_position_m: (N, 3) tip position targets, hand frame ((3,) for one problem).
+        q_start: (N, n) initial configurations, clamped into the limits first ((n,) for one).
         target_rotation: (N, 3, 3) tip orientation targets, or None for position only.
         q_reference: (N, n) posture reference, or None for no posture term.
         weights: Secondary objective weights.
@@ -376,26 +376,3 @@ def solve(
         cost,
     )
     return IkResult(q=q_out, position_error_m=err, iterations=its, converged=conv, cost=cost)
-
-
-def solve_one(
-    chain: FingerChain,
-    target_position_m: np.ndarray,
-    q_start: np.ndarray,
-    target_rotation: np.ndarray | None = None,
-    q_reference: np.ndarray | None = None,
-    weights: IkWeights = IkWeights(),
-    max_iterations: int = 60,
-    tolerance_rad: float = 1e-10,
-) -> IkResult:
-    """:func:`solve` for one problem given as 1-D arrays (the online mapper's call)."""
-    return solve(
-        chain,
-        np.reshape(target_position_m, (1, 3)),
-        np.reshape(q_start, (1, -1)),
-        None if target_rotation is None else np.reshape(target_rotation, (1, 3, 3)),
-        None if q_reference is None else np.reshape(q_reference, (1, -1)),
-        weights,
-        max_iterations,
-        tolerance_rad,
-    )

@@ -43,7 +43,7 @@ from hhm_cli.errors import ArtifactError, InputDataError
 from hhm_cli.frames import CartesianMap, orientation_map
 from hhm_cli.hands import PairSpec, load_pair
 from hhm_cli.hull import RadialTransition, sigmoid_gain
-from hhm_cli.ik import IkResult, IkWeights, solve, solve_one
+from hhm_cli.ik import IkResult, IkWeights, solve
 from hhm_cli.jointmap import JointMap
 from hhm_cli.kinematics import FingerChain, HandKinematics, build_hand
 
@@ -359,12 +359,8 @@ class HybridMapper:
             )
 
     def _solve(self, chain: FingerChain, target_p, start, target_r, q_ref) -> IkResult:
-        """The slave IK of eq. (14); one problem goes through the Pinocchio fast path."""
-        fn = solve_one if len(target_p) == 1 else solve
-        if len(target_p) == 1:
-            target_p, start, target_r = target_p[0], start[0], target_r[0]
-            q_ref = None if q_ref is None else q_ref[0]
-        return fn(
+        """The slave IK of eq. (14) with the pair's weights and tolerance."""
+        return solve(
             chain,
             target_p,
             start,

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.hull import sigmoid_gain
-from hhm_cli.ik import IkWeights, solve, solve_one
+from hhm_cli.ik import IkWeights, solve
 
 CONTACTS = ((100, "index"), (300, "middle"), (500, "ring"), (700, "little"))
 
@@ -176,14 +176,14 @@ def test_ik_kernel_kinematics_equal_pinocchio(seed_mapper):
 
 
 def test_ik_one_and_many_problems_give_the_same_answer(seed_mapper):
-    """solve_one(x) == solve([x, y])[0]: problems in a batch do not interact."""
+    """solve(x) == solve([x, y])[0]: problems in a batch do not interact."""
     chain = seed_mapper.slave.finger("thumb")
     rng = np.random.default_rng(4)
     goal = rng.uniform(chain.lower_rad, chain.upper_rad, (2, 4))
     rot, pos = zip(*(chain.tip_pose(g) for g in goal))
     start = rng.uniform(chain.lower_rad, chain.upper_rad, (2, 4))
     kw = dict(weights=IkWeights(1e-3, 1e-4), max_iterations=40)
-    one = solve_one(chain, pos[0], start[0], rot[0], start[0], **kw)
+    one = solve(chain, pos[0], start[0], rot[0], start[0], **kw)
     many = solve(chain, np.array(pos), start, np.array(rot), start, **kw)
     np.testing.assert_array_equal(one.q[0], many.q[0])
 
