@@ -169,8 +169,24 @@ class MappingService:
 
     # ----------------------------------------------------------------- lifecycle
 
+    def _warm_codecs(self) -> None:
+        """Run every codec once before the first frame: the jointstate one builds the rosbags
+        type store on first use (about 0.1 s), which would otherwise stall the first frames
+        into stale drops. The output encoding must work; an input encoding that cannot
+        (rosbags missing) is said once here and rejected per message later."""
+        sample = JointMessage(
+            0, 0, np.zeros(len(self.mapper.slave_joint_names)), self.mapper.slave_joint_names
+        )
+        decode(encode(sample, self.output_encoding), self.output_encoding)
+        for form in ENCODINGS:
+            try:
+                decode(encode(sample, form), form)
+            except TransportError as exc:
+                self._log(f"hhm serve: {form} input unavailable: {exc}")
+
     def start(self) -> None:
         """Open the session and declare everything; returns once the service is ready."""
+        self._warm_codecs()
         session = open_session(self._conf)
         self._session = session
         try:
@@ -361,6 +377,9 @@ def send_rows(
     publisher = session.declare_publisher(
         keys.master, encoding=zenoh.Encoding(ZENOH_ENCODING[form])
     )
+    # Encode once before pacing: the first jointstate encode builds the rosbags type store
+    # (about 0.1 s), and catching up after it would send a burst the service collapses.
+    encode(JointMessage(0, 0, np.zeros(len(names)), names), form)
     deadline = time.monotonic() + 3.0  # let the route to the service's subscriber settle
     while not publisher.matching_status.matching and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -392,6 +411,12 @@ def echo_rows(
     ``only_encoding``, frames in other encodings are ignored."""
     received = 0
     done = threading.Event()
+    unavailable: set[str] = set()  # forms that cannot decode here (jointstate without rosbags)
+    for form in (only_encoding,) if only_encoding else ENCODINGS:  # first use builds codecs
+        try:
+            decode(encode(JointMessage(0, 0, np.zeros(len(slave_names)), slave_names), form), form)
+        except TransportError:
+            unavailable.add(form)
 
     def on_sample(sample: zenoh.Sample) -> None:
         nonlocal received
@@ -399,7 +424,7 @@ def echo_rows(
             return
         try:
             form = encoding_of(str(sample.encoding))
-            if only_encoding is not None and form != only_encoding:
+            if (only_encoding is not None and form != only_encoding) or form in unavailable:
                 return
             message = decode(bytes(sample.payload.to_bytes()), form)
             position = arrange(message, slave_names)

@@ -289,3 +289,36 @@ def test_tools_fail_cleanly_without_a_service(tmp_path):
     proc = _hhm("send", str(REFERENCE_MOTION), "--encoding", "xml", "--connect", endpoint)
     assert proc.wait(timeout=60) == 2
     assert "unknown encoding 'xml' (valid: binary, json, jointstate)" in proc.stderr.read()
+
+
+def test_jointstate_in_and_out_through_the_tools(seed_build, seed_batch, tmp_path):
+    """JointState CDR both ways through send -> serve -> echo: every frame, equal to the map
+    (the codecs are warmed before the first frame, so rosbags' set-up drops nothing)."""
+    motion = tmp_path / "m.csv"
+    motion.write_text("\n".join(REFERENCE_MOTION.read_text().splitlines()[:31]) + "\n")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    serve = _hhm(
+        "serve",
+        "--artifact",
+        str(seed_build.path),
+        "--pair",
+        PAIR,
+        "--listen",
+        endpoint,
+        "--encoding",
+        "jointstate",
+    )
+    try:
+        _wait_ready(serve)
+        echo = _hhm("echo", "--count", "30", "--connect", endpoint)
+        time.sleep(1.5)
+        send = _hhm(
+            "send", str(motion), "--rate", "50", "--encoding", "jointstate", "--connect", endpoint
+        )
+        assert send.wait(timeout=60) == 0, send.stderr.read()
+        out, _ = echo.communicate(timeout=30)
+        got = np.loadtxt(out.splitlines()[1:], delimiter=",", ndmin=2)
+        np.testing.assert_allclose(got, seed_batch.q_slave[:30], atol=1e-9)
+    finally:
+        serve.terminate()
+        serve.wait(timeout=10)
