@@ -16,7 +16,6 @@ rejections by kind); none returns a partial or non-finite message.
 from __future__ import annotations
 
 import json
-import math
 import struct
 from dataclasses import dataclass
 
@@ -196,8 +195,3 @@ def _ros_types():
 
 
 _STORE = None
-
-
-def finite_or_none(value: float) -> float | None:
-    """JSON-safe float for status messages."""
-    return value if math.isfinite(value) else None

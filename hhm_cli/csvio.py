@@ -12,7 +12,7 @@ import csv
 import io
 import math
 import os
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -93,8 +93,13 @@ class JointCsvReader:
             out[k] = value
         return out
 
-    def rows(self, bad: list[BadRow] | None = None) -> Iterator[JointRow]:
-        """Yield rows; with ``bad`` given, bad rows are recorded there and skipped."""
+    def rows(
+        self,
+        bad: list[BadRow] | None = None,
+        on_bad: Callable[[BadRow], None] | None = None,
+    ) -> Iterator[JointRow]:
+        """Yield rows; with ``bad`` given, bad rows are recorded there (and passed to
+        ``on_bad`` as they occur) and skipped; without it the first bad row raises."""
         for cells in self._reader:
             line = self._reader.line_num
             if not cells or all(not c.strip() for c in cells):
@@ -104,7 +109,10 @@ class JointCsvReader:
             except InputDataError as exc:
                 if bad is None:
                     raise
-                bad.append(BadRow(line, str(exc)))
+                row = BadRow(line, str(exc))
+                bad.append(row)
+                if on_bad is not None:
+                    on_bad(row)
 
 
 def read_joint_csv(

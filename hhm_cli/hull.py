@@ -2,7 +2,7 @@
 
 - :func:`convex_hull` — the hull ``H`` of the contact point cloud ``P`` (eq. 7, qhull via
   scipy) with its facet equations;
-- :func:`volumetric_centroid` — the centroid ``g`` as the mean of the grid points inside H
+- :func:`grid_interior` — the centroid ``g`` as the mean of the grid points inside H
   (eq. 8);
 - :func:`scaled_hull` — ``H_s = s (h - g) + g`` (eq. 9);
 - :class:`RbfTransition` — the transition ``f`` (eq. 10) as the paper computes it: a linear
@@ -13,8 +13,8 @@
   ray from g, f falls linearly from 1 on the boundary of H to 0 on the boundary of H_s. It is
   continuous everywhere, which the RBF is not (it overshoots between the vertices: values up to
   2 on the facets of H_s, see docs/build.md), so it is the default transition;
-- :func:`pair_gain` — ``f_TI = min(f_T, f_I)`` (eq. 11) and the sigmoid
-  ``k = (1 - cos(pi f_TI)) / 2`` (eq. 17).
+- :func:`sigmoid_gain` — ``k = (1 - cos(pi f_TI)) / 2`` (eq. 17); ``f_TI = min(f_T, f_I)``
+  (eq. 11) is taken by the mapper.
 """
 
 from __future__ import annotations
@@ -144,11 +144,6 @@ def grid_interior(hull: Hull, origin_m: np.ndarray, granularity_m: float) -> Gri
     return GridInterior(count=int(total), centroid_m=centroid)
 
 
-def volumetric_centroid(hull: Hull, origin_m: np.ndarray, granularity_m: float) -> np.ndarray:
-    """Centroid ``g`` of eq. (8): the mean of the grid points inside the hull."""
-    return grid_interior(hull, origin_m, granularity_m).centroid_m
-
-
 def scaled_hull(hull: Hull, centroid_m: np.ndarray, scale: float) -> Hull:
     """``H_s = {s (h - g) + g}`` (eq. 9); facet normals unchanged, offsets moved.
 
@@ -275,34 +270,6 @@ def _radial_kernel(points, normals, centroid, scale, out):
         out[k] = min(1.0, max(0.0, f))
 
 
-TRANSITIONS: tuple[str, ...] = ("radial", "rbf")
-"""Valid transition kinds: ``radial`` (default, continuous) and ``rbf`` (the paper's)."""
-
-
 def sigmoid_gain(f_pair: np.ndarray) -> np.ndarray:
     """``k = (1 - cos(pi f)) / 2`` (eq. 17): 0 at f = 0, 1 at f = 1, zero slope at both."""
     return 0.5 * (1.0 - np.cos(np.pi * np.asarray(f_pair)))
-
-
-@dataclass(frozen=True)
-class PairGain:
-    """Transition values of one pair for N frames."""
-
-    f_thumb: np.ndarray
-    f_finger: np.ndarray
-    f_pair: np.ndarray
-    """``f_TI = min(f_T, f_I)`` (eq. 11)."""
-    k: np.ndarray
-    """eq. (17)."""
-
-
-def pair_gain(
-    transition: RbfTransition | RadialTransition,
-    thumb_tip_m: np.ndarray,
-    finger_tip_m: np.ndarray,
-) -> PairGain:
-    """Eqs. (10), (11), (17) for N frames of master thumb and finger tips."""
-    f_t = transition.value(thumb_tip_m)
-    f_f = transition.value(finger_tip_m)
-    f_pair = np.minimum(f_t, f_f)
-    return PairGain(f_t, f_f, f_pair, sigmoid_gain(f_pair))

@@ -281,14 +281,21 @@ class HybridMapper:
     def map(self, q_master: np.ndarray) -> FrameResult:
         """Map one frame; the Cartesian IK also warm-starts from the previous frame's."""
         q = self._check(np.asarray(q_master, dtype=float).reshape(1, -1))
-        far = self._far_frame(q)
+        tips = self._master_tips(q)
+        far = self._far_frame(q, tips)
         if far is not None:
             return far
-        result = self._map(q, stream=True)
+        result = self._map(q, stream=True, master_tips=tips)
         self._count(result)
         return result.frame(0, self.master_joint_names)
 
-    def _far_frame(self, q: np.ndarray) -> FrameResult | None:
+    def _master_tips(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """(N, 3) master fingertip positions per role (FK, the first step of every frame)."""
+        return {
+            f.role: f.tip_positions(q[:, self.master.slices[f.role]]) for f in self.master.fingers
+        }
+
+    def _far_frame(self, q: np.ndarray, tips: dict[str, np.ndarray]) -> FrameResult | None:
         """The result of a frame whose tips are outside every scaled hull (every f = 0),
         which is the joint map itself, without the batch machinery; None otherwise.
 
@@ -296,9 +303,6 @@ class HybridMapper:
         general path gives the same answer (the stream/batch agreement test covers these
         frames too).
         """
-        tips = {
-            f.role: f.tip_positions(q[:, self.master.slices[f.role]]) for f in self.master.fingers
-        }
         thumb = tips["thumb"]
         for p in self._pairs:
             both = p.transition.value(np.concatenate((thumb, tips[p.master_finger])))
@@ -413,7 +417,12 @@ class HybridMapper:
         chosen = coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
         return self._solve(fr.slave, target_p, chosen, target_r, q_joint).q
 
-    def _map(self, q_m: np.ndarray, stream: bool = False) -> BatchResult:
+    def _map(
+        self,
+        q_m: np.ndarray,
+        stream: bool = False,
+        master_tips: dict[str, np.ndarray] | None = None,
+    ) -> BatchResult:
         n_frames = q_m.shape[0]
         lower, upper = self.master.lower_rad, self.master.upper_rad
         # 1e-6 rad: far below any sensor, above the rounding noise in recorded files (the
@@ -421,9 +430,8 @@ class HybridMapper:
         out_of_limits = (q_m < lower - LIMIT_TOL_RAD) | (q_m > upper + LIMIT_TOL_RAD)
 
         # Master fingertip positions (FK) and the gains of eqs. (10), (11), (17).
-        master_tips = {
-            f.role: f.tip_positions(q_m[:, self.master.slices[f.role]]) for f in self.master.fingers
-        }
+        if master_tips is None:
+            master_tips = self._master_tips(q_m)
         n_pairs = len(self._pairs)
         f_pair = np.zeros((n_frames, n_pairs))
         for j, p in enumerate(self._pairs):

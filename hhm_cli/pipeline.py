@@ -15,7 +15,6 @@ from typing import TextIO
 import numpy as np
 
 from hhm_cli.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
-from hhm_cli.errors import InputDataError
 from hhm_cli.mapping import BatchResult, HybridMapper
 
 
@@ -147,22 +146,8 @@ def map_stream(
     frames = 0
     out_of_limits = []
     mapper.reset()
-    # rows() raises on the first bad row unless given a list; here each is handled at once.
-    for cells in reader._reader:
-        line = reader._reader.line_num
-        if not cells or all(not c.strip() for c in cells):
-            continue
-        try:
-            values = reader.parse(cells, line)
-        except InputDataError as exc:
-            if not skip_bad_rows:
-                raise
-            row = BadRow(line, str(exc))
-            bad.append(row)
-            if on_bad_row is not None:
-                on_bad_row(row)
-            continue
-        frame = mapper.map(values)
+    for row in reader.rows(bad if skip_bad_rows else None, on_bad_row):
+        frame = mapper.map(row.values)
         line_out = format_row(frame.q_slave)
         if with_gains:
             k = ",".join(f"{frame.k[p]:.12g}" for p in mapper.pair_fingers)

@@ -88,7 +88,8 @@ def zenoh_config(
         if connect:
             conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     except zenoh.ZError as exc:
-        raise TransportError(f"bad Zenoh configuration: {_first_line(exc)}") from None
+        where = f"{config_file}: " if config_file else ""
+        raise TransportError(f"{where}bad Zenoh configuration: {_first_line(exc)}") from None
     return conf
 
 
@@ -331,6 +332,7 @@ class MappingService:
             "output_encoding": ZENOH_ENCODING[self.output_encoding],
             "keys": self.keys.__dict__,
             "counters": self.counters.as_dict(),
+            "ik_not_converged": self.mapper.counters.ik_not_converged,
         }
 
     def _on_query(self, query: zenoh.Query) -> None:

@@ -104,11 +104,6 @@ def joint_grid_axes(chain: FingerChain, tip_step_m: float) -> list[np.ndarray]:
     return axes
 
 
-def sample_count(chain: FingerChain, tip_step_m: float) -> int:
-    """Number of joint-grid samples for ``chain`` at ``tip_step_m``."""
-    return int(np.prod([len(a) for a in joint_grid_axes(chain, tip_step_m)]))
-
-
 def finger_voxels(
     chain: FingerChain,
     grid: VoxelGrid,

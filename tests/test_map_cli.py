@@ -158,3 +158,21 @@ def test_stdin_to_file_leaves_no_partial_file_on_error(seed_build, tmp_path):
     good = "\n".join(lines[:5]) + "\n"
     assert runner.invoke(app, _args(seed_build, "-", "-o", str(out)), input=good).exit_code == 0
     assert _read(out.read_text()).shape == (4, 20)
+
+
+def test_artifact_of_another_pair_is_refused(seed_build):
+    """--artifact built from other hand files than --pair: one line saying to rebuild."""
+    result = runner.invoke(
+        app,
+        [
+            "map",
+            str(REFERENCE_MOTION),
+            "--artifact",
+            str(seed_build.path),
+            "--pair",
+            str(HANDS / "paradigmatic_allegro.yaml"),
+        ],
+    )
+    assert result.exit_code == 2
+    assert "stale artifact" in result.stderr and "rebuild with `hhm build" in result.stderr
+    assert result.stderr.count("\n") == 1

@@ -37,6 +37,13 @@ def _hhm(*args: str, **kw) -> subprocess.Popen:
     )
 
 
+def _serve(seed_build, endpoint: str, *extra: str) -> subprocess.Popen:
+    """`hhm serve` of the seed artifact on ``endpoint`` as a subprocess."""
+    return _hhm(
+        "serve", "--artifact", str(seed_build.path), "--pair", PAIR, "--listen", endpoint, *extra
+    )
+
+
 def _wait_ready(proc: subprocess.Popen, timeout: float = 60.0) -> str:
     line = proc.stdout.readline()
     assert "ready" in line, line + proc.stderr.read()
@@ -49,7 +56,7 @@ def test_end_to_end_matches_hhm_map(seed_build, seed_batch):
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     started = time.monotonic()
-    serve = _hhm("serve", "--artifact", str(seed_build.path), "--pair", PAIR, "--listen", endpoint)
+    serve = _serve(seed_build, endpoint)
     try:
         line = _wait_ready(serve)
         # 1.4 s measured here (docs/serve.md); the bound leaves room for a loaded CI machine
@@ -254,21 +261,17 @@ def test_startup_errors_exit_2(seed_build, tmp_path):
     bad.write_text("not hdf5")
     proc = _hhm("serve", "--artifact", str(bad), "--listen", f"tcp/127.0.0.1:{free_port()}")
     assert proc.wait(timeout=60) == 2 and "not a readable HDF5" in proc.stderr.read()
-    proc = _hhm("serve", "--artifact", str(seed_build.path), "--pair", PAIR, "--listen", "bogus/x")
+    missing = tmp_path / "absent.json5"
+    proc = _serve(seed_build, f"tcp/127.0.0.1:{free_port()}", "--config", str(missing))
+    assert proc.wait(timeout=60) == 2
+    assert f"{missing}: bad Zenoh configuration" in proc.stderr.read()
+    proc = _serve(seed_build, "bogus/x")
     assert proc.wait(timeout=60) == 2 and "cannot open the Zenoh session" in proc.stderr.read()
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        proc = _hhm(
-            "serve",
-            "--artifact",
-            str(seed_build.path),
-            "--pair",
-            PAIR,
-            "--listen",
-            f"tcp/127.0.0.1:{port}",
-        )
+        proc = _serve(seed_build, f"tcp/127.0.0.1:{port}")
         assert proc.wait(timeout=60) == 2
         err = proc.stderr.read()
         assert "Address already in use" in err and err.count("\n") == 1
@@ -297,17 +300,7 @@ def test_jointstate_in_and_out_through_the_tools(seed_build, seed_batch, tmp_pat
     motion = tmp_path / "m.csv"
     motion.write_text("\n".join(REFERENCE_MOTION.read_text().splitlines()[:31]) + "\n")
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    serve = _hhm(
-        "serve",
-        "--artifact",
-        str(seed_build.path),
-        "--pair",
-        PAIR,
-        "--listen",
-        endpoint,
-        "--encoding",
-        "jointstate",
-    )
+    serve = _serve(seed_build, endpoint, "--encoding", "jointstate")
     try:
         _wait_ready(serve)
         echo = _hhm("echo", "--count", "30", "--connect", endpoint)
