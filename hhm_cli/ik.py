@@ -159,67 +159,64 @@ def _solve_kernel(
     jac_w = np.empty((3, n))
     hess = np.empty((n, n))
     grad = np.empty(n)
+    kept_hess = np.empty((n, n))
+    kept_grad = np.empty(n)
     j_o = np.empty((9, n))
     r_p = np.empty(3)
     q = np.empty(n)
+    q_kept = np.empty(n)
     for k in range(n_prob):
+        kr = k if use_rot else 0  # unused terms come as one dummy row
+        kq = k if use_ref else 0
         for j in range(n):
             q[j] = min(max(q_start[k, j], lo[j]), hi[j])
         iterations = 0
         converged = False
+        extra = 0.0  # Levenberg-Marquardt damping added after a rejected step
+        kept_cost = np.inf
+        kept_e_p = 0.0
         for _ in range(max_iterations):
-            _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w)
-            for a in range(3):
-                off = pos[a] - target_p[k, a]
-                keep = 1.0
-                if box_half > 0.0:
-                    if abs(off) > box_half:
-                        off = off - box_half if off > 0 else off + box_half
-                    else:
-                        off = 0.0
-                        keep = 0.0
-                r_p[a] = off * inv_reach
-                for j in range(n):
-                    jac_p[a, j] *= inv_reach * keep
-            e_p = 0.0
-            for a in range(3):
-                e_p += r_p[a] * r_p[a]
+            e_p, cost = _model(
+                steps,
+                tip_local,
+                tip_rot_local,
+                inv_reach,
+                target_p[k],
+                target_r[kr],
+                use_rot,
+                q_ref[kq],
+                use_ref,
+                w_o,
+                w_r,
+                box_half,
+                q,
+                rot,
+                pos,
+                jac_p,
+                jac_w,
+                j_o,
+                r_p,
+                hess,
+                grad,
+            )
+            if cost <= kept_cost:
+                # accepted (or the start): this is the point to step from
+                kept_cost, kept_e_p = cost, e_p
+                q_kept[:] = q
+                kept_hess[:, :] = hess
+                kept_grad[:] = grad
+                extra *= 0.1
+            else:
+                # the last step raised the cost (a clamp at a bound, or a step too long for
+                # the linear model): go back and damp harder, so the cost never rises and an
+                # active-set change cannot make the iteration cycle
+                q[:] = q_kept
+                extra = max(10.0 * extra, 1e-6)
             for i in range(n):
-                g = 0.0
-                for a in range(3):
-                    g += jac_p[a, i] * r_p[a]
-                grad[i] = g
+                grad[i] = kept_grad[i]
                 for j in range(n):
-                    h = 0.0
-                    for a in range(3):
-                        h += jac_p[a, i] * jac_p[a, j]
-                    hess[i, j] = h
-            if use_rot:
-                # d vec(R)/dq_j = vec(S(w_j) R): column c of S(w) R is w x R[:, c]
-                for j in range(n):
-                    w0, w1, w2 = jac_w[0, j], jac_w[1, j], jac_w[2, j]
-                    for c in range(3):
-                        x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
-                        j_o[0 * 3 + c, j] = w1 * x2 - w2 * x1
-                        j_o[1 * 3 + c, j] = w2 * x0 - w0 * x2
-                        j_o[2 * 3 + c, j] = w0 * x1 - w1 * x0
-                for i in range(n):
-                    g = 0.0
-                    for m in range(9):
-                        g += j_o[m, i] * (rot[m // 3, m % 3] - target_r[k, m // 3, m % 3])
-                    grad[i] += w_o * g
-                    for j in range(n):
-                        h = 0.0
-                        for m in range(9):
-                            h += j_o[m, i] * j_o[m, j]
-                        hess[i, j] += w_o * h
-            if use_ref:
-                for i in range(n):
-                    hess[i, i] += w_r
-                    grad[i] += w_r * (q[i] - q_ref[k, i])
-            damping = 0.5 * e_p + 1e-9
-            for i in range(n):
-                hess[i, i] += damping
+                    hess[i, j] = kept_hess[i, j]
+                hess[i, i] += 0.5 * kept_e_p + DAMPING_FLOOR + extra
             step = -np.linalg.solve(hess, grad)
             blocked_any = False
             for j in range(n):
@@ -243,34 +240,151 @@ def _solve_kernel(
             if moved < tolerance:
                 converged = True
                 break
-        _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w)
-        err = 0.0
-        for a in range(3):
-            off = pos[a] - target_p[k, a]
-            if box_half > 0.0:
-                off = max(abs(off) - box_half, 0.0)
-            err += off * off
-        err = np.sqrt(err)
-        cost = 0.5 * (err * inv_reach) ** 2
-        if use_rot:
-            acc = 0.0
-            for a in range(3):
-                for b in range(3):
-                    d = rot[a, b] - target_r[k, a, b]
-                    acc += d * d
-            cost += 0.5 * w_o * acc
-        if use_ref:
-            acc = 0.0
-            for j in range(n):
-                d = q[j] - q_ref[k, j]
-                acc += d * d
-            cost += 0.5 * w_r * acc
+        # the answer is the best point seen (the last step, when tiny, is not evaluated)
+        e_p, cost = _model(
+            steps,
+            tip_local,
+            tip_rot_local,
+            inv_reach,
+            target_p[k],
+            target_r[kr],
+            use_rot,
+            q_ref[kq],
+            use_ref,
+            w_o,
+            w_r,
+            box_half,
+            q,
+            rot,
+            pos,
+            jac_p,
+            jac_w,
+            j_o,
+            r_p,
+            hess,
+            grad,
+        )
+        if cost > kept_cost:
+            q[:] = q_kept
+            e_p, cost = _model(
+                steps,
+                tip_local,
+                tip_rot_local,
+                inv_reach,
+                target_p[k],
+                target_r[kr],
+                use_rot,
+                q_ref[kq],
+                use_ref,
+                w_o,
+                w_r,
+                box_half,
+                q,
+                rot,
+                pos,
+                jac_p,
+                jac_w,
+                j_o,
+                r_p,
+                hess,
+                grad,
+            )
         for j in range(n):
             q_out[k, j] = q[j]
-        err_out[k] = err
+        err_out[k] = np.sqrt(e_p) / inv_reach
         it_out[k] = iterations
         conv_out[k] = converged
         cost_out[k] = cost
+
+
+@numba.njit(cache=True)
+def _model(
+    steps,
+    tip_local,
+    tip_rot_local,
+    inv_reach,
+    target_p,
+    target_r,
+    use_rot,
+    q_ref,
+    use_ref,
+    w_o,
+    w_r,
+    box_half,
+    q,
+    rot,
+    pos,
+    jac_p,
+    jac_w,
+    j_o,
+    r_p,
+    hess,
+    grad,
+):
+    """Residuals at q: fills the Gauss-Newton ``hess`` and ``grad`` (undamped) and returns
+    ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2`` of every term."""
+    n = q.shape[0]
+    _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w)
+    for a in range(3):
+        off = pos[a] - target_p[a]
+        keep = 1.0
+        if box_half > 0.0:
+            if abs(off) > box_half:
+                off = off - box_half if off > 0 else off + box_half
+            else:
+                off = 0.0
+                keep = 0.0
+        r_p[a] = off * inv_reach
+        for j in range(n):
+            jac_p[a, j] *= inv_reach * keep
+    e_p = 0.0
+    for a in range(3):
+        e_p += r_p[a] * r_p[a]
+    cost = 0.5 * e_p
+    for i in range(n):
+        g = 0.0
+        for a in range(3):
+            g += jac_p[a, i] * r_p[a]
+        grad[i] = g
+        for j in range(n):
+            h = 0.0
+            for a in range(3):
+                h += jac_p[a, i] * jac_p[a, j]
+            hess[i, j] = h
+    if use_rot:
+        # d vec(R)/dq_j = vec(S(w_j) R): column c of S(w) R is w x R[:, c]
+        for j in range(n):
+            w0, w1, w2 = jac_w[0, j], jac_w[1, j], jac_w[2, j]
+            for c in range(3):
+                x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
+                j_o[0 * 3 + c, j] = w1 * x2 - w2 * x1
+                j_o[1 * 3 + c, j] = w2 * x0 - w0 * x2
+                j_o[2 * 3 + c, j] = w0 * x1 - w1 * x0
+        acc = 0.0
+        for a in range(3):
+            for b in range(3):
+                d = rot[a, b] - target_r[a, b]
+                acc += d * d
+        cost += 0.5 * w_o * acc
+        for i in range(n):
+            g = 0.0
+            for m in range(9):
+                g += j_o[m, i] * (rot[m // 3, m % 3] - target_r[m // 3, m % 3])
+            grad[i] += w_o * g
+            for j in range(n):
+                h = 0.0
+                for m in range(9):
+                    h += j_o[m, i] * j_o[m, j]
+                hess[i, j] += w_o * h
+    if use_ref:
+        acc = 0.0
+        for i in range(n):
+            d = q[i] - q_ref[i]
+            acc += d * d
+            hess[i, i] += w_r
+            grad[i] += w_r * d
+        cost += 0.5 * w_r * acc
+    return e_p, cost
 
 
 def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -199,3 +199,31 @@ def test_ik_reaches_reachable_targets_and_respects_limits(seed_mapper):
     res = solve(chain, far, goal)
     assert (res.q >= chain.lower_rad).all() and (res.q <= chain.upper_rad).all()
     assert (res.position_error_m > 0.3).all()
+
+
+def test_ik_never_raises_its_cost_and_converges_beyond_an_extended_finger(seed_mapper):
+    """Eq. (14) with a target past the reach of a nearly straight finger, its distal joints
+    at their bounds: the clamped Gauss-Newton step used to alternate between two points
+    forever. The accept/reject damping makes the cost fall monotonically, so every solve
+    converges (the last few slowly, along valleys where the cost is flat to 1e-5)."""
+    chain = seed_mapper.slave.finger("middle")
+    rng = np.random.default_rng(8)
+    lo, hi = chain.lower_rad, chain.upper_rad
+    n = 300
+    start = np.zeros((n, 4))
+    start[:, 0] = rng.uniform(lo[0], hi[0], n)
+    start[:, 1] = rng.uniform(0.0, 0.3, n)
+    straight = chain.tip_positions(start)
+    along = straight - chain.joint_positions(np.zeros(4))[0]  # from the first joint out
+    along /= np.linalg.norm(along, axis=1, keepdims=True)
+    targets = straight + 0.006 * along + rng.normal(0, 0.003, (n, 3))
+    rot = np.repeat(chain.tip_pose(np.zeros(4))[0][None], n, 0)
+    kw = dict(weights=IkWeights(1e-4, 3e-3))
+    short = solve(chain, targets, start, rot, start, max_iterations=60, **kw)
+    long = solve(chain, targets, start, rot, start, max_iterations=5000, **kw)
+    # measured: 91 % and 100 % (the cycling kernel: 71 % and 73 %, however long it ran)
+    assert short.converged.mean() > 0.85
+    assert long.converged.all()
+    np.testing.assert_allclose(long.cost, short.cost, rtol=1e-4)
+    one_step = solve(chain, targets, start, rot, start, max_iterations=1, **kw).cost
+    assert (short.cost <= one_step + 1e-15).all()
