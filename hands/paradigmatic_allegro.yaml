@@ -17,6 +17,9 @@ build:
   granularity_mm: 1.0
   # As for the seed pair (docs/mapping.md): a wider transition band for the 801/8000-frame
   # motion, and master workspaces sampled 15 deg beyond the model limits, which the test
-  # motion exceeds at its contacts.
-  scale: 1.5
+  # motion exceeds at its contacts. On this pair s = 2.2 and the posture weight below cut
+  # the largest slave step from 48x to 17x the master's (docs/mapping.md, "Allegro").
+  scale: 2.2
   master_limit_margin: 15
+mapping:
+  posture_weight: 3.0e-3

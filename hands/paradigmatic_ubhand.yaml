@@ -14,11 +14,18 @@ joint_map:
   thumb_4: {source: thumb_3}
 build:
   granularity_mm: 1.0
-  # s of eq. (9). The paper's 1.2 makes a band of a few mm that the authors' 801-frame
-  # motion crosses in 3-4 frames (k jumps by 0.34 per frame); 1.5 spreads each transition
-  # over about 30 frames. docs/mapping.md has both measured.
-  scale: 1.5
+  # s of eq. (9). The transition must carry the slave thumb up to 94 deg (thumb_1, which the
+  # reference map holds at 0) from the joint map to the pinch. With the paper's 1.2 the
+  # authors' 801-frame motion crosses the band in 3-4 frames (k jumps by 0.34 per frame);
+  # 2.2 spreads each approach over 23-46 frames, so that no slave joint moves more than
+  # 5x the master's step (4.8x measured). docs/mapping.md has the measurements.
+  scale: 2.2
   # The authors' own motion exceeds the master model's limits at its pinches (thumb q2
   # 130 deg > 120, little q3 120 deg > 110), so the master workspaces are sampled with every
   # range widened by this much; the hand file keeps the model limits.
   master_limit_margin: 15
+mapping:
+  # Pulls the IK's redundant direction toward the joint map 30x harder than the default.
+  # With 1e-4 the thumb's null space swings 7.2x the master step at the index pinch; with
+  # 3e-3 at most 4.8x, while the pinches still close to 0.36 mm (docs/mapping.md).
+  posture_weight: 3.0e-3

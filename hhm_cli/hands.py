@@ -185,8 +185,10 @@ class MappingParams:
     tolerance_rad: float = 1e-10
     transition: str = "radial"
     """'radial' (continuous, default) or 'rbf' (the paper's RBF of eq. 10), docs/build.md."""
-    pull_into_slave_hull: bool = True
-    """Pull Cartesian targets outside the slave hull onto it (see frames.CartesianMap)."""
+    pull_into_slave_hull: bool = False
+    """Pull Cartesian targets outside the slave hull onto it (see frames.CartesianMap). Off
+    by default: it moves the thumb's and the finger's targets by different amounts, which
+    in a transition band distorts the pinch distance (docs/mapping.md)."""
 
 
 @dataclass(frozen=True)
@@ -711,10 +713,10 @@ def validated_build_params(
 def _mapping_params(ctx: _Ctx, raw: Any) -> MappingParams:
     names = ("orientation_weight", "posture_weight", "max_iterations", "tolerance_rad")
     spec = ctx.mapping(raw, "mapping", optional=(*names, "transition", "pull_into_slave_hull"))
-    pull = spec.get("pull_into_slave_hull", True)
+    d = MappingParams()
+    pull = spec.get("pull_into_slave_hull", d.pull_into_slave_hull)
     if not isinstance(pull, bool):
         raise ctx.fail("mapping.pull_into_slave_hull", f"expected true or false, got {pull!r}")
-    d = MappingParams()
     transition = ctx.choice(
         spec.get("transition", d.transition), "mapping.transition", ("radial", "rbf")
     )

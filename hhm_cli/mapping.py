@@ -398,7 +398,9 @@ class HybridMapper:
         """
         previous = self._previous_cartesian.get(fr.role) if stream else None
         if previous is not None:
-            return self._solve(fr.slave, target_p, previous[None], target_r, q_joint).q
+            return self._converged(
+                self._solve(fr.slave, target_p, previous[None], target_r, q_joint)
+            )
         n_rows = len(target_p)
         _, near = fr.codebook_tree.query(target_p, k=CODEBOOK_STARTS)
         starts = [q_joint] + [fr.codebook_q[near[:, j]] for j in range(CODEBOOK_STARTS)]
@@ -415,7 +417,42 @@ class HybridMapper:
         )
         best = np.argmin(coarse.cost.reshape(n_starts, n_rows), axis=0)
         chosen = coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
-        return self._solve(fr.slave, target_p, chosen, target_r, q_joint).q
+        return self._converged(self._solve(fr.slave, target_p, chosen, target_r, q_joint))
+
+    def _converged(self, result: IkResult) -> np.ndarray:
+        """The solutions, counting those that did not converge (they stay valid answers)."""
+        self.counters.ik_not_converged += int((~result.converged).sum())
+        return result.q
+
+    def _blend(self, fr, g, qs_joint, q_cart, pos_c, rot_map):
+        """Eq. (16): the tip input ``(1 - k) p_Q + k p_C``, then the slave IK of eq. (14).
+
+        The IK starts at ``q_ref = (1 - k) q_Q + k q_C``, which picks the basin, and its
+        posture term pulls toward ``q_Q``, as q_C's own does. So the blend's problem becomes
+        q_C's as k -> 1 (started at q_C, it stays there) and has the exact answer q_Q at
+        k = 0: the output is continuous at both ends of the band. (A posture term toward
+        q_ref left a jump of 5.8x the master step where k reaches 1 on the seed pair.) The
+        orientation target is slerped from ``R_Q`` to ``R_map`` by k.
+        """
+        # Slave FK of the joint-mapped configuration (eqs. 12, 25).
+        if len(g) == 1:
+            rot_q, pos_q = fr.slave.tip_pose(qs_joint[0])
+            rot_q, pos_q = rot_q[None], pos_q[None]
+        else:
+            pose = fr.slave.tip_poses(qs_joint)
+            rot_q, pos_q = pose.rotation, pose.position_m
+        target_p = (1.0 - g)[:, None] * pos_q + g[:, None] * pos_c  # eq. (16)
+        # where k = 1 the answer is q_C itself (the blend's optimum there, exactly)
+        q_fin = q_cart.copy()
+        partial = g < 1.0
+        if partial.any():
+            gp = g[partial]
+            q_ref = (1.0 - gp)[:, None] * qs_joint[partial] + gp[:, None] * q_cart[partial]
+            target_r = _slerp(rot_q[partial], rot_map[partial], gp)
+            res = self._solve(fr.slave, target_p[partial], q_ref, target_r, qs_joint[partial])
+            q_fin[partial] = res.q
+            self.counters.ik_not_converged += int((~res.converged).sum())
+        return q_fin, target_p, fr.slave.tip_positions(q_fin)
 
     def _map(
         self,
@@ -470,13 +507,6 @@ class HybridMapper:
                 continue
             g = gain[rows]
             qs_joint = q_joint[rows, fr.slave_cols]
-            # Slave FK of the joint-mapped configuration (eqs. 12, 25).
-            if rows.size == 1:
-                rot_q, pos_q = fr.slave.tip_pose(qs_joint[0])
-                rot_q, pos_q = rot_q[None], pos_q[None]
-            else:
-                pose = fr.slave.tip_poses(qs_joint)
-                rot_q, pos_q = pose.rotation, pose.position_m
             # Cartesian targets (eqs. 22-23) through the pair the finger (thumb) follows.
             master_tip = master_tips[fr.master_role][rows]
             if fr.pair_index == -2:
@@ -491,29 +521,18 @@ class HybridMapper:
                 follows = thumb_pair[rows] == fr.pair_index
                 if follows.any():
                     pos_c = pos_c + follows[:, None] * thumb_miss[rows]
-            target_p = (1.0 - g)[:, None] * pos_q + g[:, None] * pos_c  # eq. (16)
-            # Orientation (eqs. 18-19), blended by k from the joint-mapped one.
+            # Orientation (eqs. 18-19): the master tip's, through R_SM.
             qm = q_m[rows, fr.master_cols]
             if rows.size == 1:
                 rot_m = fr.master.tip_pose(qm[0])[0][None]
             else:
                 rot_m = fr.master.tip_poses(qm).rotation
             rot_map = fr.orientation @ rot_m
-            # q_C, then the blend of eq. (16) solved near q_ref(k) = (1 - k) q_Q + k q_C;
-            # where k = 1 the answer is q_C itself (the blend's optimum there, exactly).
+            # q_C: the slave IK of eq. (14) for the pure Cartesian input (k = 1).
             q_cart = self._cartesian_solution(fr, pos_c, rot_map, qs_joint, stream)
             if stream:
                 self._previous_cartesian[fr.role] = q_cart[-1]
-            q_fin = q_cart.copy()
-            partial = g < 1.0
-            if partial.any():
-                gp = g[partial]
-                q_ref = (1.0 - gp)[:, None] * qs_joint[partial] + gp[:, None] * q_cart[partial]
-                target_r = _slerp(rot_q[partial], rot_map[partial], gp)
-                res = self._solve(fr.slave, target_p[partial], q_ref, target_r, q_ref)
-                q_fin[partial] = res.q
-                self.counters.ik_not_converged += int((~res.converged).sum())
-            reached = fr.slave.tip_positions(q_fin)
+            q_fin, target_p, reached = self._blend(fr, g, qs_joint, q_cart, pos_c, rot_map)
             if fr.pair_index == -2:
                 thumb_miss[rows] = reached - target_p
             q_out[rows, fr.slave_cols] = q_fin

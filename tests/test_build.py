@@ -317,7 +317,7 @@ def test_cli_inspect_export_plot(seed_build, tmp_path):
     assert result.exit_code == 0
     doc = json.loads(result.stdout)
     assert [p["finger"] for p in doc["pairs"]][::2] == ["index", "middle", "ring", "little"]
-    assert doc["params"]["scale"] == 1.5  # the seed pair file's s (docs/mapping.md)
+    assert doc["params"]["scale"] == 2.2  # the seed pair file's s (docs/mapping.md)
     glb = tmp_path / "h.glb"
     assert runner.invoke(app, ["export", str(seed_build.path), "-o", str(glb)]).exit_code == 0
     scene = trimesh.load(glb)

@@ -41,7 +41,7 @@ def test_joint_mapping_alone_leaves_the_gap_of_kinematics_md(seed_mapper, refere
 def test_shape_is_kept_exactly_where_every_k_is_zero(seed_mapper, seed_batch, reference_motion):
     """k = 0: the output is the joint-mapped configuration (eq. 24, clamped), bit for bit."""
     far = (seed_batch.k == 0).all(axis=1)
-    assert far.sum() > 300
+    assert far.sum() > 300  # 331 of 801 with the seed pair's s = 2.2
     joint = seed_mapper.joint_map.apply_clamped(reference_motion[far])
     np.testing.assert_array_equal(seed_batch.q_slave[far], joint)
     np.testing.assert_array_equal(seed_batch.ik_residual_m[far], 0.0)
@@ -53,18 +53,17 @@ def test_gain_is_smooth_over_the_motion(seed_batch):
 
 
 def test_slave_joint_steps_are_bounded_by_master_steps(seed_batch, reference_motion):
-    """Fingers: no slave joint moves more than 5x the largest master joint step of the frame.
+    """No slave joint moves more than 5x the largest master joint step of the frame.
 
-    The thumb is bounded by 11x instead: the seed pair's reference joint map (thumb_2 =
-    m1 + 90 deg) puts the slave thumb on the far side of its range (-60 deg) from every
-    configuration that reaches the pinch (thumb_2 about +55 deg), so the transition must
-    carry it about 115 deg across the frames where k rises (docs/mapping.md).
+    The reference thumb map makes this the hardest bound: the transition must carry the
+    slave thumb up to 94 deg (thumb_1, which the map holds at 0). It holds with the seed
+    pair's wide band (s = 2.2) and posture weight, and the blend IK continuous at k = 1
+    (docs/mapping.md); measured 4.8x.
     """
     master_step = np.abs(np.diff(reference_motion, axis=0)).max(axis=1)
     slave_step = np.abs(np.diff(seed_batch.q_slave, axis=0))
     ratio = slave_step / np.maximum(master_step, 1e-12)[:, None]
-    assert ratio[:, 4:].max() <= 5.0
-    assert ratio[:, :4].max() <= 11.0
+    assert ratio.max() <= 5.0
 
 
 def test_stream_and_batch_agree(seed_mapper, seed_batch, reference_motion):
@@ -123,7 +122,8 @@ def test_single_frame_result_is_named(seed_mapper, reference_motion):
     frame = seed_mapper.map(reference_motion[100])
     assert set(frame.k) == {"index", "middle", "ring", "little"}
     assert frame.thumb_pair == "index" and frame.k["index"] == 1.0
-    assert frame.ik_residual_m["index"] < 1e-4 and frame.ik_residual_m["little"] == 0.0
+    # 0.26 mm: the seed pair's posture weight (3e-3) trades a little position for smoothness
+    assert frame.ik_residual_m["index"] < 5e-4 and frame.ik_residual_m["little"] == 0.0
     assert frame.q_slave.shape == (20,)
 
 
