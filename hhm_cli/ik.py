@@ -39,6 +39,11 @@ from hhm_cli.kinematics import FingerChain
 
 DAMPING_FLOOR = 1e-9
 """``w_n`` of the robust damping (dimensionless; position residuals are divided by the reach)."""
+PARALLEL_MIN = 256
+"""From this many problems on, :func:`solve` spreads them over the cores (numba threads);
+below, a thread start-up costs more than it saves (one stream frame has 1-3)."""
+PARALLEL_CHUNK = 64
+"""Problems per parallel task."""
 
 
 @dataclass(frozen=True)
@@ -71,18 +76,19 @@ class IkResult:
 
 
 @numba.njit(cache=True, fastmath=False)
-def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w):
+def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch):
     """Tip pose and geometric Jacobian of ``T = A_1 Rz(q_1) ... A_n Rz(q_n) B`` (hand frame)
-    into the given output arrays."""
+    into the given output arrays. ``scratch`` is (n + 7, 3) working memory, passed in so
+    that the IK's inner loop allocates nothing."""
     n = q.shape[0]
-    r = np.empty((3, 3))
-    t = np.empty(3)
-    origins = np.empty((n, 3))
+    origins = scratch[:n]
+    r = scratch[n : n + 3]
+    tmp = scratch[n + 3 : n + 6]
+    t = scratch[n + 6]
     for a in range(3):
         t[a] = steps[0, a, 3]
         for b in range(3):
             r[a, b] = steps[0, a, b]
-    tmp = np.empty((3, 3))
     for i in range(n):
         if i > 0:
             for a in range(3):
@@ -96,7 +102,9 @@ def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w):
                     for c in range(3):
                         acc += r[a, c] * steps[i, c, b]
                     tmp[a, b] = acc
-            r[:, :] = tmp
+            for a in range(3):
+                for b in range(3):
+                    r[a, b] = tmp[a, b]
         for a in range(3):
             jac_w[a, i] = r[a, 2]
             origins[i, a] = t[a]
@@ -128,7 +136,9 @@ def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w):
 
 
 @numba.njit(cache=True)
-def _solve_kernel(
+def _solve_range(
+    k0,
+    k1,
     steps,
     tip_local,
     tip_rot_local,
@@ -152,7 +162,8 @@ def _solve_kernel(
     conv_out,
     cost_out,
 ):
-    n_prob, n = q_start.shape
+    """Solve problems k0 .. k1 - 1 (see :func:`solve`), with working memory of its own."""
+    n = q_start.shape[1]
     rot = np.empty((3, 3))
     pos = np.empty(3)
     jac_p = np.empty((3, n))
@@ -161,11 +172,13 @@ def _solve_kernel(
     grad = np.empty(n)
     kept_hess = np.empty((n, n))
     kept_grad = np.empty(n)
-    j_o = np.empty((9, n))
     r_p = np.empty(3)
     q = np.empty(n)
     q_kept = np.empty(n)
-    for k in range(n_prob):
+    chol = np.empty((n, n))
+    step = np.empty(n)
+    scratch = np.empty((n + 7, 3))
+    for k in range(k0, k1):
         kr = k if use_rot else 0  # unused terms come as one dummy row
         kq = k if use_ref else 0
         for j in range(n):
@@ -194,10 +207,10 @@ def _solve_kernel(
                 pos,
                 jac_p,
                 jac_w,
-                j_o,
                 r_p,
                 hess,
                 grad,
+                scratch,
             )
             if cost <= kept_cost:
                 # accepted (or the start): this is the point to step from
@@ -217,7 +230,7 @@ def _solve_kernel(
                 for j in range(n):
                     hess[i, j] = kept_hess[i, j]
                 hess[i, i] += 0.5 * kept_e_p + DAMPING_FLOOR + extra
-            step = -np.linalg.solve(hess, grad)
+            _spd_solve(hess, grad, chol, step)
             blocked_any = False
             for j in range(n):
                 if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
@@ -230,7 +243,7 @@ def _solve_kernel(
                             hess[m, j] = 0.0
                         hess[j, j] = 1.0
                         grad[j] = 0.0
-                step = -np.linalg.solve(hess, grad)
+                _spd_solve(hess, grad, chol, step)
             moved = 0.0
             for j in range(n):
                 new = min(max(q[j] + step[j], lo[j]), hi[j])
@@ -259,10 +272,10 @@ def _solve_kernel(
             pos,
             jac_p,
             jac_w,
-            j_o,
             r_p,
             hess,
             grad,
+            scratch,
         )
         if cost > kept_cost:
             q[:] = q_kept
@@ -284,10 +297,10 @@ def _solve_kernel(
                 pos,
                 jac_p,
                 jac_w,
-                j_o,
                 r_p,
                 hess,
                 grad,
+                scratch,
             )
         for j in range(n):
             q_out[k, j] = q[j]
@@ -295,6 +308,145 @@ def _solve_kernel(
         it_out[k] = iterations
         conv_out[k] = converged
         cost_out[k] = cost
+
+
+@numba.njit(cache=True)
+def _solve_kernel(
+    steps,
+    tip_local,
+    tip_rot_local,
+    lo,
+    hi,
+    inv_reach,
+    target_p,
+    target_r,
+    use_rot,
+    q_ref,
+    use_ref,
+    q_start,
+    w_o,
+    w_r,
+    max_iterations,
+    tolerance,
+    box_half,
+    q_out,
+    err_out,
+    it_out,
+    conv_out,
+    cost_out,
+):
+    """All problems on this thread (one frame of a stream: no thread start-up)."""
+    _solve_range(
+        0,
+        q_start.shape[0],
+        steps,
+        tip_local,
+        tip_rot_local,
+        lo,
+        hi,
+        inv_reach,
+        target_p,
+        target_r,
+        use_rot,
+        q_ref,
+        use_ref,
+        q_start,
+        w_o,
+        w_r,
+        max_iterations,
+        tolerance,
+        box_half,
+        q_out,
+        err_out,
+        it_out,
+        conv_out,
+        cost_out,
+    )
+
+
+@numba.njit(cache=True, parallel=True)
+def _solve_kernel_parallel(
+    steps,
+    tip_local,
+    tip_rot_local,
+    lo,
+    hi,
+    inv_reach,
+    target_p,
+    target_r,
+    use_rot,
+    q_ref,
+    use_ref,
+    q_start,
+    w_o,
+    w_r,
+    max_iterations,
+    tolerance,
+    box_half,
+    q_out,
+    err_out,
+    it_out,
+    conv_out,
+    cost_out,
+):
+    """All problems in chunks across the cores (a batch: problems are independent)."""
+    n_prob = q_start.shape[0]
+    n_chunks = (n_prob + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK
+    for c in numba.prange(n_chunks):
+        k0 = c * PARALLEL_CHUNK
+        _solve_range(
+            k0,
+            min(n_prob, k0 + PARALLEL_CHUNK),
+            steps,
+            tip_local,
+            tip_rot_local,
+            lo,
+            hi,
+            inv_reach,
+            target_p,
+            target_r,
+            use_rot,
+            q_ref,
+            use_ref,
+            q_start,
+            w_o,
+            w_r,
+            max_iterations,
+            tolerance,
+            box_half,
+            q_out,
+            err_out,
+            it_out,
+            conv_out,
+            cost_out,
+        )
+
+
+@numba.njit(cache=True)
+def _spd_solve(a, b, chol, out):
+    """``out = -a^-1 b`` for a symmetric positive definite ``a`` (Cholesky, in scratch
+    ``chol``). The damped Gauss-Newton matrix always is; for 4-6 joints this costs a tenth
+    of a LAPACK call from compiled code, which allocates."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            acc = a[i, j]
+            for m in range(j):
+                acc -= chol[i, m] * chol[j, m]
+            if i == j:
+                chol[i, i] = np.sqrt(acc)
+            else:
+                chol[i, j] = acc / chol[j, j]
+    for i in range(n):  # forward: L y = -b
+        acc = -b[i]
+        for m in range(i):
+            acc -= chol[i, m] * out[m]
+        out[i] = acc / chol[i, i]
+    for i in range(n - 1, -1, -1):  # back: L^T x = y
+        acc = out[i]
+        for m in range(i + 1, n):
+            acc -= chol[m, i] * out[m]
+        out[i] = acc / chol[i, i]
 
 
 @numba.njit(cache=True)
@@ -316,15 +468,15 @@ def _model(
     pos,
     jac_p,
     jac_w,
-    j_o,
     r_p,
     hess,
     grad,
+    scratch,
 ):
     """Residuals at q: fills the Gauss-Newton ``hess`` and ``grad`` (undamped) and returns
     ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2`` of every term."""
     n = q.shape[0]
-    _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w)
+    _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
     for a in range(3):
         off = pos[a] - target_p[a]
         keep = 1.0
@@ -352,30 +504,27 @@ def _model(
                 h += jac_p[a, i] * jac_p[a, j]
             hess[i, j] = h
     if use_rot:
-        # d vec(R)/dq_j = vec(S(w_j) R): column c of S(w) R is w x R[:, c]
-        for j in range(n):
-            w0, w1, w2 = jac_w[0, j], jac_w[1, j], jac_w[2, j]
-            for c in range(3):
-                x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
-                j_o[0 * 3 + c, j] = w1 * x2 - w2 * x1
-                j_o[1 * 3 + c, j] = w2 * x0 - w0 * x2
-                j_o[2 * 3 + c, j] = w0 * x1 - w1 * x0
+        # d vec(R)/dq_j = vec(S(w_j) R). In closed form, with N = R* R^T:
+        #   <S(w_i) R, S(w_j) R>_F = 2 w_i . w_j
+        #   <S(w_i) R, R - R*>_F = w_i . u,  u = (N_12 - N_21, N_20 - N_02, N_01 - N_10)
         acc = 0.0
         for a in range(3):
             for b in range(3):
                 d = rot[a, b] - target_r[a, b]
                 acc += d * d
         cost += 0.5 * w_o * acc
+        u0 = u1 = u2 = 0.0
+        for c in range(3):  # N_ab = sum_c R*_ac R_bc
+            u0 += target_r[1, c] * rot[2, c] - target_r[2, c] * rot[1, c]
+            u1 += target_r[2, c] * rot[0, c] - target_r[0, c] * rot[2, c]
+            u2 += target_r[0, c] * rot[1, c] - target_r[1, c] * rot[0, c]
         for i in range(n):
-            g = 0.0
-            for m in range(9):
-                g += j_o[m, i] * (rot[m // 3, m % 3] - target_r[m // 3, m % 3])
-            grad[i] += w_o * g
+            wi0, wi1, wi2 = jac_w[0, i], jac_w[1, i], jac_w[2, i]
+            grad[i] += w_o * (wi0 * u0 + wi1 * u1 + wi2 * u2)
             for j in range(n):
-                h = 0.0
-                for m in range(9):
-                    h += j_o[m, i] * j_o[m, j]
-                hess[i, j] += w_o * h
+                hess[i, j] += (
+                    2.0 * w_o * (wi0 * jac_w[0, j] + wi1 * jac_w[1, j] + wi2 * jac_w[2, j])
+                )
     if use_ref:
         acc = 0.0
         for i in range(n):
@@ -405,7 +554,8 @@ def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.nda
     n = chain.n_joints
     rot, pos = np.empty((3, 3)), np.empty(3)
     jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
-    _pose_jacobian(steps, tip_local, tip_rot, np.asarray(q, dtype=float), rot, pos, jac_p, jac_w)
+    q = np.asarray(q, dtype=float)
+    _pose_jacobian(steps, tip_local, tip_rot, q, rot, pos, jac_p, jac_w, np.empty((n + 7, 3)))
     return rot, pos, np.vstack([jac_p, jac_w])
 
 
@@ -465,7 +615,8 @@ def solve(
     its = np.empty(n_prob, dtype=np.int64)
     conv = np.empty(n_prob, dtype=np.bool_)
     cost = np.empty(n_prob)
-    _solve_kernel(
+    kernel = _solve_kernel_parallel if n_prob >= PARALLEL_MIN else _solve_kernel
+    kernel(
         steps,
         tip_local,
         tip_rot,
