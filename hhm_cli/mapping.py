@@ -34,16 +34,16 @@ import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
 from hhm_cli.artifact import Artifact, read_artifact
+from hhm_cli.blend import finger_blend
 from hhm_cli.errors import ArtifactError, InputDataError
 from hhm_cli.frames import CartesianMap, orientation_map
 from hhm_cli.hands import PairSpec, load_pair
 from hhm_cli.hull import RadialTransition, sigmoid_gain
-from hhm_cli.ik import IkResult, IkWeights, solve
+from hhm_cli.ik import IkWeights, solve
 from hhm_cli.jointmap import JointMap
 from hhm_cli.kinematics import FingerChain, HandKinematics, build_hand
 
@@ -215,26 +215,30 @@ class HybridMapper:
         for fr in self._fingers:
             q = fr.slave.lower_rad[None]
             rot, pos = fr.slave.tip_pose(q[0])
-            for n in (1, 3):
-                solve(
-                    fr.slave,
-                    np.repeat(pos[None], n, 0),
-                    np.repeat(q, n, 0),
-                    np.repeat(rot[None], n, 0),
-                    np.repeat(q, n, 0),
-                    self._weights,
-                    2,
-                )
-                solve(
-                    fr.slave,
-                    np.repeat(pos[None], n, 0),
-                    np.repeat(q, n, 0),
-                    None,
-                    None,
-                    self._weights,
-                    2,
-                )
-            _slerp(rot[None], rot[None], np.array([0.5]))
+            # a stream frame's kernels: the blend of one row and the multi-start's solve
+            finger_blend(
+                fr.slave,
+                fr.master,
+                fr.orientation,
+                q,
+                fr.master.lower_rad[None],
+                pos[None],
+                np.array([0.5]),
+                q,
+                self._weights,
+                2,
+                self._tol,
+            )
+            n = 1 + CODEBOOK_STARTS
+            solve(
+                fr.slave,
+                np.repeat(pos[None], n, 0),
+                np.repeat(q, n, 0),
+                np.repeat(rot[None], n, 0),
+                np.repeat(q, n, 0),
+                self._weights,
+                2,
+            )
 
     @classmethod
     def from_files(
@@ -279,15 +283,60 @@ class HybridMapper:
     # ------------------------------------------------------------------ mapping
 
     def map(self, q_master: np.ndarray) -> FrameResult:
-        """Map one frame; the Cartesian IK also warm-starts from the previous frame's."""
+        """Map one frame; the Cartesian IK also warm-starts from the previous frame's.
+
+        The same steps as :meth:`map_batch` on one row, written for one row: a frame of a
+        1 kHz stream has no time for the batch path's array bookkeeping (the stream/batch
+        agreement test holds the two together).
+        """
         q = self._check(np.asarray(q_master, dtype=float).reshape(1, -1))
         tips = self._master_tips(q)
-        far = self._far_frame(q, tips)
-        if far is not None:
-            return far
-        result = self._map(q, stream=True, master_tips=tips)
-        self._count(result)
-        return result.frame(0, self.master_joint_names)
+        f_pair = np.array([self._pair_f(p, tips)[0] for p in self._pairs])
+        out_of_limits = self._count_frame(q[0])
+        if not (f_pair > 0.0).any():  # outside every H_s: the joint map itself
+            self._previous_cartesian.clear()
+            zeros = dict.fromkeys(self.pair_fingers, 0.0)
+            return FrameResult(
+                q_slave=self.joint_map.apply_clamped(q)[0],
+                k=zeros,
+                f=dict(zeros),
+                thumb_pair=None,
+                ik_residual_m=dict.fromkeys(self._finger_roles, 0.0),
+                master_out_of_limits=out_of_limits,
+            )
+        k = sigmoid_gain(f_pair)
+        thumb_pair = int(np.argmax(k))  # ties: the lower finger
+        q_joint = self.joint_map.apply_clamped(q)
+        q_out = q_joint[0].copy()
+        residual = dict.fromkeys(self._finger_roles, 0.0)
+        thumb_miss = np.zeros((1, 3))
+        for fr in self._fingers:
+            pair = thumb_pair if fr.pair_index == -2 else fr.pair_index
+            gain = k[pair] if pair >= 0 else 0.0
+            if gain <= 0.0:
+                self._previous_cartesian.pop(fr.role, None)
+                continue
+            pos_c = self._pairs[pair].cartesian.apply(tips[fr.master_role])
+            if fr.pair_index >= 0 and thumb_pair == fr.pair_index:
+                pos_c = pos_c + thumb_miss  # the thumb's miss moves the finger it pinches with
+            solved = self._solve_finger(
+                fr, q_joint[:, fr.slave_cols], q[:, fr.master_cols], pos_c, k[pair : pair + 1], True
+            )
+            miss = solved.reached_m - solved.target_m
+            if fr.pair_index == -2:
+                thumb_miss = miss
+            q_out[fr.slave_cols] = solved.q[0]
+            residual[fr.role] = float(np.sqrt(miss[0] @ miss[0]))
+        if not np.isfinite(q_out).all():  # a bug, never a user error: fail loudly
+            raise FloatingPointError("the mapping produced a non-finite slave joint")
+        return FrameResult(
+            q_slave=q_out,
+            k=dict(zip(self.pair_fingers, k.tolist())),
+            f=dict(zip(self.pair_fingers, f_pair.tolist())),
+            thumb_pair=self.pair_fingers[thumb_pair],
+            ik_residual_m=residual,
+            master_out_of_limits=out_of_limits,
+        )
 
     def _master_tips(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """(N, 3) master fingertip positions per role (FK, the first step of every frame)."""
@@ -295,41 +344,49 @@ class HybridMapper:
             f.role: f.tip_positions(q[:, self.master.slices[f.role]]) for f in self.master.fingers
         }
 
-    def _far_frame(self, q: np.ndarray, tips: dict[str, np.ndarray]) -> FrameResult | None:
-        """The result of a frame whose tips are outside every scaled hull (every f = 0),
-        which is the joint map itself, without the batch machinery; None otherwise.
+    @staticmethod
+    def _pair_f(pair: _PairRuntime, tips: dict[str, np.ndarray]) -> np.ndarray:
+        """(N,) ``f_TF = min(f_T, f_F)`` of eqs. (10)-(11), both tips in one evaluation."""
+        n = len(tips["thumb"])
+        both = pair.transition.value(np.concatenate((tips["thumb"], tips[pair.master_finger])))
+        return np.minimum(both[:n], both[n:])
 
-        Most frames of a stream are of this kind, so it is worth its own few lines; the
-        general path gives the same answer (the stream/batch agreement test covers these
-        frames too).
-        """
-        thumb = tips["thumb"]
-        for p in self._pairs:
-            both = p.transition.value(np.concatenate((thumb, tips[p.master_finger])))
-            if both[0] > 0.0 and both[1] > 0.0:
-                return None
-        self._previous_cartesian.clear()
-        row = q[0]
+    def _count_frame(self, row: np.ndarray) -> tuple[str, ...]:
+        """Count one frame and return the master joints outside their model limits."""
         bad = (row < self.master.lower_rad - LIMIT_TOL_RAD) | (
             row > self.master.upper_rad + LIMIT_TOL_RAD
         )
-        names = self.master_joint_names
-        out_of_limits = tuple(n for n, b in zip(names, bad) if b) if bad.any() else ()
         c = self.counters
         c.frames += 1
-        if out_of_limits:
-            c.frames_out_of_limits += 1
-            for n in out_of_limits:
-                c.by_joint[n] = c.by_joint.get(n, 0) + 1
-        zeros = dict.fromkeys(self.pair_fingers, 0.0)
-        return FrameResult(
-            q_slave=self.joint_map.apply_clamped(q)[0],
-            k=zeros,
-            f=dict(zeros),
-            thumb_pair=None,
-            ik_residual_m=dict.fromkeys(self._finger_roles, 0.0),
-            master_out_of_limits=out_of_limits,
+        if not bad.any():
+            return ()
+        out_of_limits = tuple(n for n, b in zip(self.master_joint_names, bad) if b)
+        c.frames_out_of_limits += 1
+        for n in out_of_limits:
+            c.by_joint[n] = c.by_joint.get(n, 0) + 1
+        return out_of_limits
+
+    def _solve_finger(self, fr, qs_joint, qm, pos_c, gain, stream: bool):
+        """q_C's start, then R_map, q_C and the blend of eq. (16), compiled
+        (:mod:`hhm_cli.blend`); counts the solves that did not converge."""
+        start = self._cartesian_start(fr, pos_c, qs_joint, qm, stream)
+        solved = finger_blend(
+            fr.slave,
+            fr.master,
+            fr.orientation,
+            qs_joint,
+            qm,
+            pos_c,
+            gain,
+            start,
+            self._weights,
+            self._max_iter,
+            self._tol,
         )
+        self.counters.ik_not_converged += solved.not_converged
+        if stream:
+            self._previous_cartesian[fr.role] = solved.q_cartesian[-1]
+        return solved
 
     def map_batch(self, q_master: np.ndarray) -> BatchResult:
         """Map N frames at once; each frame's IK starts from its joint-mapped configuration."""
@@ -362,34 +419,21 @@ class HybridMapper:
                 result.master_out_of_limits[:, j].sum()
             )
 
-    def _solve(self, chain: FingerChain, target_p, start, target_r, q_ref) -> IkResult:
-        """The slave IK of eq. (14) with the pair's weights and tolerance."""
-        return solve(
-            chain,
-            target_p,
-            start,
-            target_rotation=target_r,
-            q_reference=q_ref,
-            weights=self._weights,
-            max_iterations=self._max_iter,
-            tolerance_rad=self._tol,
-        )
-
-    def _cartesian_solution(
+    def _cartesian_start(
         self,
         fr: _FingerRuntime,
         target_p: np.ndarray,
-        target_r: np.ndarray,
         q_joint: np.ndarray,
+        q_master: np.ndarray,
         stream: bool,
     ) -> np.ndarray:
-        """q_C: the slave IK of the pure Cartesian targets (k = 1), as a function of the frame.
+        """Where q_C's solve starts: a function of the frame (batch) or the track (stream).
 
         Multi-start: from the joint-mapped configuration and from the codebook configurations
         whose tips are nearest to the target; the start whose cost is lowest after a short
-        solve wins (ties: the first) and is solved to the full tolerance. The posture term
-        toward the joint-mapped configuration resolves the finger's redundancy, so the
-        minima are distinct and the choice does not flip from frame to frame.
+        solve wins (ties: the first). The posture term toward the joint-mapped configuration
+        resolves the finger's redundancy, so the minima are distinct and the choice does not
+        flip from frame to frame.
 
         Why multi-start: the joint map may leave the slave in a basin from which the target
         cannot be reached (the seed pair's thumb map drives thumb_2 to the far limit), so a
@@ -398,9 +442,9 @@ class HybridMapper:
         """
         previous = self._previous_cartesian.get(fr.role) if stream else None
         if previous is not None:
-            return self._converged(
-                self._solve(fr.slave, target_p, previous[None], target_r, q_joint)
-            )
+            return previous[None]
+        rot_m = fr.master.tip_poses(q_master).rotation
+        target_r = fr.orientation @ rot_m
         n_rows = len(target_p)
         _, near = fr.codebook_tree.query(target_p, k=CODEBOOK_STARTS)
         starts = [q_joint] + [fr.codebook_q[near[:, j]] for j in range(CODEBOOK_STARTS)]
@@ -416,50 +460,10 @@ class HybridMapper:
             tolerance_rad=1e-7,
         )
         best = np.argmin(coarse.cost.reshape(n_starts, n_rows), axis=0)
-        chosen = coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
-        return self._converged(self._solve(fr.slave, target_p, chosen, target_r, q_joint))
+        return coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
 
-    def _converged(self, result: IkResult) -> np.ndarray:
-        """The solutions, counting those that did not converge (they stay valid answers)."""
-        self.counters.ik_not_converged += int((~result.converged).sum())
-        return result.q
-
-    def _blend(self, fr, g, qs_joint, q_cart, pos_c, rot_map):
-        """Eq. (16): the tip input ``(1 - k) p_Q + k p_C``, then the slave IK of eq. (14).
-
-        The IK starts at ``q_ref = (1 - k) q_Q + k q_C``, which picks the basin, and its
-        posture term pulls toward ``q_Q``, as q_C's own does. So the blend's problem becomes
-        q_C's as k -> 1 (started at q_C, it stays there) and has the exact answer q_Q at
-        k = 0: the output is continuous at both ends of the band. (A posture term toward
-        q_ref left a jump of 5.8x the master step where k reaches 1 on the seed pair.) The
-        orientation target is slerped from ``R_Q`` to ``R_map`` by k.
-        """
-        # Slave FK of the joint-mapped configuration (eqs. 12, 25).
-        if len(g) == 1:
-            rot_q, pos_q = fr.slave.tip_pose(qs_joint[0])
-            rot_q, pos_q = rot_q[None], pos_q[None]
-        else:
-            pose = fr.slave.tip_poses(qs_joint)
-            rot_q, pos_q = pose.rotation, pose.position_m
-        target_p = (1.0 - g)[:, None] * pos_q + g[:, None] * pos_c  # eq. (16)
-        # where k = 1 the answer is q_C itself (the blend's optimum there, exactly)
-        q_fin = q_cart.copy()
-        partial = g < 1.0
-        if partial.any():
-            gp = g[partial]
-            q_ref = (1.0 - gp)[:, None] * qs_joint[partial] + gp[:, None] * q_cart[partial]
-            target_r = _slerp(rot_q[partial], rot_map[partial], gp)
-            res = self._solve(fr.slave, target_p[partial], q_ref, target_r, qs_joint[partial])
-            q_fin[partial] = res.q
-            self.counters.ik_not_converged += int((~res.converged).sum())
-        return q_fin, target_p, fr.slave.tip_positions(q_fin)
-
-    def _map(
-        self,
-        q_m: np.ndarray,
-        stream: bool = False,
-        master_tips: dict[str, np.ndarray] | None = None,
-    ) -> BatchResult:
+    def _map(self, q_m: np.ndarray) -> BatchResult:
+        """The batch path: every step on all N rows at once."""
         n_frames = q_m.shape[0]
         lower, upper = self.master.lower_rad, self.master.upper_rad
         # 1e-6 rad: far below any sensor, above the rounding noise in recorded files (the
@@ -467,15 +471,11 @@ class HybridMapper:
         out_of_limits = (q_m < lower - LIMIT_TOL_RAD) | (q_m > upper + LIMIT_TOL_RAD)
 
         # Master fingertip positions (FK) and the gains of eqs. (10), (11), (17).
-        if master_tips is None:
-            master_tips = self._master_tips(q_m)
+        master_tips = self._master_tips(q_m)
         n_pairs = len(self._pairs)
         f_pair = np.zeros((n_frames, n_pairs))
         for j, p in enumerate(self._pairs):
-            # thumb and finger tips through the pair's transition in one evaluation
-            tips = np.concatenate((master_tips["thumb"], master_tips[p.master_finger]))
-            both = p.transition.value(tips)
-            f_pair[:, j] = np.minimum(both[:n_frames], both[n_frames:])
+            f_pair[:, j] = self._pair_f(p, master_tips)
         k = sigmoid_gain(f_pair)
         if n_pairs:
             thumb_pair = np.argmax(k, axis=1)
@@ -491,8 +491,6 @@ class HybridMapper:
         residual = np.zeros((n_frames, len(self._fingers)))
         thumb_miss = np.zeros((n_frames, 3))  # slave thumb tip minus its target
         any_gain = bool(n_pairs) and bool((k > 0.0).any())
-        if not any_gain and stream:
-            self._previous_cartesian.clear()
         for col, fr in enumerate(self._fingers if any_gain else ()):
             if fr.pair_index == -2:
                 gain = k_thumb
@@ -502,8 +500,6 @@ class HybridMapper:
                 continue
             rows = np.flatnonzero(gain > 0.0)
             if rows.size == 0:
-                if stream:
-                    self._previous_cartesian.pop(fr.role, None)
                 continue
             g = gain[rows]
             qs_joint = q_joint[rows, fr.slave_cols]
@@ -521,18 +517,8 @@ class HybridMapper:
                 follows = thumb_pair[rows] == fr.pair_index
                 if follows.any():
                     pos_c = pos_c + follows[:, None] * thumb_miss[rows]
-            # Orientation (eqs. 18-19): the master tip's, through R_SM.
-            qm = q_m[rows, fr.master_cols]
-            if rows.size == 1:
-                rot_m = fr.master.tip_pose(qm[0])[0][None]
-            else:
-                rot_m = fr.master.tip_poses(qm).rotation
-            rot_map = fr.orientation @ rot_m
-            # q_C: the slave IK of eq. (14) for the pure Cartesian input (k = 1).
-            q_cart = self._cartesian_solution(fr, pos_c, rot_map, qs_joint, stream)
-            if stream:
-                self._previous_cartesian[fr.role] = q_cart[-1]
-            q_fin, target_p, reached = self._blend(fr, g, qs_joint, q_cart, pos_c, rot_map)
+            solved = self._solve_finger(fr, qs_joint, q_m[rows, fr.master_cols], pos_c, g, False)
+            q_fin, target_p, reached = solved.q, solved.target_m, solved.reached_m
             if fr.pair_index == -2:
                 thumb_miss[rows] = reached - target_p
             q_out[rows, fr.slave_cols] = q_fin
@@ -549,65 +535,3 @@ class HybridMapper:
             pairs=self.pair_fingers,
             fingers=self._finger_roles,
         )
-
-
-def _slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations a fraction t of the way from a to b along the geodesic."""
-    out = np.empty((len(t), 3, 3))
-    _slerp_kernel(
-        np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b), np.ascontiguousarray(t), out
-    )
-    return out
-
-
-@numba.njit(cache=True)
-def _slerp_kernel(rot_a, rot_b, t, out):
-    """``R_a exp(t log(R_a^T R_b))`` per row, with the axis-angle log/exp in closed form."""
-    rel = np.empty((3, 3))
-    step = np.empty((3, 3))
-    for k in range(t.shape[0]):
-        for i in range(3):
-            for j in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += rot_a[k, m, i] * rot_b[k, m, j]
-                rel[i, j] = acc
-        cos_angle = min(1.0, max(-1.0, 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)))
-        angle = np.arccos(cos_angle)
-        ax = rel[2, 1] - rel[1, 2]
-        ay = rel[0, 2] - rel[2, 0]
-        az = rel[1, 0] - rel[0, 1]
-        norm = np.sqrt(ax * ax + ay * ay + az * az)
-        if norm < 1e-9:
-            if angle < 1e-6:  # identity: nothing to interpolate
-                ax, ay, az, norm = 0.0, 0.0, 1.0, 1.0
-                angle = 0.0
-            else:  # angle near pi: axis from the diagonal of R + I
-                ax = np.sqrt(max(0.0, 0.5 * (rel[0, 0] + 1.0)))
-                ay = np.sqrt(max(0.0, 0.5 * (rel[1, 1] + 1.0)))
-                az = np.sqrt(max(0.0, 0.5 * (rel[2, 2] + 1.0)))
-                if rel[0, 1] < 0.0:
-                    ay = -ay
-                if rel[0, 2] < 0.0:
-                    az = -az
-                norm = np.sqrt(ax * ax + ay * ay + az * az)
-        ux, uy, uz = ax / norm, ay / norm, az / norm
-        theta = t[k] * angle
-        c = np.cos(theta)
-        s = np.sin(theta)
-        v = 1.0 - c
-        step[0, 0] = c + ux * ux * v
-        step[0, 1] = ux * uy * v - uz * s
-        step[0, 2] = ux * uz * v + uy * s
-        step[1, 0] = uy * ux * v + uz * s
-        step[1, 1] = c + uy * uy * v
-        step[1, 2] = uy * uz * v - ux * s
-        step[2, 0] = uz * ux * v - uy * s
-        step[2, 1] = uz * uy * v + ux * s
-        step[2, 2] = c + uz * uz * v
-        for i in range(3):
-            for j in range(3):
-                acc = 0.0
-                for m in range(3):
-                    acc += rot_a[k, i, m] * step[m, j]
-                out[k, i, j] = acc

@@ -1,0 +1,439 @@
+"""One finger's hybrid solve, compiled: the orientation input, q_C, and the blend (Fig. 3).
+
+For each frame (row) in which the finger's gain k is above 0, this does in one compiled call
+what :mod:`hhm_cli.mapping` describes step by step:
+
+1. the orientation input ``R_map = C R_M`` of eqs. (18)-(19) from the master finger's tip
+   rotation (its forward kinematics) and the finger's fixed ``C``;
+2. q_C, the slave IK of eq. (14) for the Cartesian input ``p_C`` alone (k = 1), from the
+   start the caller chose (the previous frame's q_C in a stream, the multi-start winner in a
+   batch), with the posture term toward the joint-mapped ``q_Q``;
+3. where k < 1, the blend of eq. (16): the tip input ``(1 - k) p_Q + k p_C`` with
+   ``p_Q = FK(q_Q)``, the orientation slerped from ``R_Q`` to ``R_map`` by k, solved from
+   ``(1 - k) q_Q + k q_C`` with the same posture term toward q_Q, so the problem becomes
+   q_C's as k -> 1 and has the answer q_Q at k = 0 (continuous at both ends of the band);
+4. the tip the answer reaches, for the residual and the thumb's miss.
+
+Why one call: the steps are a few microseconds each when compiled, while the Python and
+numpy glue around separate calls cost about 0.8 ms per frame, which a 1 kHz stream cannot
+afford. The batch path calls the same kernel over all its rows, spread over the cores.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from hhm_cli.ik import PARALLEL_CHUNK, PARALLEL_MIN, IkWeights, _pose_jacobian, _solve_range
+from hhm_cli.kinematics import FingerChain
+
+
+@dataclass(frozen=True)
+class FingerBlend:
+    """The answers for N rows of one finger."""
+
+    q: np.ndarray
+    """(N, n) output joints, within the limits."""
+    q_cartesian: np.ndarray
+    """(N, n) q_C, the k = 1 solution (the next frame's start in a stream)."""
+    target_m: np.ndarray
+    """(N, 3) the tip input of eq. (16) (``p_C`` where k = 1)."""
+    reached_m: np.ndarray
+    """(N, 3) the tip of ``q``."""
+    not_converged: int
+    """Solves (of up to two per row) that stopped at the iteration cap."""
+
+
+def finger_blend(
+    slave: FingerChain,
+    master: FingerChain,
+    orientation: np.ndarray,
+    q_joint: np.ndarray,
+    q_master: np.ndarray,
+    target_cartesian_m: np.ndarray,
+    gain: np.ndarray,
+    q_start: np.ndarray,
+    weights: IkWeights,
+    max_iterations: int,
+    tolerance_rad: float,
+) -> FingerBlend:
+    """Steps 1-4 above for N rows (all arrays row-aligned; gain in (0, 1]).
+
+    Args:
+        slave: The slave finger.
+        master: The master finger it follows (for the tip rotation of eqs. 18-19).
+        orientation: (3, 3) ``C`` of :func:`hhm_cli.frames.orientation_map`.
+        q_joint: (N, n) joint-mapped slave configurations q_Q (eq. 24, clamped).
+        q_master: (N, m) the master finger's joints.
+        target_cartesian_m: (N, 3) ``p_C`` (eqs. 22-23, plus the thumb's miss if any).
+        gain: (N,) k of eq. (17).
+        q_start: (N, n) where the q_C solve starts.
+        weights: Orientation and posture weights of eq. (14).
+        max_iterations: Iteration cap per solve.
+        tolerance_rad: A solve stops when its largest joint step is below this.
+    """
+    n_rows, n = q_joint.shape
+    steps, tip_local, tip_rot, lower, upper = slave.kernel_arrays
+    m_steps, m_tip_local, m_tip_rot = master.kernel_arrays[:3]
+    q_out = np.empty((n_rows, n))
+    q_cart = np.empty((n_rows, n))
+    target = np.empty((n_rows, 3))
+    reached = np.empty((n_rows, 3))
+    failures = np.zeros(n_rows, dtype=np.int64)
+    kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
+    kernel(
+        steps,
+        tip_local,
+        tip_rot,
+        lower,
+        upper,
+        1.0 / slave.reach_m(),
+        m_steps,
+        m_tip_local,
+        m_tip_rot,
+        np.ascontiguousarray(orientation, dtype=float),
+        _rows(q_joint, n_rows, n),
+        _rows(q_master, n_rows, q_master.shape[-1]),
+        _rows(target_cartesian_m, n_rows, 3),
+        _rows(gain, n_rows, 1).reshape(n_rows),
+        _rows(q_start, n_rows, n),
+        float(weights.orientation),
+        float(weights.posture),
+        int(max_iterations),
+        float(tolerance_rad),
+        q_out,
+        q_cart,
+        target,
+        reached,
+        failures,
+    )
+    return FingerBlend(q_out, q_cart, target, reached, int(failures.sum()))
+
+
+def _rows(a: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    if a.shape == (rows, cols) and a.dtype == np.float64 and a.flags.c_contiguous:
+        return a  # the common case, for free: this runs several times per stream frame
+    return np.ascontiguousarray(np.reshape(a, (rows, cols)), dtype=float)
+
+
+@numba.njit(cache=True)
+def _blend_range(
+    k0,
+    k1,
+    steps,
+    tip_local,
+    tip_rot,
+    lo,
+    hi,
+    inv_reach,
+    m_steps,
+    m_tip_local,
+    m_tip_rot,
+    orientation,
+    q_joint,
+    q_master,
+    p_cart,
+    gain,
+    q_start,
+    w_o,
+    w_r,
+    max_iterations,
+    tolerance,
+    q_out,
+    q_cart,
+    target,
+    reached,
+    failures,
+):
+    """Steps 1-4 of the module docstring for rows k0 .. k1 - 1 (on views of them)."""
+    q_joint, q_master, p_cart = q_joint[k0:k1], q_master[k0:k1], p_cart[k0:k1]
+    gain, q_start = gain[k0:k1], q_start[k0:k1]
+    q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
+    reached, failures = reached[k0:k1], failures[k0:k1]
+    rows, n = q_joint.shape
+    m = q_master.shape[1]
+    rot = np.empty((3, 3))
+    pos = np.empty(3)
+    jac_p_s, jac_w_s = np.empty((3, n)), np.empty((3, n))
+    jac_p_m, jac_w_m = np.empty((3, m)), np.empty((3, m))
+    scratch_s, scratch_m = np.empty((n + 7, 3)), np.empty((m + 7, 3))
+    rot_map = np.empty((rows, 3, 3))
+    rot_in = np.empty((rows, 3, 3))
+    q_ref = np.empty((rows, n))
+    err = np.empty(rows)
+    its = np.empty(rows, dtype=np.int64)
+    conv = np.empty(rows, dtype=np.bool_)
+    cost = np.empty(rows)
+    use_rot = w_o > 0.0
+    use_ref = w_r > 0.0
+    # 1. R_map = C R_M (eqs. 18-19)
+    for k in range(rows):
+        _pose_jacobian(
+            m_steps, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p_m, jac_w_m, scratch_m
+        )
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += orientation[a, c] * rot[c, b]
+                rot_map[k, a, b] = acc
+    # 2. q_C (eq. 14 for the Cartesian input alone)
+    _solve_range(
+        0,
+        rows,
+        steps,
+        tip_local,
+        tip_rot,
+        lo,
+        hi,
+        inv_reach,
+        p_cart,
+        rot_map,
+        use_rot,
+        q_joint,
+        use_ref,
+        q_start,
+        w_o,
+        w_r,
+        max_iterations,
+        tolerance,
+        0.0,
+        q_cart,
+        err,
+        its,
+        conv,
+        cost,
+    )
+    # 3. the blend of eq. (16) where k < 1
+    for k in range(rows):
+        if not conv[k]:
+            failures[k] += 1
+        g = gain[k]
+        if g >= 1.0:
+            for j in range(n):
+                q_out[k, j] = q_cart[k, j]
+            for a in range(3):
+                target[k, a] = p_cart[k, a]
+            continue
+        _pose_jacobian(steps, tip_local, tip_rot, q_joint[k], rot, pos, jac_p_s, jac_w_s, scratch_s)
+        for a in range(3):
+            target[k, a] = (1.0 - g) * pos[a] + g * p_cart[k, a]
+        _slerp_one(rot, rot_map[k], g, rot_in[k])
+        for j in range(n):
+            q_ref[k, j] = (1.0 - g) * q_joint[k, j] + g * q_cart[k, j]
+        _solve_range(
+            k,
+            k + 1,
+            steps,
+            tip_local,
+            tip_rot,
+            lo,
+            hi,
+            inv_reach,
+            target,
+            rot_in,
+            use_rot,
+            q_joint,
+            use_ref,
+            q_ref,
+            w_o,
+            w_r,
+            max_iterations,
+            tolerance,
+            0.0,
+            q_out,
+            err,
+            its,
+            conv,
+            cost,
+        )
+        if not conv[k]:
+            failures[k] += 1
+    # 4. the tip reached
+    for k in range(rows):
+        _pose_jacobian(steps, tip_local, tip_rot, q_out[k], rot, pos, jac_p_s, jac_w_s, scratch_s)
+        for a in range(3):
+            reached[k, a] = pos[a]
+
+
+@numba.njit(cache=True)
+def _blend_kernel(
+    steps,
+    tip_local,
+    tip_rot,
+    lo,
+    hi,
+    inv_reach,
+    m_steps,
+    m_tip_local,
+    m_tip_rot,
+    orientation,
+    q_joint,
+    q_master,
+    p_cart,
+    gain,
+    q_start,
+    w_o,
+    w_r,
+    max_iterations,
+    tolerance,
+    q_out,
+    q_cart,
+    target,
+    reached,
+    failures,
+):
+    """All rows on this thread (a stream frame)."""
+    _blend_range(
+        0,
+        q_joint.shape[0],
+        steps,
+        tip_local,
+        tip_rot,
+        lo,
+        hi,
+        inv_reach,
+        m_steps,
+        m_tip_local,
+        m_tip_rot,
+        orientation,
+        q_joint,
+        q_master,
+        p_cart,
+        gain,
+        q_start,
+        w_o,
+        w_r,
+        max_iterations,
+        tolerance,
+        q_out,
+        q_cart,
+        target,
+        reached,
+        failures,
+    )
+
+
+@numba.njit(cache=True, parallel=True)
+def _blend_kernel_parallel(
+    steps,
+    tip_local,
+    tip_rot,
+    lo,
+    hi,
+    inv_reach,
+    m_steps,
+    m_tip_local,
+    m_tip_rot,
+    orientation,
+    q_joint,
+    q_master,
+    p_cart,
+    gain,
+    q_start,
+    w_o,
+    w_r,
+    max_iterations,
+    tolerance,
+    q_out,
+    q_cart,
+    target,
+    reached,
+    failures,
+):
+    """Rows in chunks across the cores (a batch: rows are independent)."""
+    n_rows = q_joint.shape[0]
+    for c in numba.prange((n_rows + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK):
+        k0 = c * PARALLEL_CHUNK
+        _blend_range(
+            k0,
+            min(n_rows, k0 + PARALLEL_CHUNK),
+            steps,
+            tip_local,
+            tip_rot,
+            lo,
+            hi,
+            inv_reach,
+            m_steps,
+            m_tip_local,
+            m_tip_rot,
+            orientation,
+            q_joint,
+            q_master,
+            p_cart,
+            gain,
+            q_start,
+            w_o,
+            w_r,
+            max_iterations,
+            tolerance,
+            q_out,
+            q_cart,
+            target,
+            reached,
+            failures,
+        )
+
+
+def slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations a fraction t of the way from a to b along the geodesic."""
+    rot_a, rot_b = np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b)
+    t = np.ascontiguousarray(t, dtype=float)
+    out = np.empty((len(t), 3, 3))
+    for k in range(len(t)):
+        _slerp_one(rot_a[k], rot_b[k], t[k], out[k])
+    return out
+
+
+@numba.njit(cache=True)
+def _slerp_one(rot_a, rot_b, t, out):
+    """``R_a exp(t log(R_a^T R_b))``, with the axis-angle log and exp in closed form."""
+    rel = np.empty((3, 3))
+    step = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += rot_a[m, i] * rot_b[m, j]
+            rel[i, j] = acc
+    cos_angle = min(1.0, max(-1.0, 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)))
+    angle = np.arccos(cos_angle)
+    ax = rel[2, 1] - rel[1, 2]
+    ay = rel[0, 2] - rel[2, 0]
+    az = rel[1, 0] - rel[0, 1]
+    norm = np.sqrt(ax * ax + ay * ay + az * az)
+    if norm < 1e-9:
+        if angle < 1e-6:  # identity: nothing to interpolate
+            ax, ay, az, norm = 0.0, 0.0, 1.0, 1.0
+            angle = 0.0
+        else:  # angle near pi: axis from the diagonal of R + I
+            ax = np.sqrt(max(0.0, 0.5 * (rel[0, 0] + 1.0)))
+            ay = np.sqrt(max(0.0, 0.5 * (rel[1, 1] + 1.0)))
+            az = np.sqrt(max(0.0, 0.5 * (rel[2, 2] + 1.0)))
+            if rel[0, 1] < 0.0:
+                ay = -ay
+            if rel[0, 2] < 0.0:
+                az = -az
+            norm = np.sqrt(ax * ax + ay * ay + az * az)
+    ux, uy, uz = ax / norm, ay / norm, az / norm
+    theta = t * angle
+    c = np.cos(theta)
+    s = np.sin(theta)
+    v = 1.0 - c
+    step[0, 0] = c + ux * ux * v
+    step[0, 1] = ux * uy * v - uz * s
+    step[0, 2] = ux * uz * v + uy * s
+    step[1, 0] = uy * ux * v + uz * s
+    step[1, 1] = c + uy * uy * v
+    step[1, 2] = uy * uz * v - ux * s
+    step[2, 0] = uz * ux * v - uy * s
+    step[2, 1] = uz * uy * v + ux * s
+    step[2, 2] = c + uz * uz * v
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += rot_a[i, m] * step[m, j]
+            out[i, j] = acc
