@@ -76,15 +76,24 @@ def main() -> None:
         rss_start = rss_mb(serve.pid)
         period = 1.0 / args.rate
         n_frames = int(args.seconds * args.rate)
-        t0 = time.perf_counter()
+        # Paced like a device: one frame per period, never two within half a period. After
+        # a stall of this process (the scheduler on 2 busy cores) the schedule restarts
+        # from there; catching up would send a burst, which the service must (and does)
+        # answer by dropping all but the newest, so a burst would measure this sender's
+        # scheduling, not the service.
+        t0 = next_t = time.perf_counter()
+        sent_at = np.empty(n_frames)
         for seq in range(n_frames):
-            delay = t0 + seq * period - time.perf_counter()
+            delay = next_t - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
             row = motion[seq % len(motion)]
             pub.put(encode(JointMessage(seq, time.time_ns(), row), "binary"))
+            sent_at[seq] = now = time.perf_counter()
+            next_t = max(next_t + period, now + 0.5 * period)
         time.sleep(1.0)
         send_s = time.perf_counter() - t0
+        gaps_ms = np.diff(sent_at) * 1e3
         info = json.loads(bytes(next(iter(session.get("hhm/hand/info"))).ok.payload.to_bytes()))
         rss_end = rss_mb(serve.pid)
         rss_peak = rss_mb(serve.pid, "VmHWM")
@@ -96,6 +105,11 @@ def main() -> None:
     counters = info["counters"]
     print(f"machine: {machine()}")
     print(f"{n_frames} frames at {args.rate:g} Hz over {send_s:.1f} s (the motion in a loop)")
+    print(
+        f"sender gaps: median {np.median(gaps_ms):.3f} ms, min {gaps_ms.min():.3f} ms, "
+        f"{int((gaps_ms > 2 * period * 1e3).sum())} stalls over two periods "
+        f"(longest {gaps_ms.max():.2f} ms)"
+    )
     print(
         f"received {len(seen)} mapped frames; service: mapped {counters['mapped']}, "
         f"dropped stale {counters['dropped_stale']}, rejected {sum(counters['rejected'].values())}"

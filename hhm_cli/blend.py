@@ -112,13 +112,45 @@ def finger_blend(
     return FingerBlend(q_out, q_cart, target, reached, int(failures.sum()))
 
 
+def orientation_targets(
+    master: FingerChain, orientation: np.ndarray, q_master: np.ndarray
+) -> np.ndarray:
+    """(N, 3, 3) ``R_map = C R_M`` of eqs. (18)-(19), step 1 alone (for the multi-start)."""
+    m_steps, m_tip_local, m_tip_rot = master.kernel_arrays[:3]
+    q = _rows(q_master, len(q_master), master.n_joints)
+    out = np.empty((len(q), 3, 3))
+    _orientation_kernel(
+        m_steps, m_tip_local, m_tip_rot, np.ascontiguousarray(orientation, dtype=float), q, out
+    )
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, rot_map):
+    m = q_master.shape[1]
+    rot = np.empty((3, 3))
+    pos = np.empty(3)
+    jac_p, jac_w = np.empty((3, m)), np.empty((3, m))
+    scratch = np.empty((m + 7, 3))
+    for k in range(q_master.shape[0]):
+        _pose_jacobian(
+            m_steps, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p, jac_w, scratch
+        )
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += orientation[a, c] * rot[c, b]
+                rot_map[k, a, b] = acc
+
+
 def _rows(a: np.ndarray, rows: int, cols: int) -> np.ndarray:
     if a.shape == (rows, cols) and a.dtype == np.float64 and a.flags.c_contiguous:
         return a  # the common case, for free: this runs several times per stream frame
     return np.ascontiguousarray(np.reshape(a, (rows, cols)), dtype=float)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _blend_range(
     k0,
     k1,
@@ -153,12 +185,10 @@ def _blend_range(
     q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
     reached, failures = reached[k0:k1], failures[k0:k1]
     rows, n = q_joint.shape
-    m = q_master.shape[1]
     rot = np.empty((3, 3))
     pos = np.empty(3)
     jac_p_s, jac_w_s = np.empty((3, n)), np.empty((3, n))
-    jac_p_m, jac_w_m = np.empty((3, m)), np.empty((3, m))
-    scratch_s, scratch_m = np.empty((n + 7, 3)), np.empty((m + 7, 3))
+    scratch_s = np.empty((n + 7, 3))
     rot_map = np.empty((rows, 3, 3))
     rot_in = np.empty((rows, 3, 3))
     q_ref = np.empty((rows, n))
@@ -169,16 +199,7 @@ def _blend_range(
     use_rot = w_o > 0.0
     use_ref = w_r > 0.0
     # 1. R_map = C R_M (eqs. 18-19)
-    for k in range(rows):
-        _pose_jacobian(
-            m_steps, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p_m, jac_w_m, scratch_m
-        )
-        for a in range(3):
-            for b in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += orientation[a, c] * rot[c, b]
-                rot_map[k, a, b] = acc
+    _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, rot_map)
     # 2. q_C (eq. 14 for the Cartesian input alone)
     _solve_range(
         0,
@@ -258,7 +279,7 @@ def _blend_range(
             reached[k, a] = pos[a]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _blend_kernel(
     steps,
     tip_local,
@@ -316,7 +337,7 @@ def _blend_kernel(
     )
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def _blend_kernel_parallel(
     steps,
     tip_local,
@@ -387,7 +408,7 @@ def slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _slerp_one(rot_a, rot_b, t, out):
     """``R_a exp(t log(R_a^T R_b))``, with the axis-angle log and exp in closed form."""
     rel = np.empty((3, 3))

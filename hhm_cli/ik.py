@@ -75,7 +75,7 @@ class IkResult:
 # --------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, nogil=True)
 def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch):
     """Tip pose and geometric Jacobian of ``T = A_1 Rz(q_1) ... A_n Rz(q_n) B`` (hand frame)
     into the given output arrays. ``scratch`` is (n + 7, 3) working memory, passed in so
@@ -135,7 +135,7 @@ def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, s
         jac_p[2, i] = w0 * d1 - w1 * d0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _solve_range(
     k0,
     k1,
@@ -310,7 +310,7 @@ def _solve_range(
         cost_out[k] = cost
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _solve_kernel(
     steps,
     tip_local,
@@ -364,7 +364,7 @@ def _solve_kernel(
     )
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def _solve_kernel_parallel(
     steps,
     tip_local,
@@ -422,7 +422,7 @@ def _solve_kernel_parallel(
         )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _spd_solve(a, b, chol, out):
     """``out = -a^-1 b`` for a symmetric positive definite ``a`` (Cholesky, in scratch
     ``chol``). The damped Gauss-Newton matrix always is; for 4-6 joints this costs a tenth
@@ -449,7 +449,7 @@ def _spd_solve(a, b, chol, out):
         out[i] = acc / chol[i, i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _model(
     steps,
     tip_local,

@@ -38,7 +38,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hhm_cli.artifact import Artifact, read_artifact
-from hhm_cli.blend import finger_blend
+from hhm_cli.blend import finger_blend, orientation_targets
 from hhm_cli.errors import ArtifactError, InputDataError
 from hhm_cli.frames import CartesianMap, orientation_map
 from hhm_cli.hands import PairSpec, load_pair
@@ -443,8 +443,7 @@ class HybridMapper:
         previous = self._previous_cartesian.get(fr.role) if stream else None
         if previous is not None:
             return previous[None]
-        rot_m = fr.master.tip_poses(q_master).rotation
-        target_r = fr.orientation @ rot_m
+        target_r = orientation_targets(fr.master, fr.orientation, q_master)
         n_rows = len(target_p)
         _, near = fr.codebook_tree.query(target_p, k=CODEBOOK_STARTS)
         starts = [q_joint] + [fr.codebook_q[near[:, j]] for j in range(CODEBOOK_STARTS)]
