@@ -15,11 +15,12 @@ joint_map:
   joint_15.0: {source: thumb_4}
 build:
   granularity_mm: 1.0
-  # As for the seed pair (docs/mapping.md): a wider transition band for the 801/8000-frame
-  # motion, and master workspaces sampled 15 deg beyond the model limits, which the test
-  # motion exceeds at its contacts. On this pair s = 2.2 and the posture weight below cut
-  # the largest slave step from 48x to 17x the master's (docs/mapping.md, "Allegro").
-  scale: 2.2
+  # A wider transition band than the paper's 1.2 for the 801/8000-frame motion, and master
+  # workspaces sampled 15 deg beyond the model limits, which the test motion exceeds at its
+  # contacts. With the posture weight below, the largest slave step on the 801-frame motion
+  # is 6.0x the master's (48x with the default 1e-4); s = 2.2 as for the seed pair would
+  # give 17x (docs/mapping.md, "Allegro").
+  scale: 1.5
   master_limit_margin: 15
 mapping:
   posture_weight: 3.0e-3
