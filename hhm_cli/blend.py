@@ -26,7 +26,14 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from hhm_cli.ik import PARALLEL_CHUNK, PARALLEL_MIN, IkWeights, _pose_jacobian, _solve_range
+from hhm_cli.ik import (
+    PARALLEL_CHUNK,
+    PARALLEL_MIN,
+    IkWeights,
+    _pose_jacobian,
+    _solve_range,
+    chain_arrays,
+)
 from hhm_cli.kinematics import FingerChain
 
 
@@ -75,40 +82,26 @@ def finger_blend(
         tolerance_rad: A solve stops when its largest joint step is below this.
     """
     n_rows, n = q_joint.shape
-    steps, tip_local, tip_rot, lower, upper = slave.kernel_arrays
-    m_steps, m_tip_local, m_tip_rot = master.kernel_arrays[:3]
-    q_out = np.empty((n_rows, n))
-    q_cart = np.empty((n_rows, n))
-    target = np.empty((n_rows, 3))
-    reached = np.empty((n_rows, 3))
-    failures = np.zeros(n_rows, dtype=np.int64)
-    kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
-    kernel(
-        steps,
-        tip_local,
-        tip_rot,
-        lower,
-        upper,
-        1.0 / slave.reach_m(),
-        m_steps,
-        m_tip_local,
-        m_tip_rot,
-        np.ascontiguousarray(orientation, dtype=float),
+    outs = (
+        np.empty((n_rows, n)),
+        np.empty((n_rows, n)),
+        np.empty((n_rows, 3)),
+        np.empty((n_rows, 3)),
+        np.zeros(n_rows, dtype=np.int64),
+    )
+    master_arrays = (*master.kernel_arrays[:3], np.ascontiguousarray(orientation, dtype=float))
+    rows_in = (
         _rows(q_joint, n_rows, n),
         _rows(q_master, n_rows, q_master.shape[-1]),
         _rows(target_cartesian_m, n_rows, 3),
         _rows(gain, n_rows, 1).reshape(n_rows),
         _rows(q_start, n_rows, n),
-        float(weights.orientation),
-        float(weights.posture),
-        int(max_iterations),
-        float(tolerance_rad),
-        q_out,
-        q_cart,
-        target,
-        reached,
-        failures,
     )
+    params = (float(weights.orientation), float(weights.posture), int(max_iterations))
+    params += (float(tolerance_rad),)
+    kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
+    kernel(chain_arrays(slave), master_arrays, rows_in, params, outs)
+    q_out, q_cart, target, reached, failures = outs
     return FingerBlend(q_out, q_cart, target, reached, int(failures.sum()))
 
 
@@ -151,251 +144,78 @@ def _rows(a: np.ndarray, rows: int, cols: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _blend_range(
-    k0,
-    k1,
-    steps,
-    tip_local,
-    tip_rot,
-    lo,
-    hi,
-    inv_reach,
-    m_steps,
-    m_tip_local,
-    m_tip_rot,
-    orientation,
-    q_joint,
-    q_master,
-    p_cart,
-    gain,
-    q_start,
-    w_o,
-    w_r,
-    max_iterations,
-    tolerance,
-    q_out,
-    q_cart,
-    target,
-    reached,
-    failures,
-):
-    """Steps 1-4 of the module docstring for rows k0 .. k1 - 1 (on views of them)."""
+def _blend_range(k0, k1, chain, master, rows_in, params, outs):
+    """Steps 1-4 of the module docstring for rows k0 .. k1 - 1 (on views of them).
+
+    ``chain``: the slave finger as :func:`hhm_cli.ik.chain_arrays`; ``master = (steps,
+    tip_local, tip_rot, C)``; ``rows_in = (q_joint, q_master, p_cart, gain, q_start)``;
+    ``params = (w_o, w_r, max_iterations, tolerance)``; ``outs = (q_out, q_cart, target,
+    reached, failures)``.
+    """
+    steps, tip_local, tip_rot = chain[0], chain[1], chain[2]
+    m_steps, m_tip_local, m_tip_rot, orientation = master
+    q_joint, q_master, p_cart, gain, q_start = rows_in
     q_joint, q_master, p_cart = q_joint[k0:k1], q_master[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
+    w_o, w_r, max_iterations, tolerance = params
+    q_out, q_cart, target, reached, failures = outs
     q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
     reached, failures = reached[k0:k1], failures[k0:k1]
     rows, n = q_joint.shape
     rot = np.empty((3, 3))
     pos = np.empty(3)
-    jac_p_s, jac_w_s = np.empty((3, n)), np.empty((3, n))
-    scratch_s = np.empty((n + 7, 3))
+    jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
+    scratch = np.empty((n + 7, 3))
     rot_map = np.empty((rows, 3, 3))
     rot_in = np.empty((rows, 3, 3))
     q_ref = np.empty((rows, n))
-    err = np.empty(rows)
-    its = np.empty(rows, dtype=np.int64)
-    conv = np.empty(rows, dtype=np.bool_)
-    cost = np.empty(rows)
-    use_rot = w_o > 0.0
-    use_ref = w_r > 0.0
+    err, its = np.empty(rows), np.empty(rows, dtype=np.int64)
+    conv, cost = np.empty(rows, dtype=np.bool_), np.empty(rows)
+    use_rot, use_ref = w_o > 0.0, w_r > 0.0
     # 1. R_map = C R_M (eqs. 18-19)
     _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, rot_map)
-    # 2. q_C (eq. 14 for the Cartesian input alone)
-    _solve_range(
-        0,
-        rows,
-        steps,
-        tip_local,
-        tip_rot,
-        lo,
-        hi,
-        inv_reach,
-        p_cart,
-        rot_map,
-        use_rot,
-        q_joint,
-        use_ref,
-        q_start,
-        w_o,
-        w_r,
-        max_iterations,
-        tolerance,
-        0.0,
-        q_cart,
-        err,
-        its,
-        conv,
-        cost,
-    )
-    # 3. the blend of eq. (16) where k < 1
+    # 2. q_C (eq. 14 for the Cartesian input alone), posture toward q_Q
+    tail = (w_o, w_r, max_iterations, tolerance, 0.0)
+    goals = (p_cart, rot_map, use_rot, q_joint, use_ref, q_start, *tail)
+    _solve_range(0, rows, chain, goals, (q_cart, err, its, conv, cost))
+    # 3. the blend of eq. (16) where k < 1, started at q_ref, posture toward q_Q
+    blend_goals = (target, rot_in, use_rot, q_joint, use_ref, q_ref, *tail)
     for k in range(rows):
         if not conv[k]:
             failures[k] += 1
         g = gain[k]
         if g >= 1.0:
-            for j in range(n):
-                q_out[k, j] = q_cart[k, j]
-            for a in range(3):
-                target[k, a] = p_cart[k, a]
+            q_out[k, :] = q_cart[k, :]
+            target[k, :] = p_cart[k, :]
             continue
-        _pose_jacobian(steps, tip_local, tip_rot, q_joint[k], rot, pos, jac_p_s, jac_w_s, scratch_s)
+        _pose_jacobian(steps, tip_local, tip_rot, q_joint[k], rot, pos, jac_p, jac_w, scratch)
         for a in range(3):
             target[k, a] = (1.0 - g) * pos[a] + g * p_cart[k, a]
         _slerp_one(rot, rot_map[k], g, rot_in[k])
         for j in range(n):
             q_ref[k, j] = (1.0 - g) * q_joint[k, j] + g * q_cart[k, j]
-        _solve_range(
-            k,
-            k + 1,
-            steps,
-            tip_local,
-            tip_rot,
-            lo,
-            hi,
-            inv_reach,
-            target,
-            rot_in,
-            use_rot,
-            q_joint,
-            use_ref,
-            q_ref,
-            w_o,
-            w_r,
-            max_iterations,
-            tolerance,
-            0.0,
-            q_out,
-            err,
-            its,
-            conv,
-            cost,
-        )
+        _solve_range(k, k + 1, chain, blend_goals, (q_out, err, its, conv, cost))
         if not conv[k]:
             failures[k] += 1
     # 4. the tip reached
     for k in range(rows):
-        _pose_jacobian(steps, tip_local, tip_rot, q_out[k], rot, pos, jac_p_s, jac_w_s, scratch_s)
-        for a in range(3):
-            reached[k, a] = pos[a]
+        _pose_jacobian(steps, tip_local, tip_rot, q_out[k], rot, pos, jac_p, jac_w, scratch)
+        reached[k, :] = pos
 
 
 @numba.njit(cache=True, nogil=True)
-def _blend_kernel(
-    steps,
-    tip_local,
-    tip_rot,
-    lo,
-    hi,
-    inv_reach,
-    m_steps,
-    m_tip_local,
-    m_tip_rot,
-    orientation,
-    q_joint,
-    q_master,
-    p_cart,
-    gain,
-    q_start,
-    w_o,
-    w_r,
-    max_iterations,
-    tolerance,
-    q_out,
-    q_cart,
-    target,
-    reached,
-    failures,
-):
+def _blend_kernel(chain, master, rows_in, params, outs):
     """All rows on this thread (a stream frame)."""
-    _blend_range(
-        0,
-        q_joint.shape[0],
-        steps,
-        tip_local,
-        tip_rot,
-        lo,
-        hi,
-        inv_reach,
-        m_steps,
-        m_tip_local,
-        m_tip_rot,
-        orientation,
-        q_joint,
-        q_master,
-        p_cart,
-        gain,
-        q_start,
-        w_o,
-        w_r,
-        max_iterations,
-        tolerance,
-        q_out,
-        q_cart,
-        target,
-        reached,
-        failures,
-    )
+    _blend_range(0, rows_in[0].shape[0], chain, master, rows_in, params, outs)
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
-def _blend_kernel_parallel(
-    steps,
-    tip_local,
-    tip_rot,
-    lo,
-    hi,
-    inv_reach,
-    m_steps,
-    m_tip_local,
-    m_tip_rot,
-    orientation,
-    q_joint,
-    q_master,
-    p_cart,
-    gain,
-    q_start,
-    w_o,
-    w_r,
-    max_iterations,
-    tolerance,
-    q_out,
-    q_cart,
-    target,
-    reached,
-    failures,
-):
+def _blend_kernel_parallel(chain, master, rows_in, params, outs):
     """Rows in chunks across the cores (a batch: rows are independent)."""
-    n_rows = q_joint.shape[0]
+    n_rows = rows_in[0].shape[0]
     for c in numba.prange((n_rows + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK):
         k0 = c * PARALLEL_CHUNK
-        _blend_range(
-            k0,
-            min(n_rows, k0 + PARALLEL_CHUNK),
-            steps,
-            tip_local,
-            tip_rot,
-            lo,
-            hi,
-            inv_reach,
-            m_steps,
-            m_tip_local,
-            m_tip_rot,
-            orientation,
-            q_joint,
-            q_master,
-            p_cart,
-            gain,
-            q_start,
-            w_o,
-            w_r,
-            max_iterations,
-            tolerance,
-            q_out,
-            q_cart,
-            target,
-            reached,
-            failures,
-        )
+        _blend_range(k0, min(n_rows, k0 + PARALLEL_CHUNK), chain, master, rows_in, params, outs)
 
 
 def slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -136,33 +136,18 @@ def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, s
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_range(
-    k0,
-    k1,
-    steps,
-    tip_local,
-    tip_rot_local,
-    lo,
-    hi,
-    inv_reach,
-    target_p,
-    target_r,
-    use_rot,
-    q_ref,
-    use_ref,
-    q_start,
-    w_o,
-    w_r,
-    max_iterations,
-    tolerance,
-    box_half,
-    q_out,
-    err_out,
-    it_out,
-    conv_out,
-    cost_out,
-):
-    """Solve problems k0 .. k1 - 1 (see :func:`solve`), with working memory of its own."""
+def _solve_range(k0, k1, chain, goals, outs):
+    """Solve problems k0 .. k1 - 1 (see :func:`solve`), with working memory of its own.
+
+    ``chain = (steps, tip_local, tip_rot_local, lo, hi, inv_reach)``, ``goals = (target_p,
+    target_r, use_rot, q_ref, use_ref, q_start, w_o, w_r, max_iterations, tolerance,
+    box_half)`` and ``outs = (q_out, err_out, it_out, conv_out, cost_out)``: tuples, so that
+    each kernel passes them on in one line.
+    """
+    steps, tip_local, tip_rot_local, lo, hi, inv_reach = chain
+    target_p, target_r, use_rot, q_ref, use_ref, q_start = goals[:6]
+    w_o, w_r, max_iterations, tolerance, box_half = goals[6:]
+    q_out, err_out, it_out, conv_out, cost_out = outs
     n = q_start.shape[1]
     rot = np.empty((3, 3))
     pos = np.empty(3)
@@ -178,9 +163,12 @@ def _solve_range(
     chol = np.empty((n, n))
     step = np.empty(n)
     scratch = np.empty((n + 7, 3))
+    model_chain = (steps, tip_local, tip_rot_local, inv_reach)
+    work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch)
     for k in range(k0, k1):
         kr = k if use_rot else 0  # unused terms come as one dummy row
         kq = k if use_ref else 0
+        goal = (target_p[k], target_r[kr], use_rot, q_ref[kq], use_ref, w_o, w_r, box_half)
         for j in range(n):
             q[j] = min(max(q_start[k, j], lo[j]), hi[j])
         iterations = 0
@@ -189,29 +177,7 @@ def _solve_range(
         kept_cost = np.inf
         kept_e_p = 0.0
         for _ in range(max_iterations):
-            e_p, cost = _model(
-                steps,
-                tip_local,
-                tip_rot_local,
-                inv_reach,
-                target_p[k],
-                target_r[kr],
-                use_rot,
-                q_ref[kq],
-                use_ref,
-                w_o,
-                w_r,
-                box_half,
-                q,
-                rot,
-                pos,
-                jac_p,
-                jac_w,
-                r_p,
-                hess,
-                grad,
-                scratch,
-            )
+            e_p, cost = _model(model_chain, goal, q, work)
             if cost <= kept_cost:
                 # accepted (or the start): this is the point to step from
                 kept_cost, kept_e_p = cost, e_p
@@ -254,54 +220,10 @@ def _solve_range(
                 converged = True
                 break
         # the answer is the best point seen (the last step, when tiny, is not evaluated)
-        e_p, cost = _model(
-            steps,
-            tip_local,
-            tip_rot_local,
-            inv_reach,
-            target_p[k],
-            target_r[kr],
-            use_rot,
-            q_ref[kq],
-            use_ref,
-            w_o,
-            w_r,
-            box_half,
-            q,
-            rot,
-            pos,
-            jac_p,
-            jac_w,
-            r_p,
-            hess,
-            grad,
-            scratch,
-        )
+        e_p, cost = _model(model_chain, goal, q, work)
         if cost > kept_cost:
             q[:] = q_kept
-            e_p, cost = _model(
-                steps,
-                tip_local,
-                tip_rot_local,
-                inv_reach,
-                target_p[k],
-                target_r[kr],
-                use_rot,
-                q_ref[kq],
-                use_ref,
-                w_o,
-                w_r,
-                box_half,
-                q,
-                rot,
-                pos,
-                jac_p,
-                jac_w,
-                r_p,
-                hess,
-                grad,
-                scratch,
-            )
+            e_p, cost = _model(model_chain, goal, q, work)
         for j in range(n):
             q_out[k, j] = q[j]
         err_out[k] = np.sqrt(e_p) / inv_reach
@@ -311,115 +233,19 @@ def _solve_range(
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_kernel(
-    steps,
-    tip_local,
-    tip_rot_local,
-    lo,
-    hi,
-    inv_reach,
-    target_p,
-    target_r,
-    use_rot,
-    q_ref,
-    use_ref,
-    q_start,
-    w_o,
-    w_r,
-    max_iterations,
-    tolerance,
-    box_half,
-    q_out,
-    err_out,
-    it_out,
-    conv_out,
-    cost_out,
-):
+def _solve_kernel(chain, goals, outs):
     """All problems on this thread (one frame of a stream: no thread start-up)."""
-    _solve_range(
-        0,
-        q_start.shape[0],
-        steps,
-        tip_local,
-        tip_rot_local,
-        lo,
-        hi,
-        inv_reach,
-        target_p,
-        target_r,
-        use_rot,
-        q_ref,
-        use_ref,
-        q_start,
-        w_o,
-        w_r,
-        max_iterations,
-        tolerance,
-        box_half,
-        q_out,
-        err_out,
-        it_out,
-        conv_out,
-        cost_out,
-    )
+    _solve_range(0, goals[5].shape[0], chain, goals, outs)
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
-def _solve_kernel_parallel(
-    steps,
-    tip_local,
-    tip_rot_local,
-    lo,
-    hi,
-    inv_reach,
-    target_p,
-    target_r,
-    use_rot,
-    q_ref,
-    use_ref,
-    q_start,
-    w_o,
-    w_r,
-    max_iterations,
-    tolerance,
-    box_half,
-    q_out,
-    err_out,
-    it_out,
-    conv_out,
-    cost_out,
-):
+def _solve_kernel_parallel(chain, goals, outs):
     """All problems in chunks across the cores (a batch: problems are independent)."""
-    n_prob = q_start.shape[0]
+    n_prob = goals[5].shape[0]
     n_chunks = (n_prob + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK
     for c in numba.prange(n_chunks):
         k0 = c * PARALLEL_CHUNK
-        _solve_range(
-            k0,
-            min(n_prob, k0 + PARALLEL_CHUNK),
-            steps,
-            tip_local,
-            tip_rot_local,
-            lo,
-            hi,
-            inv_reach,
-            target_p,
-            target_r,
-            use_rot,
-            q_ref,
-            use_ref,
-            q_start,
-            w_o,
-            w_r,
-            max_iterations,
-            tolerance,
-            box_half,
-            q_out,
-            err_out,
-            it_out,
-            conv_out,
-            cost_out,
-        )
+        _solve_range(k0, min(n_prob, k0 + PARALLEL_CHUNK), chain, goals, outs)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -450,31 +276,12 @@ def _spd_solve(a, b, chol, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _model(
-    steps,
-    tip_local,
-    tip_rot_local,
-    inv_reach,
-    target_p,
-    target_r,
-    use_rot,
-    q_ref,
-    use_ref,
-    w_o,
-    w_r,
-    box_half,
-    q,
-    rot,
-    pos,
-    jac_p,
-    jac_w,
-    r_p,
-    hess,
-    grad,
-    scratch,
-):
+def _model(chain, goal, q, work):
     """Residuals at q: fills the Gauss-Newton ``hess`` and ``grad`` (undamped) and returns
     ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2`` of every term."""
+    steps, tip_local, tip_rot_local, inv_reach = chain
+    target_p, target_r, use_rot, q_ref, use_ref, w_o, w_r, box_half = goal
+    rot, pos, jac_p, jac_w, r_p, hess, grad, scratch = work
     n = q.shape[0]
     _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
     for a in range(3):
@@ -538,6 +345,11 @@ def _model(
 
 def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return chain.kernel_arrays[:3]
+
+
+def chain_arrays(chain: FingerChain) -> tuple:
+    """The ``chain`` tuple of the compiled solver: step arrays, limits and 1 / reach."""
+    return (*chain.kernel_arrays, 1.0 / chain.reach_m())
 
 
 def _as2d(a, rows: int, cols: int) -> np.ndarray:
@@ -609,35 +421,15 @@ def solve(
         if use_ref
         else _EMPTY_Q
     )
-    steps, tip_local, tip_rot, lower, upper = chain.kernel_arrays
     q_out = np.empty((n_prob, n))
     err = np.empty(n_prob)
     its = np.empty(n_prob, dtype=np.int64)
     conv = np.empty(n_prob, dtype=np.bool_)
     cost = np.empty(n_prob)
     kernel = _solve_kernel_parallel if n_prob >= PARALLEL_MIN else _solve_kernel
-    kernel(
-        steps,
-        tip_local,
-        tip_rot,
-        lower,
-        upper,
-        1.0 / chain.reach_m(),
-        target_p,
-        target_r,
-        use_rot,
-        q_ref,
-        use_ref,
-        q0,
-        float(weights.orientation),
-        float(weights.posture),
-        int(max_iterations),
-        float(tolerance_rad),
-        float(box_half_m) if box_half_m is not None else 0.0,
-        q_out,
-        err,
-        its,
-        conv,
-        cost,
-    )
+    box = float(box_half_m) if box_half_m is not None else 0.0
+    goals = (target_p, target_r, use_rot, q_ref, use_ref, q0)
+    goals += (float(weights.orientation), float(weights.posture), int(max_iterations))
+    goals += (float(tolerance_rad), box)
+    kernel(chain_arrays(chain), goals, (q_out, err, its, conv, cost))
     return IkResult(q=q_out, position_error_m=err, iterations=its, converged=conv, cost=cost)
