@@ -59,7 +59,7 @@ def test_end_to_end_matches_hhm_map(seed_build, seed_batch):
     serve = _serve(seed_build, endpoint)
     try:
         line = _wait_ready(serve)
-        # 1.4 s measured here (docs/serve.md); the bound leaves room for a loaded CI machine
+        # 1.7 s measured here (docs/serve.md); the bound leaves room for a loaded CI machine
         assert time.monotonic() - started < 5.0
         assert "hhm/hand/master/joints" in line and "hhm/hand/slave/joints" in line
         session = open_session(zenoh_config(connect=[endpoint]))
