@@ -137,6 +137,75 @@ def _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, 
                 rot_map[k, a, b] = acc
 
 
+def select_start(
+    slave: FingerChain,
+    codebook_tips_m: np.ndarray,
+    codebook_q: np.ndarray,
+    target_m: np.ndarray,
+    target_rotation: np.ndarray,
+    q_joint: np.ndarray,
+    weights: IkWeights,
+    iterations: int,
+) -> np.ndarray:
+    """(n,) the multi-start winner for one frame, compiled (the stream's first frame in a
+    hull; :meth:`hhm_cli.mapping.HybridMapper._cartesian_start` documents the rule).
+
+    The same candidates as the batch path's KD-tree query (the two codebook tips nearest to
+    the target, exact distances) and the same short solves, so the same winner.
+    """
+    out = np.empty(slave.n_joints)
+    _select_kernel(
+        chain_arrays(slave),
+        np.ascontiguousarray(codebook_tips_m, dtype=float),
+        np.ascontiguousarray(codebook_q, dtype=float),
+        np.ascontiguousarray(target_m, dtype=float).reshape(3),
+        np.ascontiguousarray(target_rotation, dtype=float).reshape(3, 3),
+        np.ascontiguousarray(q_joint, dtype=float).reshape(-1),
+        (float(weights.orientation), float(weights.posture), int(iterations)),
+        out,
+    )
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
+    w_o, w_r, iterations = params
+    best, second = -1, -1
+    d_best, d_second = np.inf, np.inf
+    for i in range(tips.shape[0]):
+        d0 = tips[i, 0] - target[0]
+        d1 = tips[i, 1] - target[1]
+        d2 = tips[i, 2] - target[2]
+        d = d0 * d0 + d1 * d1 + d2 * d2
+        if d < d_best:
+            second, d_second = best, d_best
+            best, d_best = i, d
+        elif d < d_second:
+            second, d_second = i, d
+    n = q_joint.shape[0]
+    starts = np.empty((3, n))
+    starts[0, :] = q_joint
+    starts[1, :] = book_q[best]
+    starts[2, :] = book_q[second]
+    targets = np.empty((3, 3))
+    rotations = np.empty((3, 3, 3))
+    refs = np.empty((3, n))
+    for s in range(3):
+        targets[s, :] = target
+        rotations[s, :, :] = rotation
+        refs[s, :] = q_joint
+    q = np.empty((3, n))
+    cost = np.empty(3)
+    goals = (targets, rotations, w_o > 0.0, refs, w_r > 0.0, starts, w_o, w_r, iterations)
+    outs = (q, np.empty(3), np.empty(3, dtype=np.int64), np.empty(3, dtype=np.bool_), cost)
+    _solve_range(0, 3, chain, (*goals, 1e-7, 0.0), outs)
+    pick = 0
+    for s in range(1, 3):
+        if cost[s] < cost[pick]:
+            pick = s
+    out[:] = q[pick]
+
+
 def _rows(a: np.ndarray, rows: int, cols: int) -> np.ndarray:
     if a.shape == (rows, cols) and a.dtype == np.float64 and a.flags.c_contiguous:
         return a  # the common case, for free: this runs several times per stream frame

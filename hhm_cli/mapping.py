@@ -38,7 +38,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hhm_cli.artifact import Artifact, read_artifact
-from hhm_cli.blend import finger_blend, orientation_targets
+from hhm_cli.blend import finger_blend, orientation_targets, select_start
 from hhm_cli.errors import ArtifactError, InputDataError
 from hhm_cli.frames import CartesianMap, orientation_map
 from hhm_cli.hands import PairSpec, load_pair
@@ -228,6 +228,9 @@ class HybridMapper:
                 self._weights,
                 2,
                 self._tol,
+            )
+            select_start(
+                fr.slave, fr.codebook_tree.data, fr.codebook_q, pos, rot, q, self._weights, 2
             )
             n = 1 + CODEBOOK_STARTS
             solve(
@@ -445,6 +448,17 @@ class HybridMapper:
             return previous[None]
         target_r = orientation_targets(fr.master, fr.orientation, q_master)
         n_rows = len(target_p)
+        if n_rows == 1:  # a stream entering a hull: the same rule, compiled
+            return select_start(
+                fr.slave,
+                fr.codebook_tree.data,
+                fr.codebook_q,
+                target_p,
+                target_r,
+                q_joint,
+                self._weights,
+                SELECT_ITERATIONS,
+            )[None]
         _, near = fr.codebook_tree.query(target_p, k=CODEBOOK_STARTS)
         starts = [q_joint] + [fr.codebook_q[near[:, j]] for j in range(CODEBOOK_STARTS)]
         n_starts = len(starts)
