@@ -55,10 +55,8 @@ class FingerBlend:
 
 def finger_blend(
     slave: FingerChain,
-    master: FingerChain,
-    orientation: np.ndarray,
     q_joint: np.ndarray,
-    q_master: np.ndarray,
+    rotation_map: np.ndarray,
     target_cartesian_m: np.ndarray,
     gain: np.ndarray,
     q_start: np.ndarray,
@@ -66,14 +64,13 @@ def finger_blend(
     max_iterations: int,
     tolerance_rad: float,
 ) -> FingerBlend:
-    """Steps 1-4 above for N rows (all arrays row-aligned; gain in (0, 1]).
+    """Steps 2-4 above for N rows (all arrays row-aligned; gain in (0, 1]).
 
     Args:
         slave: The slave finger.
-        master: The master finger it follows (for the tip rotation of eqs. 18-19).
-        orientation: (3, 3) ``C`` of :func:`hhm_cli.frames.orientation_map`.
         q_joint: (N, n) joint-mapped slave configurations q_Q (eq. 24, clamped).
-        q_master: (N, m) the master finger's joints.
+        rotation_map: (N, 3, 3) ``R_map`` of step 1 (:func:`orientation_targets`), which the
+            caller has already computed for the multi-start.
         target_cartesian_m: (N, 3) ``p_C`` (eqs. 22-23, plus the thumb's miss if any).
         gain: (N,) k of eq. (17).
         q_start: (N, n) where the q_C solve starts.
@@ -89,18 +86,17 @@ def finger_blend(
         np.empty((n_rows, 3)),
         np.zeros(n_rows, dtype=np.int64),
     )
-    master_arrays = (*master.kernel_arrays[:3], np.ascontiguousarray(orientation, dtype=float))
     rows_in = (
         _rows(q_joint, n_rows, n),
-        _rows(q_master, n_rows, q_master.shape[-1]),
+        np.ascontiguousarray(rotation_map, dtype=float).reshape(n_rows, 3, 3),
         _rows(target_cartesian_m, n_rows, 3),
-        _rows(gain, n_rows, 1).reshape(n_rows),
+        np.ascontiguousarray(gain, dtype=float).reshape(n_rows),
         _rows(q_start, n_rows, n),
     )
     params = (float(weights.orientation), float(weights.posture), int(max_iterations))
     params += (float(tolerance_rad),)
     kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
-    kernel(chain_arrays(slave), master_arrays, rows_in, params, outs)
+    kernel(chain_arrays(slave), rows_in, params, outs)
     q_out, q_cart, target, reached, failures = outs
     return FingerBlend(q_out, q_cart, target, reached, int(failures.sum()))
 
@@ -213,18 +209,17 @@ def _rows(a: np.ndarray, rows: int, cols: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _blend_range(k0, k1, chain, master, rows_in, params, outs):
-    """Steps 1-4 of the module docstring for rows k0 .. k1 - 1 (on views of them).
+def _blend_range(k0, k1, chain, rows_in, params, outs):
+    """Steps 2-4 of the module docstring for rows k0 .. k1 - 1 (on views of them).
 
-    ``chain``: the slave finger as :func:`hhm_cli.ik.chain_arrays`; ``master = (steps,
-    tip_local, tip_rot, C)``; ``rows_in = (q_joint, q_master, p_cart, gain, q_start)``;
+    ``chain``: the slave finger as :func:`hhm_cli.ik.chain_arrays`; ``rows_in = (q_joint,
+    rot_map, p_cart, gain, q_start)``;
     ``params = (w_o, w_r, max_iterations, tolerance)``; ``outs = (q_out, q_cart, target,
     reached, failures)``.
     """
     steps, tip_local, tip_rot = chain[0], chain[1], chain[2]
-    m_steps, m_tip_local, m_tip_rot, orientation = master
-    q_joint, q_master, p_cart, gain, q_start = rows_in
-    q_joint, q_master, p_cart = q_joint[k0:k1], q_master[k0:k1], p_cart[k0:k1]
+    q_joint, rot_map, p_cart, gain, q_start = rows_in
+    q_joint, rot_map, p_cart = q_joint[k0:k1], rot_map[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
     w_o, w_r, max_iterations, tolerance = params
     q_out, q_cart, target, reached, failures = outs
@@ -235,14 +230,11 @@ def _blend_range(k0, k1, chain, master, rows_in, params, outs):
     pos = np.empty(3)
     jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
     scratch = np.empty((n + 7, 3))
-    rot_map = np.empty((rows, 3, 3))
     rot_in = np.empty((rows, 3, 3))
     q_ref = np.empty((rows, n))
     err, its = np.empty(rows), np.empty(rows, dtype=np.int64)
     conv, cost = np.empty(rows, dtype=np.bool_), np.empty(rows)
     use_rot, use_ref = w_o > 0.0, w_r > 0.0
-    # 1. R_map = C R_M (eqs. 18-19)
-    _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, rot_map)
     # 2. q_C (eq. 14 for the Cartesian input alone), posture toward q_Q
     tail = (w_o, w_r, max_iterations, tolerance, 0.0)
     goals = (p_cart, rot_map, use_rot, q_joint, use_ref, q_start, *tail)
@@ -273,28 +265,18 @@ def _blend_range(k0, k1, chain, master, rows_in, params, outs):
 
 
 @numba.njit(cache=True, nogil=True)
-def _blend_kernel(chain, master, rows_in, params, outs):
+def _blend_kernel(chain, rows_in, params, outs):
     """All rows on this thread (a stream frame)."""
-    _blend_range(0, rows_in[0].shape[0], chain, master, rows_in, params, outs)
+    _blend_range(0, rows_in[0].shape[0], chain, rows_in, params, outs)
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
-def _blend_kernel_parallel(chain, master, rows_in, params, outs):
+def _blend_kernel_parallel(chain, rows_in, params, outs):
     """Rows in chunks across the cores (a batch: rows are independent)."""
     n_rows = rows_in[0].shape[0]
     for c in numba.prange((n_rows + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK):
         k0 = c * PARALLEL_CHUNK
-        _blend_range(k0, min(n_rows, k0 + PARALLEL_CHUNK), chain, master, rows_in, params, outs)
-
-
-def slerp(rot_a: np.ndarray, rot_b: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations a fraction t of the way from a to b along the geodesic."""
-    rot_a, rot_b = np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b)
-    t = np.ascontiguousarray(t, dtype=float)
-    out = np.empty((len(t), 3, 3))
-    for k in range(len(t)):
-        _slerp_one(rot_a[k], rot_b[k], t[k], out[k])
-    return out
+        _blend_range(k0, min(n_rows, k0 + PARALLEL_CHUNK), chain, rows_in, params, outs)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -215,32 +215,13 @@ class HybridMapper:
         for fr in self._fingers:
             q = fr.slave.lower_rad[None]
             rot, pos = fr.slave.tip_pose(q[0])
-            # a stream frame's kernels: the blend of one row and the multi-start's solve
+            # a stream frame's kernels: R_map, the blend of one row, the multi-start
+            rot_map = orientation_targets(fr.master, fr.orientation, fr.master.lower_rad[None])
             finger_blend(
-                fr.slave,
-                fr.master,
-                fr.orientation,
-                q,
-                fr.master.lower_rad[None],
-                pos[None],
-                np.array([0.5]),
-                q,
-                self._weights,
-                2,
-                self._tol,
+                fr.slave, q, rot_map, pos[None], np.array([0.5]), q, self._weights, 2, self._tol
             )
             select_start(
                 fr.slave, fr.codebook_tree.data, fr.codebook_q, pos, rot, q, self._weights, 2
-            )
-            n = 1 + CODEBOOK_STARTS
-            solve(
-                fr.slave,
-                np.repeat(pos[None], n, 0),
-                np.repeat(q, n, 0),
-                np.repeat(rot[None], n, 0),
-                np.repeat(q, n, 0),
-                self._weights,
-                2,
             )
 
     @classmethod
@@ -370,15 +351,14 @@ class HybridMapper:
         return out_of_limits
 
     def _solve_finger(self, fr, qs_joint, qm, pos_c, gain, stream: bool):
-        """q_C's start, then R_map, q_C and the blend of eq. (16), compiled
+        """R_map (eqs. 18-19), q_C's start, then q_C and the blend of eq. (16), compiled
         (:mod:`hhm_cli.blend`); counts the solves that did not converge."""
-        start = self._cartesian_start(fr, pos_c, qs_joint, qm, stream)
+        rot_map = orientation_targets(fr.master, fr.orientation, qm)
+        start = self._cartesian_start(fr, pos_c, rot_map, qs_joint, stream)
         solved = finger_blend(
             fr.slave,
-            fr.master,
-            fr.orientation,
             qs_joint,
-            qm,
+            rot_map,
             pos_c,
             gain,
             start,
@@ -426,8 +406,8 @@ class HybridMapper:
         self,
         fr: _FingerRuntime,
         target_p: np.ndarray,
+        target_r: np.ndarray,
         q_joint: np.ndarray,
-        q_master: np.ndarray,
         stream: bool,
     ) -> np.ndarray:
         """Where q_C's solve starts: a function of the frame (batch) or the track (stream).
@@ -446,7 +426,6 @@ class HybridMapper:
         previous = self._previous_cartesian.get(fr.role) if stream else None
         if previous is not None:
             return previous[None]
-        target_r = orientation_targets(fr.master, fr.orientation, q_master)
         n_rows = len(target_p)
         if n_rows == 1:  # a stream entering a hull: the same rule, compiled
             return select_start(

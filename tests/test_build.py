@@ -169,6 +169,27 @@ def test_cartesian_map_equals_eqs_22_23(seed_build):
         np.testing.assert_allclose(centre[0], pair.slave.centroid_m, atol=1e-15)
 
 
+def test_cartesian_map_pulls_outside_targets_onto_the_slave_hull(seed_build):
+    """mapping.pull_into_slave_hull: a target outside S_H moves radially toward g_S onto
+    the hull's boundary; a target inside stays where eqs. (22)-(23) put it."""
+    rng = np.random.default_rng(5)
+    for pair in seed_build.artifact.pairs:
+        t_mg, t_sg = pair.master.transform_g_in_hand, pair.slave.transform_g_in_hand
+        equations = pair.slave.hull.equations
+        plain = CartesianMap.from_frames(t_mg, t_sg, pair.b)
+        pulled = CartesianMap.from_frames(t_mg, t_sg, pair.b, equations)
+        pts = pair.master.centroid_m + rng.normal(scale=0.04, size=(400, 3))
+        free, moved = plain.apply(pts), pulled.apply(pts)
+        outside = (free @ equations[:, :3].T + equations[:, 3]).max(axis=1) > 0.0
+        assert 20 < outside.sum() < 380
+        np.testing.assert_allclose(moved[~outside], free[~outside], rtol=0, atol=1e-15)
+        boundary = (moved[outside] @ equations[:, :3].T + equations[:, 3]).max(axis=1)
+        np.testing.assert_allclose(boundary, 0.0, atol=1e-12)
+        g_s = pair.slave.centroid_m
+        direction = np.cross(moved[outside] - g_s, free[outside] - g_s)
+        np.testing.assert_allclose(direction, 0.0, atol=1e-12)  # along the ray from g_S
+
+
 def test_orientation_compensation_maps_home_to_home(seed_build, seed_pair):
     """Eqs. (18)-(19): R_SM M_R_o(home) = S_R_o(home), with home = q_M = 0 and its joint map."""
     master, slave = build_hand(seed_pair.master), build_hand(seed_pair.slave)

@@ -150,3 +150,20 @@ def test_hand_show_json_reports_tips_and_axes():
     assert index["tip_at_home_m"] == pytest.approx([0.0, 0.024, 0.155])
     assert index["g_axes_in_hand"][0] == pytest.approx([1.0, 0.0, 0.0])
     assert [j["name"] for j in index["joints"]] == ["index_1", "index_2", "index_3", "index_4"]
+
+
+def test_bad_mapping_section_values(tmp_path):
+    """mapping.pull_into_slave_hull must be a boolean, mapping.transition one of its choices,
+    and an unknown mapping key is refused, each named with its key."""
+    doc = yaml.safe_load((HANDS / "paradigmatic_ubhand.yaml").read_text())
+    doc["master"] = str(HANDS / "paradigmatic.yaml")
+    doc["slave"] = str(HANDS / "ubhand.yaml")
+    path = tmp_path / "pair.yaml"
+    for key, value, fragment in (
+        ("pull_into_slave_hull", "yes", "expected true or false"),
+        ("transition", "linear", "not one of: radial, rbf"),
+        ("blend", "joint", "blend"),
+    ):
+        bad = {**doc, "mapping": {**doc["mapping"], key: value}}
+        path.write_text(yaml.safe_dump(bad))
+        _show_fails(path, fragment, command="pair")

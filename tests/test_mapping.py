@@ -66,6 +66,28 @@ def test_slave_joint_steps_are_bounded_by_master_steps(seed_batch, reference_mot
     assert ratio.max() <= 5.0
 
 
+def test_solves_stopped_at_the_iteration_cap_are_counted(seed_build, seed_pair, reference_motion):
+    """A finger whose IK does not converge keeps a valid answer and is counted: with two
+    iterations allowed most hull frames stop at the cap, with the shipped cap almost none."""
+    import dataclasses
+
+    from hhm_cli.mapping import HybridMapper
+
+    capped = dataclasses.replace(
+        seed_pair, mapping=dataclasses.replace(seed_pair.mapping, max_iterations=2)
+    )
+    short = HybridMapper(seed_build.artifact, capped)
+    short.counters.ik_not_converged = 0  # the warm-up's own solves
+    out = short.map_batch(reference_motion).q_slave
+    lo, hi = short.slave.lower_rad, short.slave.upper_rad
+    assert np.isfinite(out).all() and (out >= lo).all() and (out <= hi).all()
+    assert short.counters.ik_not_converged > 400
+    full = HybridMapper(seed_build.artifact, seed_pair)
+    full.counters.ik_not_converged = 0
+    full.map_batch(reference_motion)
+    assert full.counters.ik_not_converged < 20  # 8 measured
+
+
 def test_stream_and_batch_agree(seed_mapper, seed_batch, reference_motion):
     """map (warm-started frame to frame) == map_batch within 1e-6 rad on the whole motion."""
     seed_mapper.reset()
