@@ -335,11 +335,17 @@ class HybridMapper:
         both = pair.transition.value(np.concatenate((tips["thumb"], tips[pair.master_finger])))
         return np.minimum(both[:n], both[n:])
 
+    def _outside_limits(self, q: np.ndarray) -> np.ndarray:
+        """Master joints outside their model limits (bool, q's shape). 1e-6 rad: far below
+        any sensor, above the rounding noise in recorded files (the reference key poses
+        carry -1e-8 rad on thumb_4)."""
+        return (q < self.master.lower_rad - LIMIT_TOL_RAD) | (
+            q > self.master.upper_rad + LIMIT_TOL_RAD
+        )
+
     def _count_frame(self, row: np.ndarray) -> tuple[str, ...]:
         """Count one frame and return the master joints outside their model limits."""
-        bad = (row < self.master.lower_rad - LIMIT_TOL_RAD) | (
-            row > self.master.upper_rad + LIMIT_TOL_RAD
-        )
+        bad = self._outside_limits(row)
         c = self.counters
         c.frames += 1
         if not bad.any():
@@ -457,10 +463,7 @@ class HybridMapper:
     def _map(self, q_m: np.ndarray) -> BatchResult:
         """The batch path: every step on all N rows at once."""
         n_frames = q_m.shape[0]
-        lower, upper = self.master.lower_rad, self.master.upper_rad
-        # 1e-6 rad: far below any sensor, above the rounding noise in recorded files (the
-        # reference key poses carry -1e-8 rad on thumb_4).
-        out_of_limits = (q_m < lower - LIMIT_TOL_RAD) | (q_m > upper + LIMIT_TOL_RAD)
+        out_of_limits = self._outside_limits(q_m)
 
         # Master fingertip positions (FK) and the gains of eqs. (10), (11), (17).
         master_tips = self._master_tips(q_m)
