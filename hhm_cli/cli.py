@@ -400,6 +400,22 @@ def serve_cmd(
     multicast: Annotated[
         bool, typer.Option("--multicast", help="Enable multicast scouting.")
     ] = False,
+    realtime_priority: Annotated[
+        int | None,
+        typer.Option(
+            "--realtime-priority",
+            help="Run the service's threads under SCHED_FIFO at this priority (1-99; needs "
+            "root, CAP_SYS_NICE or an rtprio limit). Off by default.",
+        ),
+    ] = None,
+    max_lag_ms: Annotated[
+        float,
+        typer.Option(
+            "--max-lag-ms",
+            help="How long a frame may wait while a newer one waits too before it is dropped "
+            "as stale (0: keep only the newest).",
+        ),
+    ] = 1.0,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints in, slave joints out."""
     import signal
@@ -422,6 +438,8 @@ def serve_cmd(
             config_file=config,
             output_encoding=encoding,
             multicast=multicast,
+            realtime_priority=realtime_priority,
+            max_lag_s=max_lag_ms * 1e-3,
         )
     )
     stop = threading.Event()

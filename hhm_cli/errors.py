@@ -52,3 +52,7 @@ class InputDataError(HhmError):
 
 class TransportError(HhmError):
     """The Zenoh service cannot start or a message cannot be coded."""
+
+
+class RealtimeError(HhmError):
+    """The process cannot be given the real-time scheduling it was asked for."""

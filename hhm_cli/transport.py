@@ -2,9 +2,12 @@
 
 The service opens an embedded Zenoh peer (no router needed; loopback by default, multicast
 scouting off unless asked), subscribes to the master joints and publishes the mapped slave
-joints. The subscriber callback only decodes and validates; a worker thread maps. The latest
-master frame wins: a frame that arrives while the previous one still waits is dropped
-(counted as stale), so a slow frame never queues into lag. Bad input never stops the service:
+joints. The subscriber callback only decodes and validates; a worker thread maps, oldest
+waiting frame first. The latest master frame wins once the service is behind: a waiting frame
+is dropped (counted as stale) when a newer one waits too and it has waited ``max_lag_s`` (1 ms
+by default; 0 keeps only the newest), so lag never grows past that. Frames that reach the
+service bunched together by the network or the scheduler, a few tenths of a millisecond apart,
+are all mapped instead of all but one lost. Bad input never stops the service:
 each kind of rejection is counted, logged at most once a second, and nothing is published for
 it; the output is within the slave limits by construction of the mapper.
 
@@ -19,6 +22,7 @@ Keys (``<name>`` defaults to ``hand``)::
 
 from __future__ import annotations
 
+import gc
 import json
 import sys
 import threading
@@ -43,11 +47,19 @@ from hhm_cli.codecs import (
     encode,
     encoding_of,
 )
-from hhm_cli.errors import TransportError
+from hhm_cli.errors import RealtimeError, TransportError
 from hhm_cli.mapping import HybridMapper
+from hhm_cli.realtime import (
+    check_priority,
+    freeze_heap,
+    realtime_priority,
+    set_realtime_priority,
+)
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 STALE_AFTER_S = 1.0
+DEFAULT_MAX_LAG_S = 1e-3
+MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
 
 
 @dataclass(frozen=True)
@@ -142,11 +154,32 @@ class MappingService:
         output_encoding: str = "binary",
         multicast: bool = False,
         log: Callable[[str], None] | None = None,
+        realtime_priority: int | None = None,
+        freeze_gc: bool = True,
+        max_lag_s: float = DEFAULT_MAX_LAG_S,
     ) -> None:
+        """Configure the service; nothing opens until :meth:`start`.
+
+        Args:
+            max_lag_s: How long a frame may wait while a newer one waits too before it is
+                dropped as stale; 0 keeps only the newest (strict latest wins). It bounds the
+                lag a backlog can add.
+            realtime_priority: Run the process's threads under ``SCHED_FIFO`` at this
+                priority (:mod:`hhm_cli.realtime` says why); None leaves scheduling alone.
+            freeze_gc: Freeze the heap once started, so that a full garbage collection
+                (37 ms here) cannot stall the stream.
+        """
         if output_encoding not in ENCODINGS:
             raise TransportError(
                 f"unknown encoding '{output_encoding}' (valid: {', '.join(ENCODINGS)})"
             )
+        if realtime_priority is not None:
+            check_priority(realtime_priority)
+        if not 0.0 <= max_lag_s <= 1.0:
+            raise TransportError(f"max lag {max_lag_s * 1e3:g} ms is out of range (valid: 0-1000)")
+        self.max_lag_s = max_lag_s
+        self.realtime_priority = realtime_priority
+        self.freeze_gc = freeze_gc
         self.mapper = mapper
         self.artifact_path = artifact_path
         self.keys = ServiceKeys.for_name(name)
@@ -155,7 +188,7 @@ class MappingService:
         self._log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         self.counters = Counters()
         self._lock = threading.Condition()
-        self._pending: JointMessage | None = None
+        self._waiting: deque[tuple[JointMessage, float]] = deque()
         self._stop = threading.Event()
         self._last_seq: int | None = None
         self._last_stamp: int | None = None
@@ -188,6 +221,8 @@ class MappingService:
     def start(self) -> None:
         """Open the session and declare everything; returns once the service is ready."""
         self._warm_codecs()
+        if self.realtime_priority is not None:  # the session's threads inherit the policy
+            set_realtime_priority(self.realtime_priority)
         session = open_session(self._conf)
         self._session = session
         try:
@@ -207,6 +242,14 @@ class MappingService:
             thread = threading.Thread(target=target, daemon=True)
             thread.start()
             self._threads.append(thread)
+        if self.realtime_priority is not None:  # threads that existed before the first call
+            try:
+                set_realtime_priority(self.realtime_priority)
+            except RealtimeError:
+                self.stop()
+                raise
+        if self.freeze_gc:
+            freeze_heap()
 
     def stop(self) -> None:
         """Stop the threads and close the session (a callback subscriber otherwise keeps the
@@ -261,22 +304,29 @@ class MappingService:
                 self._last_seq = order
             self._last_stamp = message.stamp_ns
             self._last_input_t = now
-            if self._pending is not None:
-                self.counters.dropped_stale += 1
-            self._pending = JointMessage(message.seq, message.stamp_ns, position)
-            self._pending_t = now
+            self._waiting.append((JointMessage(message.seq, message.stamp_ns, position), now))
+            self._drop_stale(now)
             self._lock.notify()
+
+    def _drop_stale(self, now: float) -> None:
+        """Drop waiting frames a newer one has made stale (call with the lock held)."""
+        waiting = self._waiting
+        while len(waiting) > 1 and (
+            now - waiting[0][1] >= self.max_lag_s or len(waiting) > MAX_WAITING
+        ):
+            waiting.popleft()
+            self.counters.dropped_stale += 1
 
     def _work(self) -> None:
         names = self.mapper.slave_joint_names
         while not self._stop.is_set():
             with self._lock:
-                while self._pending is None and not self._stop.is_set():
+                while not self._waiting and not self._stop.is_set():
                     self._lock.wait(timeout=0.2)
                 if self._stop.is_set():
                     return
-                message, received_t = self._pending, self._pending_t
-                self._pending = None
+                self._drop_stale(time.monotonic())  # frames that aged while we mapped
+                message, received_t = self._waiting.popleft()
             try:
                 frame = self.mapper.map(message.position)
                 out = JointMessage(message.seq, message.stamp_ns, frame.q_slave, names)
@@ -333,6 +383,11 @@ class MappingService:
             "keys": self.keys.__dict__,
             "counters": self.counters.as_dict(),
             "ik_not_converged": self.mapper.counters.ik_not_converged,
+            "max_lag_ms": self.max_lag_s * 1e3,
+            "process": {
+                "realtime_priority": realtime_priority(),
+                "gc_frozen_objects": gc.get_freeze_count(),
+            },
         }
 
     def _on_query(self, query: zenoh.Query) -> None:

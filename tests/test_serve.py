@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -16,6 +17,7 @@ import zenoh
 from conftest import HANDS, REFERENCE_MOTION
 
 from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
+from hhm_cli.errors import TransportError
 from hhm_cli.transport import MappingService, ServiceKeys, open_session, zenoh_config
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
@@ -164,6 +166,115 @@ def test_bad_input_is_rejected_by_kind_and_service_keeps_mapping(service, refere
     slave = svc.mapper.slave
     assert (received[-1].position >= slave.lower_rad).all()
     assert 1 <= sum("rejected" in line for line in logs) <= len(expected)  # rate-limited logs
+
+
+class GatedMapper:
+    """The seed mapper behind a gate: ``map`` waits until the test opens it, so that the test
+    decides how long the worker stays busy and which frames wait meanwhile."""
+
+    def __init__(self, mapper) -> None:
+        self._mapper = mapper
+        self.gate = threading.Event()
+        self.entered = threading.Event()
+
+    def __getattr__(self, name: str):
+        return getattr(self._mapper, name)
+
+    def map(self, q_master):
+        self.entered.set()
+        assert self.gate.wait(timeout=20)
+        return self._mapper.map(q_master)
+
+
+@pytest.mark.parametrize(
+    ("max_lag_s", "spacing_s", "mapped_seqs", "dropped"),
+    [
+        (0.5, 0.02, [0, 1, 2, 3, 4], 0),  # bunched frames within the allowance: all mapped
+        (0.15, 0.3, [0, 4], 3),  # each waited longer than the allowance: latest wins
+        (0.0, 0.02, [0, 4], 3),  # no allowance: strictly the newest
+    ],
+)
+def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
+    seed_mapper, seed_build, reference_motion, max_lag_s, spacing_s, mapped_seqs, dropped
+):
+    """While the worker is held on frame 0, frames 1-4 arrive ``spacing_s`` apart. A waiting
+    frame is dropped as stale only once a newer one waits and it has waited ``max_lag_s``;
+    what is mapped is in order and ends with the newest."""
+    gated = GatedMapper(seed_mapper)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    svc = MappingService(gated, str(seed_build.path), listen=[endpoint], max_lag_s=max_lag_s)
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        received: list[int] = []
+        client.declare_subscriber(
+            svc.keys.slave,
+            lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
+        )
+        time.sleep(0.5)
+        for seq in range(5):
+            message = JointMessage(seq, seq, reference_motion[seq])
+            _put(client, svc.keys.master, encode(message, "binary"), "binary")
+            if seq == 0:
+                assert gated.entered.wait(timeout=5)  # the worker now holds frame 0
+            time.sleep(spacing_s)
+        assert _wait(lambda: svc.counters.received == 5)
+        gated.gate.set()
+        assert _wait(lambda: len(received) == len(mapped_seqs))
+        time.sleep(0.2)
+        assert received == mapped_seqs
+        assert svc.counters.dropped_stale == dropped
+    finally:
+        gated.gate.set()
+        client.close()
+        svc.stop()
+
+
+def test_bad_lag_allowance_is_refused(seed_mapper, seed_build):
+    with pytest.raises(TransportError, match=r"max lag -1 ms is out of range \(valid: 0-1000\)"):
+        MappingService(seed_mapper, str(seed_build.path), max_lag_s=-1e-3)
+
+
+def _may_use_realtime() -> bool:
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def test_realtime_priority_reaches_every_thread(seed_build):
+    """`--realtime-priority 3`: every thread of the service, the Zenoh runtime's included,
+    runs under SCHED_FIFO at 3, and info says so; where the process may not use real-time
+    scheduling, the service exits 2 with one line saying what it needs."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    serve = _serve(seed_build, endpoint, "--realtime-priority", "3")
+    try:
+        if not _may_use_realtime():
+            assert serve.wait(timeout=60) == 2
+            err = serve.stderr.read()
+            assert "may not use real-time priority 3" in err and err.count("\n") == 1
+            return
+        _wait_ready(serve)
+        session = open_session(zenoh_config(connect=[endpoint]))
+        info = json.loads(bytes(next(iter(session.get("hhm/hand/info"))).ok.payload.to_bytes()))
+        session.close()
+        assert info["process"]["realtime_priority"] == 3
+        assert info["process"]["gc_frozen_objects"] > 10_000  # the heap was frozen once loaded
+        tasks = [int(t) for t in os.listdir(f"/proc/{serve.pid}/task")]
+        assert len(tasks) >= 5  # main, worker, status and the Zenoh runtime
+        for tid in tasks:
+            assert os.sched_getscheduler(tid) == os.SCHED_FIFO
+            assert os.sched_getparam(tid).sched_priority == 3
+        serve.send_signal(signal.SIGTERM)
+        assert serve.wait(timeout=10) == 0
+    finally:
+        if serve.poll() is None:
+            serve.kill()
+
+
+def test_realtime_priority_out_of_range_exits_2(seed_build):
+    proc = _serve(seed_build, f"tcp/127.0.0.1:{free_port()}", "--realtime-priority", "0")
+    assert proc.wait(timeout=60) == 2
+    err = proc.stderr.read()
+    assert "real-time priority 0 is out of range (valid: 1-99)" in err and err.count("\n") == 1
 
 
 def test_sequence_gaps_are_counted(service, reference_motion):
