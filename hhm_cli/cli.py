@@ -409,13 +409,13 @@ def serve_cmd(
         ),
     ] = None,
     max_lag_ms: Annotated[
-        float,
+        float | None,
         typer.Option(
             "--max-lag-ms",
             help="How long a frame may wait while a newer one waits too before it is dropped "
-            "as stale (0: keep only the newest).",
+            "as stale (0: keep only the newest). Default 2 ms.",
         ),
-    ] = 1.0,
+    ] = None,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints in, slave joints out."""
     import signal
@@ -439,7 +439,7 @@ def serve_cmd(
             output_encoding=encoding,
             multicast=multicast,
             realtime_priority=realtime_priority,
-            max_lag_s=max_lag_ms * 1e-3,
+            **({} if max_lag_ms is None else {"max_lag_s": max_lag_ms * 1e-3}),
         )
     )
     stop = threading.Event()

@@ -4,7 +4,7 @@ The service opens an embedded Zenoh peer (no router needed; loopback by default,
 scouting off unless asked), subscribes to the master joints and publishes the mapped slave
 joints. The subscriber callback only decodes and validates; a worker thread maps, oldest
 waiting frame first. The latest master frame wins once the service is behind: a waiting frame
-is dropped (counted as stale) when a newer one waits too and it has waited ``max_lag_s`` (1 ms
+is dropped (counted as stale) when a newer one waits too and it has waited ``max_lag_s`` (2 ms
 by default; 0 keeps only the newest), so lag never grows past that. Frames that reach the
 service bunched together by the network or the scheduler, a few tenths of a millisecond apart,
 are all mapped instead of all but one lost. Bad input never stops the service:
@@ -58,7 +58,7 @@ from hhm_cli.realtime import (
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 STALE_AFTER_S = 1.0
-DEFAULT_MAX_LAG_S = 1e-3
+DEFAULT_MAX_LAG_S = 2e-3
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
 
 

@@ -18,7 +18,13 @@ from conftest import HANDS, REFERENCE_MOTION
 
 from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
 from hhm_cli.errors import TransportError
-from hhm_cli.transport import MappingService, ServiceKeys, open_session, zenoh_config
+from hhm_cli.transport import (
+    DEFAULT_MAX_LAG_S,
+    MappingService,
+    ServiceKeys,
+    open_session,
+    zenoh_config,
+)
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
 
@@ -84,6 +90,9 @@ def test_end_to_end_matches_hhm_map(seed_build, seed_batch):
         out = np.array([m.position for m in got])
         assert np.abs(out - seed_batch.q_slave).max() <= 1e-6
         assert info["counters"]["dropped_stale"] == 0 and info["counters"]["mapped"] == 801
+        assert info["max_lag_ms"] == DEFAULT_MAX_LAG_S * 1e3  # the CLI keeps the default
+        assert info["process"]["realtime_priority"] is None  # real-time only when asked
+        assert info["process"]["gc_frozen_objects"] > 10_000  # the heap was frozen once up
         serve.send_signal(signal.SIGTERM)
         assert serve.wait(timeout=10) == 0  # clean exit on SIGTERM, session closed, no hang
     finally:
