@@ -1,9 +1,14 @@
 """A 1 kHz master stream through a running ``hhm serve``: latency, drops, memory growth.
 
-Run: ``python benchmarks/bench_serve.py [--seconds 60] [--rate 1000]``. The service runs as a
-subprocess on a free loopback port; this process publishes the 801-frame motion in a loop
-(stamps = send time) and subscribes to the slave stream. Latency is receive time minus the
-source stamp. Targets (issue 6): p50 < 1 ms, p99 < 3 ms, zero drops, RSS growth < 20 MB.
+Run: ``python benchmarks/bench_serve.py [--seconds 60] [--rate 1000] [--realtime-priority N]
+[--max-lag-ms MS]``.
+The service runs as a subprocess on a free loopback port; this process publishes the 801-frame
+motion in a loop (stamps = send time) and subscribes to the slave stream. Latency is receive
+time minus the source stamp. Targets (issue 6): p50 < 1 ms, p99 < 3 ms, zero drops, RSS
+growth < 20 MB.
+
+With ``--realtime-priority N`` the service runs ``hhm serve --realtime-priority N`` and this
+process (the stand-in for a glove's driver) runs under ``SCHED_FIFO`` at N - 1.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from _common import machine
 from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
 from hhm_cli.motion import tips_to_tips
 from hhm_cli.pipeline import load_mapper
+from hhm_cli.realtime import set_realtime_priority
 from hhm_cli.transport import open_session, zenoh_config
 
 
@@ -40,14 +46,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--rate", type=float, default=1000.0)
+    parser.add_argument("--realtime-priority", type=int, default=None)
+    parser.add_argument("--max-lag-ms", type=float, default=None, help="default: the service's")
     args = parser.parse_args()
     load_mapper()  # build or reuse the default artifact before timing anything
+    serve_options = []
+    if args.realtime_priority is not None:
+        serve_options += ["--realtime-priority", str(args.realtime_priority)]
+        set_realtime_priority(max(1, args.realtime_priority - 1))
+    if args.max_lag_ms is not None:
+        serve_options += ["--max-lag-ms", str(args.max_lag_ms)]
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     endpoint = f"tcp/127.0.0.1:{port}"
     serve = subprocess.Popen(
-        [sys.executable, "-m", "hhm_cli", "serve", "--listen", endpoint],
+        [sys.executable, "-m", "hhm_cli", "serve", "--listen", endpoint, *serve_options],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -105,6 +119,10 @@ def main() -> None:
     counters = info["counters"]
     print(f"machine: {machine()}")
     print(f"{n_frames} frames at {args.rate:g} Hz over {send_s:.1f} s (the motion in a loop)")
+    print(
+        f"service options: {' '.join(serve_options) or 'none'}; info says max lag "
+        f"{info['max_lag_ms']:g} ms, {info['process']}"
+    )
     print(
         f"sender gaps: median {np.median(gaps_ms):.3f} ms, min {gaps_ms.min():.3f} ms, "
         f"{int((gaps_ms > 2 * period * 1e3).sum())} stalls over two periods "

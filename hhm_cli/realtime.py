@@ -3,10 +3,12 @@
 Why these two exist (measured, ``docs/serve.md``): on two shared cores the service's own
 threads are sometimes not scheduled for 1–3 ms. A packet capture showed the sender putting
 every frame on the wire within 0.21 ms while the service's receive callback ran up to 3 ms
-later, so two frames reached the latest-wins slot together and the older was dropped. Under
-``SCHED_FIFO`` the service's threads run as soon as they are woken. Separately, a full
-collection of Python's garbage collector walks the whole heap of numpy, scipy, numba and
-zenoh (about 124,000 objects, 37 ms here): one such pause drops some thirty frames at 1 kHz.
+later, so frames reached the service bunched (the waiting line of
+:mod:`hhm_cli.transport` absorbs that up to its lag allowance). Under ``SCHED_FIFO`` the
+service's threads run as soon as they are woken, so such delays are rarer and shorter.
+Separately, a full collection of Python's garbage collector walks the whole heap of numpy,
+scipy, numba and zenoh (about 124,000 objects, 37 ms here): one such pause would drop some
+thirty frames at 1 kHz.
 Freezing the heap once everything is loaded leaves the collector only the objects made later.
 """
 
