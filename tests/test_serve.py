@@ -20,6 +20,7 @@ from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
 from hhm_cli.errors import TransportError
 from hhm_cli.transport import (
     DEFAULT_MAX_LAG_S,
+    MAX_WAITING,
     MappingService,
     ServiceKeys,
     open_session,
@@ -196,19 +197,22 @@ class GatedMapper:
 
 
 @pytest.mark.parametrize(
-    ("max_lag_s", "spacing_s", "mapped_seqs", "dropped"),
+    ("max_lag_s", "spacing_s", "n_frames", "mapped_seqs", "dropped"),
     [
-        (0.5, 0.02, [0, 1, 2, 3, 4], 0),  # bunched frames within the allowance: all mapped
-        (0.15, 0.3, [0, 4], 3),  # each waited longer than the allowance: latest wins
-        (0.0, 0.02, [0, 4], 3),  # no allowance: strictly the newest
+        (0.5, 0.02, 5, [0, 1, 2, 3, 4], 0),  # bunched frames within the allowance: all mapped
+        (0.15, 0.3, 5, [0, 4], 3),  # each waited longer than the allowance: latest wins
+        (0.0, 0.02, 5, [0, 4], 3),  # no allowance: strictly the newest
+        (0.5, 0.0, 70, [0, *range(6, 70)], 5),  # 69 waiting: the oldest beyond 64 dropped
     ],
 )
 def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
-    seed_mapper, seed_build, reference_motion, max_lag_s, spacing_s, mapped_seqs, dropped
+    seed_mapper, seed_build, reference_motion, max_lag_s, spacing_s, n_frames, mapped_seqs, dropped
 ):
-    """While the worker is held on frame 0, frames 1-4 arrive ``spacing_s`` apart. A waiting
-    frame is dropped as stale only once a newer one waits and it has waited ``max_lag_s``;
-    what is mapped is in order and ends with the newest."""
+    """While the worker is held on frame 0, the other frames arrive ``spacing_s`` apart. A
+    waiting frame is dropped as stale only once a newer one waits and it has waited
+    ``max_lag_s`` (or more than MAX_WAITING wait); what is mapped is in order and ends with
+    the newest."""
+    assert MAX_WAITING == 64
     gated = GatedMapper(seed_mapper)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     svc = MappingService(gated, str(seed_build.path), listen=[endpoint], max_lag_s=max_lag_s)
@@ -221,13 +225,13 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
             lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
         )
         time.sleep(0.5)
-        for seq in range(5):
+        for seq in range(n_frames):
             message = JointMessage(seq, seq, reference_motion[seq])
             _put(client, svc.keys.master, encode(message, "binary"), "binary")
             if seq == 0:
                 assert gated.entered.wait(timeout=5)  # the worker now holds frame 0
             time.sleep(spacing_s)
-        assert _wait(lambda: svc.counters.received == 5)
+        assert _wait(lambda: svc.counters.received == n_frames)
         gated.gate.set()
         assert _wait(lambda: len(received) == len(mapped_seqs))
         time.sleep(0.2)
