@@ -32,6 +32,7 @@ from hhm_cli.ik import (
     IkWeights,
     _pose_jacobian,
     _solve_range,
+    as_rows,
     chain_arrays,
 )
 from hhm_cli.kinematics import FingerChain
@@ -87,11 +88,11 @@ def finger_blend(
         np.zeros(n_rows, dtype=np.int64),
     )
     rows_in = (
-        _rows(q_joint, n_rows, n),
+        as_rows(q_joint, n_rows, n),
         np.ascontiguousarray(rotation_map, dtype=float).reshape(n_rows, 3, 3),
-        _rows(target_cartesian_m, n_rows, 3),
+        as_rows(target_cartesian_m, n_rows, 3),
         np.ascontiguousarray(gain, dtype=float).reshape(n_rows),
-        _rows(q_start, n_rows, n),
+        as_rows(q_start, n_rows, n),
     )
     params = (float(weights.orientation), float(weights.posture), int(max_iterations))
     params += (float(tolerance_rad),)
@@ -106,7 +107,7 @@ def orientation_targets(
 ) -> np.ndarray:
     """(N, 3, 3) ``R_map = C R_M`` of eqs. (18)-(19), step 1 alone (for the multi-start)."""
     m_steps, m_tip_local, m_tip_rot = master.kernel_arrays[:3]
-    q = _rows(q_master, len(q_master), master.n_joints)
+    q = as_rows(q_master, len(q_master), master.n_joints)
     out = np.empty((len(q), 3, 3))
     _orientation_kernel(
         m_steps, m_tip_local, m_tip_rot, np.ascontiguousarray(orientation, dtype=float), q, out
@@ -125,12 +126,7 @@ def _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, 
         _pose_jacobian(
             m_steps, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p, jac_w, scratch
         )
-        for a in range(3):
-            for b in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += orientation[a, c] * rot[c, b]
-                rot_map[k, a, b] = acc
+        _mul3(orientation, rot, False, rot_map[k])
 
 
 def select_start(
@@ -200,12 +196,6 @@ def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
         if cost[s] < cost[pick]:
             pick = s
     out[:] = q[pick]
-
-
-def _rows(a: np.ndarray, rows: int, cols: int) -> np.ndarray:
-    if a.shape == (rows, cols) and a.dtype == np.float64 and a.flags.c_contiguous:
-        return a  # the common case, for free: this runs several times per stream frame
-    return np.ascontiguousarray(np.reshape(a, (rows, cols)), dtype=float)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -284,12 +274,7 @@ def _slerp_one(rot_a, rot_b, t, out):
     """``R_a exp(t log(R_a^T R_b))``, with the axis-angle log and exp in closed form."""
     rel = np.empty((3, 3))
     step = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for m in range(3):
-                acc += rot_a[m, i] * rot_b[m, j]
-            rel[i, j] = acc
+    _mul3(rot_a, rot_b, True, rel)
     cos_angle = min(1.0, max(-1.0, 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)))
     angle = np.arccos(cos_angle)
     ax = rel[2, 1] - rel[1, 2]
@@ -323,9 +308,16 @@ def _slerp_one(rot_a, rot_b, t, out):
     step[2, 0] = uz * ux * v - uy * s
     step[2, 1] = uz * uy * v + ux * s
     step[2, 2] = c + uz * uz * v
+    _mul3(rot_a, step, False, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def _mul3(a, b, transpose_a, out):
+    """``out = a b`` (``a^T b`` with ``transpose_a``) for 3x3 arrays, in loops: numpy's
+    ``@`` in a kernel would allocate and call BLAS for nine products."""
     for i in range(3):
         for j in range(3):
             acc = 0.0
             for m in range(3):
-                acc += rot_a[i, m] * step[m, j]
+                acc += (a[m, i] if transpose_a else a[i, m]) * b[m, j]
             out[i, j] = acc

@@ -422,7 +422,7 @@ def serve_cmd(
     import threading
 
     from hhm_cli.pipeline import load_mapper
-    from hhm_cli.transport import DEFAULT_ENDPOINT, MappingService
+    from hhm_cli.transport import DEFAULT_ENDPOINT, DEFAULT_MAX_LAG_S, MappingService
 
     progress, update = _progress()
     with progress:
@@ -439,7 +439,7 @@ def serve_cmd(
             output_encoding=encoding,
             multicast=multicast,
             realtime_priority=realtime_priority,
-            **({} if max_lag_ms is None else {"max_lag_s": max_lag_ms * 1e-3}),
+            max_lag_s=DEFAULT_MAX_LAG_S if max_lag_ms is None else max_lag_ms * 1e-3,
         )
     )
     stop = threading.Event()

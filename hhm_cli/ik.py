@@ -352,11 +352,18 @@ def chain_arrays(chain: FingerChain) -> tuple:
     return (*chain.kernel_arrays, 1.0 / chain.reach_m())
 
 
-def _as2d(a, rows: int, cols: int) -> np.ndarray:
-    a = np.asarray(a, dtype=float)
-    if a.shape != (rows, cols) or not a.flags.c_contiguous:
-        a = np.ascontiguousarray(np.reshape(a, (rows, cols)), dtype=float)
-    return a
+def as_rows(a, rows: int, cols: int) -> np.ndarray:
+    """``a`` as the C-contiguous float64 (rows, cols) array the kernels take, copied only when
+    it is not one already (the common case costs nothing: this runs several times per
+    stream frame)."""
+    if (
+        isinstance(a, np.ndarray)
+        and a.shape == (rows, cols)
+        and a.dtype == np.float64
+        and a.flags.c_contiguous
+    ):
+        return a
+    return np.ascontiguousarray(np.reshape(np.asarray(a, dtype=float), (rows, cols)))
 
 
 def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -407,8 +414,8 @@ def solve(
     n = chain.n_joints
     q0 = np.asarray(q_start, dtype=float)
     n_prob = q0.size // n
-    q0 = _as2d(q0, n_prob, n)
-    target_p = _as2d(target_position_m, n_prob, 3)
+    q0 = as_rows(q0, n_prob, n)
+    target_p = as_rows(target_position_m, n_prob, 3)
     use_rot = target_rotation is not None and weights.orientation > 0.0
     use_ref = q_reference is not None and weights.posture > 0.0
     target_r = (

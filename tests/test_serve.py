@@ -439,3 +439,53 @@ def test_jointstate_in_and_out_through_the_tools(seed_build, seed_batch, tmp_pat
     finally:
         serve.terminate()
         serve.wait(timeout=10)
+
+
+def test_realtime_refusal_and_vanished_threads(monkeypatch):
+    """A refused SCHED_FIFO is one RealtimeError saying what it needs; a thread that ends
+    between the listing and the call is skipped, not an error."""
+    from hhm_cli import realtime
+    from hhm_cli.errors import RealtimeError
+
+    def refuse(tid, policy, param):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", refuse)
+    with pytest.raises(RealtimeError, match=r"may not use real-time priority 5: not permitted"):
+        realtime.set_realtime_priority(5)
+    calls: list[int] = []
+
+    def vanished(tid, policy, param):
+        calls.append(tid)
+        if len(calls) == 1:
+            raise ProcessLookupError(3, "No such process")
+
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", vanished)
+    threads = len(os.listdir("/proc/self/task"))
+    assert realtime.set_realtime_priority(5) == threads - 1 and len(calls) == threads
+
+
+def test_realtime_failure_after_the_session_opened_closes_it(seed_mapper, seed_build, monkeypatch):
+    """If the second SCHED_FIFO pass fails (after the session opened), start() closes the
+    session and raises rather than leaving a half-started service."""
+    from hhm_cli import transport
+    from hhm_cli.errors import RealtimeError
+
+    calls: list[int] = []
+
+    def second_fails(priority):
+        calls.append(priority)
+        if len(calls) == 2:
+            raise RealtimeError("refused the second time")
+        return 1
+
+    monkeypatch.setattr(transport, "set_realtime_priority", second_fails)
+    svc = MappingService(
+        seed_mapper,
+        str(seed_build.path),
+        listen=[f"tcp/127.0.0.1:{free_port()}"],
+        realtime_priority=5,
+    )
+    with pytest.raises(RealtimeError, match="refused the second time"):
+        svc.start()
+    assert calls == [5, 5] and svc._session.is_closed()
