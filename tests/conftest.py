@@ -10,8 +10,11 @@ import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 HANDS = ROOT / "hands"
-SHARED = ROOT.parent / "shared"
-REFERENCE_MOTION = SHARED / "reference" / "tips_to_tips_master.csv"
+DATA = ROOT / "tests" / "data"
+REFERENCE_MOTION = DATA / "tips_to_tips_master.csv"
+"""The authors' 801-frame motion (their reference CSV, copied so a clone tests on its own)."""
+SHADOW_URDF = ROOT / "tests" / "hands" / "shadow_hand_right.urdf"
+"""Shadow Hand URDF, Apache-2.0 (LICENSE.shadow_hand beside it)."""
 SHADOW_HAND = ROOT / "tests" / "hands" / "shadow.yaml"
 
 

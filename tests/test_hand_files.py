@@ -7,7 +7,7 @@ import sys
 
 import pytest
 import yaml
-from conftest import HANDS, SHARED
+from conftest import HANDS, SHADOW_URDF
 from typer.testing import CliRunner
 
 from hhm_cli.cli import app
@@ -70,7 +70,7 @@ def test_file_not_found(tmp_path):
 
 
 def test_tip_frame_not_in_urdf(write_yaml):
-    urdf = str(SHARED / "hands" / "shadow_hand_right.urdf")
+    urdf = str(SHADOW_URDF)
     doc = {
         "name": "bad",
         "length_unit": "m",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import HANDS, SHADOW_HAND, SHARED
+from conftest import HANDS, SHADOW_HAND, SHADOW_URDF
 
 from hhm_cli.hands import load_hand
 from hhm_cli.kinematics import build_hand, home_frame_axes, resolve_hand_joints
@@ -118,7 +118,7 @@ def test_shadow_finger_tip_equals_full_model_placement():
 
 def test_limits_come_from_the_model_and_can_be_narrowed(write_yaml):
     """Model limits are read from the URDF; a hand file may narrow them."""
-    urdf = str(SHARED / "hands" / "shadow_hand_right.urdf")
+    urdf = str(SHADOW_URDF)
     doc = {
         "name": "shadow_ff",
         "length_unit": "m",

@@ -1,16 +1,16 @@
-# Shadow Dexterous Hand (right), kinematics only, from ../shared/hands (Apache-2.0).
+# Shadow Dexterous Hand (right), kinematics only, the URDF beside it (Apache-2.0, LICENSE.shadow_hand).
 # Thumb and little finger have 5 joints; the wrist (WRJ1, WRJ2) is outside every chain and locked.
 name: shadow_right
 length_unit: m
 angle_unit: rad
 fingers:
   - role: thumb
-    model: {file: ../../../shared/hands/shadow_hand_right.urdf, base_frame: palm, tip_frame: thtip}
+    model: {file: shadow_hand_right.urdf, base_frame: palm, tip_frame: thtip}
   - role: index
-    model: {file: ../../../shared/hands/shadow_hand_right.urdf, base_frame: palm, tip_frame: fftip}
+    model: {file: shadow_hand_right.urdf, base_frame: palm, tip_frame: fftip}
   - role: middle
-    model: {file: ../../../shared/hands/shadow_hand_right.urdf, base_frame: palm, tip_frame: mftip}
+    model: {file: shadow_hand_right.urdf, base_frame: palm, tip_frame: mftip}
   - role: ring
-    model: {file: ../../../shared/hands/shadow_hand_right.urdf, base_frame: palm, tip_frame: rftip}
+    model: {file: shadow_hand_right.urdf, base_frame: palm, tip_frame: rftip}
   - role: little
-    model: {file: ../../../shared/hands/shadow_hand_right.urdf, base_frame: palm, tip_frame: lftip}
+    model: {file: shadow_hand_right.urdf, base_frame: palm, tip_frame: lftip}
