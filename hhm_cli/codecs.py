@@ -27,6 +27,9 @@ ENCODINGS: tuple[str, ...] = ("binary", "json", "jointstate")
 BINARY_MAGIC = b"HHMJ"
 BINARY_VERSION = 1
 _HEADER = struct.Struct("<4sB3xQqI4x")  # magic, version, pad, seq, stamp_ns, count, pad
+SEQ_MAX = 2**64 - 1
+STAMP_MIN, STAMP_MAX = -(2**63), 2**63 - 1
+JOINTSTATE_STAMP_MIN, JOINTSTATE_STAMP_MAX = -(2**31) * 10**9, 2**31 * 10**9
 ZENOH_ENCODING = {
     "binary": "application/octet-stream;hhm/joints/v1",
     "json": "application/json",
@@ -35,6 +38,7 @@ ZENOH_ENCODING = {
 REJECT_KINDS: tuple[str, ...] = (
     "undecodable",
     "unknown-encoding",
+    "encoding-unavailable",
     "wrong-length",
     "wrong-names",
     "non-finite",
@@ -93,6 +97,11 @@ def encode(message: JointMessage, form: str) -> bytes:
         }
         return json.dumps(doc).encode()
     if form == "jointstate":
+        if not JOINTSTATE_STAMP_MIN <= message.stamp_ns < JOINTSTATE_STAMP_MAX:
+            raise TransportError(
+                f"stamp {message.stamp_ns} ns does not fit JointState's int32 seconds "
+                "(years 1901-2038)"
+            )
         store, js, header, time = _ros_types()
         msg = js(
             header=header(
@@ -124,15 +133,21 @@ def decode(payload: bytes, form: str) -> JointMessage:
     if form == "json":
         try:
             doc = json.loads(payload)
-            seq = int(doc["seq"])
-            stamp = int(doc["stamp_ns"])
+            seq = _integer(doc["seq"], "seq", 0, SEQ_MAX)
+            stamp = _integer(doc["stamp_ns"], "stamp_ns", STAMP_MIN, STAMP_MAX)
             names = doc.get("names")
             position = np.array(doc["position"], dtype=float)
-        except (ValueError, TypeError, KeyError, UnicodeDecodeError) as exc:
-            raise DecodeError("undecodable", f"bad JSON joint message ({exc})") from None
+        except DecodeError:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as exc:
+            raise DecodeError("undecodable", f"bad JSON joint message ({exc!r:.80})") from None
         if position.ndim != 1:
             raise DecodeError("undecodable", "'position' must be a list of numbers")
-        names = tuple(str(n) for n in names) if names else None
+        if names is not None and (
+            not isinstance(names, list) or not all(isinstance(n, str) for n in names)
+        ):
+            raise DecodeError("undecodable", "'names' must be a list of strings")
+        names = tuple(names) if names else None
         return _checked(JointMessage(seq, stamp, position, names))
     if form == "jointstate":
         store = _ros_types()[0]
@@ -142,10 +157,23 @@ def decode(payload: bytes, form: str) -> JointMessage:
             raise DecodeError("undecodable", f"bad JointState CDR ({type(exc).__name__})") from None
         stamp = int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
         frame_id = str(msg.header.frame_id)
-        seq = int(frame_id[4:]) if frame_id.startswith("seq=") and frame_id[4:].isdigit() else -1
+        digits = frame_id[4:]
+        seq = -1
+        if frame_id.startswith("seq=") and digits.isascii() and digits.isdigit():
+            seq = _integer(int(digits), "header.frame_id seq", 0, SEQ_MAX)
         names = tuple(str(n) for n in msg.name) or None
         return _checked(JointMessage(seq, stamp, np.asarray(msg.position, dtype=float), names))
     raise DecodeError("unknown-encoding", f"'{form}' (valid: {', '.join(ENCODINGS)})")
+
+
+def _integer(value: object, field: str, lo: int, hi: int) -> int:
+    """A whole number within [lo, hi] (the binary form's u64 seq, i64 stamp), else rejected:
+    a value the binary form could not carry must not reach the service's ordering."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise DecodeError("undecodable", f"'{field}' must be a whole number, got {value!r:.40}")
+    if not lo <= value <= hi:
+        raise DecodeError("undecodable", f"'{field}' {value:.4g} is outside [{lo}, {hi}]")
+    return value
 
 
 def _checked(message: JointMessage) -> JointMessage:

@@ -58,6 +58,13 @@ from hhm_cli.realtime import (
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 STALE_AFTER_S = 1.0
+REORDER_WINDOW = 8
+"""A seq fewer than this many behind the last accepted one is a late frame (rejected as out
+of order); further behind, or seq 0 (where every sender starts), it starts a new stream: a
+restarted sender. Over one publisher on TCP frames do not overtake each other, so a late frame
+only comes from a second path or publisher, and then only a few frames late."""
+REORDER_WINDOW_NS = 100_000_000
+"""The same for streams ordered by stamp alone (JointState carries no seq): 100 ms."""
 DEFAULT_MAX_LAG_S = 2e-3
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
 
@@ -126,8 +133,13 @@ class Counters:
     mapped: int = 0
     dropped_stale: int = 0
     sequence_gaps: int = 0
+    stream_restarts: int = 0
+    """Frames whose seq (or stamp) fell far behind, or came after STALE: a new stream."""
     rejected: dict[str, int] = field(default_factory=lambda: {k: 0 for k in REJECT_KINDS})
-    errors: int = 0
+    mapping_failed: int = 0
+    """Frames that decoded but whose mapping or publishing raised."""
+    internal_errors: int = 0
+    """Exceptions in the service's own callbacks and threads (bugs), each logged."""
 
     def as_dict(self) -> dict:
         return {
@@ -135,8 +147,10 @@ class Counters:
             "mapped": self.mapped,
             "dropped_stale": self.dropped_stale,
             "sequence_gaps": self.sequence_gaps,
+            "stream_restarts": self.stream_restarts,
             "rejected": dict(self.rejected),
-            "errors": self.errors,
+            "mapping_failed": self.mapping_failed,
+            "internal_errors": self.internal_errors,
         }
 
 
@@ -188,7 +202,10 @@ class MappingService:
         self._log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         self.counters = Counters()
         self._lock = threading.Condition()
-        self._waiting: deque[tuple[JointMessage, float]] = deque()
+        self._waiting: deque[tuple[JointMessage, float, int]] = deque()
+        """(frame, arrival time, stream number): the worker resets the IK's warm start when
+        the stream number changes, so one sender's state never seeds another's frames."""
+        self._stream = 0
         self._stop = threading.Event()
         self._last_seq: int | None = None
         self._last_stamp: int | None = None
@@ -197,7 +214,7 @@ class MappingService:
         self._in_times: deque[float] = deque(maxlen=5000)
         self._out_times: deque[float] = deque(maxlen=5000)
         self._last_log: dict[str, float] = {}
-        self._state = "STALE"
+        self._last_mapping_failed = False
         self._session: zenoh.Session | None = None
         self._threads: list[threading.Thread] = []
 
@@ -264,15 +281,26 @@ class MappingService:
 
     # ----------------------------------------------------------------- input
 
+    def _say(self, key: str, text: str) -> None:
+        """Log ``text``, at most once a second per ``key`` (a flood stays readable)."""
+        now = time.monotonic()
+        if now - self._last_log.get(key, -10.0) >= 1.0:
+            self._last_log[key] = now
+            self._log(text)
+
     def _reject(self, kind: str, problem: str) -> None:
         self.counters.rejected[kind] = self.counters.rejected.get(kind, 0) + 1
-        now = time.monotonic()
-        if now - self._last_log.get(kind, -10.0) >= 1.0:
-            self._last_log[kind] = now
-            total = self.counters.rejected[kind]
-            self._log(f"hhm serve: rejected ({total} so far): {problem}")
+        total = self.counters.rejected[kind]
+        self._say(kind, f"hhm serve: rejected ({total} so far): {problem}")
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            self._accept(sample)
+        except Exception as exc:  # a bug here must not stop the subscriber: counted, logged
+            self.counters.internal_errors += 1
+            self._say("internal", f"hhm serve: internal error on input: {exc!r}")
+
+    def _accept(self, sample: zenoh.Sample) -> None:
         now = time.monotonic()
         self.counters.received += 1
         self._in_times.append(now)
@@ -283,30 +311,49 @@ class MappingService:
         except DecodeError as exc:
             self._reject(exc.kind, str(exc))
             return
-        except Exception as exc:  # e.g. rosbags missing: reported, never fatal
-            self._reject("undecodable", f"{type(exc).__name__}: {exc}")
+        except TransportError as exc:  # a codec this install lacks (jointstate, no rosbags)
+            self._reject("encoding-unavailable", str(exc))
             return
-        order = message.seq if message.seq >= 0 else None
         with self._lock:
-            if order is not None and self._last_seq is not None and order <= self._last_seq:
-                self._reject("out-of-order", f"seq {order} after {self._last_seq}")
+            if not self._in_order(message, now):
                 return
-            if (
-                order is None
-                and self._last_stamp is not None
-                and message.stamp_ns <= self._last_stamp
-            ):
-                self._reject("out-of-order", f"stamp {message.stamp_ns} after {self._last_stamp}")
-                return
-            if order is not None and self._last_seq is not None and order > self._last_seq + 1:
-                self.counters.sequence_gaps += 1
-            if order is not None:
-                self._last_seq = order
-            self._last_stamp = message.stamp_ns
             self._last_input_t = now
-            self._waiting.append((JointMessage(message.seq, message.stamp_ns, position), now))
+            frame = JointMessage(message.seq, message.stamp_ns, position)
+            self._waiting.append((frame, now, self._stream))
             self._drop_stale(now)
             self._lock.notify()
+
+    def _in_order(self, message: JointMessage, now: float) -> bool:
+        """Order check (lock held): True to accept. A frame behind the last accepted one is
+        late, and rejected, only while the stream is live, within the reorder window and not
+        seq 0; otherwise it starts a new stream (a restarted sender). So no value of seq or
+        stamp can mute the service: the most it can cost is ``REORDER_WINDOW`` frames."""
+        seq = message.seq if message.seq >= 0 else None
+        live = self._last_input_t is not None and now - self._last_input_t <= STALE_AFTER_S
+        if seq is not None and self._last_seq is not None:
+            behind = self._last_seq - seq
+            if behind >= 0 and live and behind < REORDER_WINDOW and seq != 0:
+                self._reject("out-of-order", f"seq {seq} after {self._last_seq}")
+                return False
+            if behind >= 0:
+                self._restart(f"seq {seq} after {self._last_seq}")
+            elif seq > self._last_seq + 1:
+                self.counters.sequence_gaps += 1
+        elif seq is None and self._last_stamp is not None:
+            behind_ns = self._last_stamp - message.stamp_ns
+            if behind_ns >= 0 and live and behind_ns < REORDER_WINDOW_NS:
+                self._reject("out-of-order", f"stamp {message.stamp_ns} after {self._last_stamp}")
+                return False
+            if behind_ns >= 0:
+                self._restart(f"stamp {message.stamp_ns} after {self._last_stamp}")
+        self._last_seq = seq
+        self._last_stamp = message.stamp_ns
+        return True
+
+    def _restart(self, why: str) -> None:
+        self.counters.stream_restarts += 1
+        self._stream += 1
+        self._say("restart", f"hhm serve: new input stream ({why})")
 
     def _drop_stale(self, now: float) -> None:
         """Drop waiting frames a newer one has made stale (call with the lock held)."""
@@ -319,6 +366,7 @@ class MappingService:
 
     def _work(self) -> None:
         names = self.mapper.slave_joint_names
+        stream = 0
         while not self._stop.is_set():
             with self._lock:
                 while not self._waiting and not self._stop.is_set():
@@ -326,16 +374,26 @@ class MappingService:
                 if self._stop.is_set():
                     return
                 self._drop_stale(time.monotonic())  # frames that aged while we mapped
-                message, received_t = self._waiting.popleft()
+                message, received_t, frame_stream = self._waiting.popleft()
+            if frame_stream != stream:
+                self.mapper.reset()
+                stream = frame_stream
             try:
                 frame = self.mapper.map(message.position)
                 out = JointMessage(message.seq, message.stamp_ns, frame.q_slave, names)
                 self._publisher.put(encode(out, self.output_encoding))
-            except Exception as exc:  # never fall over mid-stream; report and carry on
-                self.counters.errors += 1
-                self._state = "ERROR"
-                self._reject("undecodable", f"mapping failed: {type(exc).__name__}: {exc}")
+            except Exception as exc:  # never fall over mid-stream: counted as what it is
+                self.counters.mapping_failed += 1
+                self._last_mapping_failed = True
+                self.mapper.reset()  # the next frame starts fresh, not from a failed state
+                total = self.counters.mapping_failed
+                self._say(
+                    "mapping",
+                    f"hhm serve: mapping failed ({total} so far) for the frame seq "
+                    f"{message.seq} stamp {message.stamp_ns}: {type(exc).__name__}: {exc}",
+                )
                 continue
+            self._last_mapping_failed = False
             done = time.monotonic()
             self.counters.mapped += 1
             self._latency_s.append(done - received_t)
@@ -347,7 +405,7 @@ class MappingService:
         """The status document (also published once a second)."""
         now = time.monotonic()
         age = None if self._last_input_t is None else now - self._last_input_t
-        if self.counters.errors and self._state == "ERROR":
+        if self._last_mapping_failed:
             state = "ERROR"
         elif age is None or age > STALE_AFTER_S:
             state = "STALE"
@@ -362,6 +420,9 @@ class MappingService:
             "dropped_stale": self.counters.dropped_stale,
             "rejected": dict(self.counters.rejected),
             "sequence_gaps": self.counters.sequence_gaps,
+            "stream_restarts": self.counters.stream_restarts,
+            "mapping_failed": self.counters.mapping_failed,
+            "internal_errors": self.counters.internal_errors,
             "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
             "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None,
             "last_input_age_s": age,
@@ -396,14 +457,16 @@ class MappingService:
         )
 
     def _report(self) -> None:
+        """Publish the status once a second until stopped; a failure is logged and retried,
+        never the end of the thread (status is how operators see the service)."""
         while not self._stop.wait(1.0):
-            doc = self.status()
-            if self._state == "ERROR" and doc["state"] != "ERROR":
-                self._state = doc["state"]
             try:
-                self._status_pub.put(json.dumps(doc))
-            except zenoh.ZError:
-                return
+                self._status_pub.put(json.dumps(self.status()))
+            except Exception as exc:
+                if self._stop.is_set():
+                    return
+                self.counters.internal_errors += 1
+                self._say("status", f"hhm serve: status not published: {exc!r}")
 
 
 # --------------------------------------------------------------------------------------------

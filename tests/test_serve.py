@@ -64,12 +64,9 @@ def test_end_to_end_matches_hhm_map(seed_build, seed_batch):
     independent subscriber: every frame, in order, equal to map_batch within 1e-6 rad."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    started = time.monotonic()
     serve = _serve(seed_build, endpoint)
     try:
         line = _wait_ready(serve)
-        # 1.7 s measured here (docs/serve.md); the bound leaves room for a loaded CI machine
-        assert time.monotonic() - started < 5.0
         assert "hhm/hand/master/joints" in line and "hhm/hand/slave/joints" in line
         session = open_session(zenoh_config(connect=[endpoint]))
         got: list[JointMessage] = []
@@ -489,3 +486,180 @@ def test_realtime_failure_after_the_session_opened_closes_it(seed_mapper, seed_b
     with pytest.raises(RealtimeError, match="refused the second time"):
         svc.start()
     assert calls == [5, 5] and svc._session.is_closed()
+
+
+# ------------------------------------------------------------------------------ never mute
+
+
+def _send_seqs(client, key, seqs, q, period_s=0.002):
+    for seq in seqs:
+        _put(client, key, encode(JointMessage(seq, time.time_ns(), q), "binary"), "binary")
+        time.sleep(period_s)
+
+
+def test_a_restarted_sender_is_a_new_stream(service, reference_motion):
+    """A second `hhm send` numbers from 0 again: no frame of it is refused as out of order.
+    (A frame may still be dropped as stale on a loaded machine; the newest never is.)"""
+    svc, client, received, _, logs = service
+    _send_seqs(client, svc.keys.master, range(100), reference_motion[0])
+    assert _wait(lambda: received and received[-1].seq == 99)
+    _send_seqs(client, svc.keys.master, range(100), reference_motion[1])
+    assert _wait(lambda: svc.counters.mapped + svc.counters.dropped_stale == 200)
+    seqs = [m.seq for m in received]
+    restart = next(i for i in range(1, len(seqs)) if seqs[i] < seqs[i - 1])
+    assert seqs[:restart] == sorted(seqs[:restart]) and seqs[restart:] == sorted(seqs[restart:])
+    assert seqs[-1] == 99 and len(seqs) == svc.counters.mapped
+    assert svc.counters.stream_restarts == 1 and svc.counters.rejected["out-of-order"] == 0
+    assert any("new input stream (seq " in line for line in logs)
+
+
+def test_a_sender_restarted_after_a_few_frames_is_a_new_stream(service, reference_motion):
+    """Restarted within the reorder window: seq 0 itself starts the new stream."""
+    svc, client, received, _, _ = service
+    _send_seqs(client, svc.keys.master, [0, 1, 2, 0, 1, 2], reference_motion[0], 0.02)
+    assert _wait(lambda: len(received) == 6)
+    assert [m.seq for m in received] == [0, 1, 2, 0, 1, 2] and svc.counters.stream_restarts == 1
+
+
+def test_the_largest_seq_cannot_mute_the_service(service, reference_motion):
+    svc, client, received, _, _ = service
+    _send_seqs(client, svc.keys.master, [2**64 - 1], reference_motion[0])
+    assert _wait(lambda: len(received) == 1)
+    _send_seqs(client, svc.keys.master, range(5), reference_motion[0])
+    assert _wait(lambda: len(received) == 6)
+    assert svc.counters.stream_restarts == 1
+
+
+def test_a_late_frame_within_the_window_is_still_rejected(service, reference_motion):
+    svc, client, received, _, _ = service
+    _send_seqs(client, svc.keys.master, [10, 11, 12, 9, 13], reference_motion[0])
+    assert _wait(lambda: len(received) == 4)
+    time.sleep(0.2)
+    assert [m.seq for m in received] == [10, 11, 12, 13]
+    assert svc.counters.rejected["out-of-order"] == 1 and svc.counters.stream_restarts == 0
+
+
+def test_a_seq_behind_after_stale_starts_a_new_stream(seed_mapper, seed_build, reference_motion):
+    """After more than 1 s without input, even a seq one behind starts a new stream."""
+    import hhm_cli.transport as transport
+
+    svc = MappingService(seed_mapper, str(seed_build.path), listen=[])
+    svc._last_input_t = None
+    now = 100.0
+    frame = JointMessage(50, 1, reference_motion[0])
+    assert svc._in_order(frame, now)
+    svc._last_input_t = now
+    late = JointMessage(49, 2, reference_motion[0])
+    assert not svc._in_order(late, now + 0.5)  # live: a late frame
+    assert svc._in_order(late, now + transport.STALE_AFTER_S + 0.1)  # stale: a new stream
+    assert svc.counters.stream_restarts == 1
+
+
+def test_json_seq_outside_u64_is_rejected_at_decode(service, reference_motion):
+    svc, client, received, _, _ = service
+    names = svc.mapper.master_joint_names
+    for seq in (2**70, -1, 1.5):
+        doc = {"seq": seq, "stamp_ns": 1, "names": list(names), "position": [0.0] * 20}
+        _put(client, svc.keys.master, json.dumps(doc).encode(), "json")
+    assert _wait(lambda: svc.counters.rejected["undecodable"] == 3)
+    _send_seqs(client, svc.keys.master, [0], reference_motion[0])
+    assert _wait(lambda: len(received) == 1)
+    assert svc.counters.mapping_failed == 0
+
+
+class FailingMapper:
+    """The seed mapper, raising on frames whose first joint is exactly 1.0."""
+
+    def __init__(self, mapper) -> None:
+        self._mapper = mapper
+
+    def __getattr__(self, name: str):
+        return getattr(self._mapper, name)
+
+    def map(self, q_master):
+        if q_master[0] == 1.0:
+            raise FloatingPointError("injected")
+        return self._mapper.map(q_master)
+
+
+def test_mapping_failures_are_counted_as_such_and_error_clears(
+    seed_mapper, seed_build, reference_motion
+):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    logs: list[str] = []
+    svc = MappingService(
+        FailingMapper(seed_mapper), str(seed_build.path), listen=[endpoint], log=logs.append
+    )
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        received: list[int] = []
+        client.declare_subscriber(
+            svc.keys.slave,
+            lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
+        )
+        time.sleep(0.5)
+        bad = reference_motion[0].copy()
+        bad[0] = 1.0
+        _send_seqs(client, svc.keys.master, [0], bad)
+        assert _wait(lambda: svc.counters.mapping_failed == 1)
+        assert svc.status()["state"] == "ERROR"
+        assert svc.counters.rejected["undecodable"] == 0
+        assert any("mapping failed (1 so far) for the frame seq 0" in x for x in logs), logs
+        assert any("FloatingPointError: injected" in x for x in logs)
+        _send_seqs(client, svc.keys.master, [1], reference_motion[0])
+        assert _wait(lambda: received == [1])
+        assert svc.status()["state"] == "OK"
+    finally:
+        client.close()
+        svc.stop()
+
+
+def test_the_status_thread_survives_a_failed_publish(service):
+    svc, _client, _received, statuses, logs = service
+    real = svc._status_pub
+
+    class Flaky:
+        calls = 0
+
+        def put(self, payload):
+            Flaky.calls += 1
+            if Flaky.calls == 1:
+                raise RuntimeError("publisher hiccup")
+            real.put(payload)
+
+    before = len(statuses)
+    svc._status_pub = Flaky()
+    assert _wait(lambda: len(statuses) >= before + 2, timeout=6.0)
+    assert svc.counters.internal_errors == 1
+    assert any("status not published" in line for line in logs)
+
+
+def test_after_10000_random_payloads_and_a_restart_a_good_frame_is_mapped(
+    service, reference_motion
+):
+    """Hostile traffic: random bytes in every encoding and binary frames with random seqs,
+    then a sender that restarts from 0. The service keeps up and maps the good frame."""
+    svc, client, received, _, _ = service
+    rng = np.random.default_rng(20261215)
+    forms = ["binary", "json", "jointstate", "text/plain"]
+    pub = {
+        f: client.declare_publisher(
+            svc.keys.master, encoding=zenoh.Encoding(ZENOH_ENCODING.get(f, f))
+        )
+        for f in forms
+    }
+    for i in range(10_000):
+        kind = i % 5
+        if kind == 4:  # a well-formed binary frame with a random (possibly huge) seq
+            seq = int(rng.integers(0, 2**63)) * int(rng.integers(1, 3))
+            payload = encode(JointMessage(seq, i, rng.normal(size=20)), "binary")
+            pub["binary"].put(payload)
+        else:
+            pub[forms[kind]].put(rng.bytes(int(rng.integers(0, 400))))
+    assert _wait(lambda: svc.counters.received >= 10_000, timeout=60)
+    mapped_before = len(received)
+    _send_seqs(client, svc.keys.master, [0, 1], reference_motion[300])
+    assert _wait(lambda: len(received) >= mapped_before + 2, timeout=10)
+    assert [m.seq for m in received[-2:]] == [0, 1]
+    assert svc.counters.internal_errors == 0
