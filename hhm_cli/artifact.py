@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +31,7 @@ import h5py
 import numpy as np
 
 from hhm_cli import __version__
+from hhm_cli.atomic import atomic_path
 from hhm_cli.errors import ArtifactError, StaleArtifactError
 from hhm_cli.hands import BuildParams, PairSpec, file_sha256
 from hhm_cli.hull import Hull, RbfTransition
@@ -103,6 +103,8 @@ class Artifact:
     """slave finger role (thumb included) -> R_SM."""
     excluded: Mapping[str, str]
     """slave finger role -> why its pair was left out."""
+    notes: tuple[str, ...] = ()
+    """What the build wants the user to know (e.g. a contact refinement cut short)."""
     hhm_version: str = __version__
     format_version: int = FORMAT_VERSION
     created_utc: str = ""
@@ -200,50 +202,43 @@ def _write_hull(group: h5py.Group, side: SideHull) -> None:
 
 def write_artifact(artifact: Artifact, path: Path) -> Path:
     """Write ``artifact`` to ``path`` atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = artifact.format_version
-            f.attrs["hhm_version"] = artifact.hhm_version
-            f.attrs["created_utc"] = artifact.created_utc
-            f.attrs["pair_name"] = artifact.pair_name
-            f.attrs["input_sha256"] = artifact.input_sha256
-            f.attrs["build_seconds"] = artifact.build_seconds
-            params = f.create_group("params")
-            for key, value in artifact.params.as_dict().items():
-                params.attrs[key] = value
-            inputs = f.create_group("inputs")
-            for n, item in enumerate(artifact.inputs):
-                ds = inputs.create_dataset(str(n), data=item.text, dtype=h5py.string_dtype())
-                ds.attrs["role"] = item.role
-                ds.attrs["path"] = item.path
-                ds.attrs["sha256"] = item.sha256
-            pairs = f.create_group("pairs")
-            for pair in artifact.pairs:
-                g = pairs.create_group(pair.finger)
-                g.attrs["master_finger"] = pair.master_finger
-                g.attrs["b"] = pair.b
-                _write_hull(g.create_group("master"), pair.master)
-                _write_hull(g.create_group("slave"), pair.slave)
-                rbf = g["master"].create_group("rbf")
-                _dataset(rbf, "nodes_m", pair.rbf.nodes_m, "m")
-                _dataset(rbf, "node_values", pair.rbf.node_values, "1")
-                _dataset(rbf, "weights", pair.rbf.weights, "1/m")
-                _dataset(rbf, "poly", pair.rbf.poly, "(1, 1/m, 1/m, 1/m)")
-            orient = f.create_group("orientation")
-            for finger, rot in artifact.orientation_compensation.items():
-                _dataset(orient, finger, rot, "1 (rotation)")
-            excluded = f.create_group("excluded")
-            for finger, reason in artifact.excluded.items():
-                excluded.attrs[finger] = reason
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = artifact.format_version
+        f.attrs["hhm_version"] = artifact.hhm_version
+        f.attrs["created_utc"] = artifact.created_utc
+        f.attrs["pair_name"] = artifact.pair_name
+        f.attrs["input_sha256"] = artifact.input_sha256
+        f.attrs["build_seconds"] = artifact.build_seconds
+        params = f.create_group("params")
+        for key, value in artifact.params.as_dict().items():
+            params.attrs[key] = value
+        inputs = f.create_group("inputs")
+        for n, item in enumerate(artifact.inputs):
+            ds = inputs.create_dataset(str(n), data=item.text, dtype=h5py.string_dtype())
+            ds.attrs["role"] = item.role
+            ds.attrs["path"] = item.path
+            ds.attrs["sha256"] = item.sha256
+        pairs = f.create_group("pairs")
+        for pair in artifact.pairs:
+            g = pairs.create_group(pair.finger)
+            g.attrs["master_finger"] = pair.master_finger
+            g.attrs["b"] = pair.b
+            _write_hull(g.create_group("master"), pair.master)
+            _write_hull(g.create_group("slave"), pair.slave)
+            rbf = g["master"].create_group("rbf")
+            _dataset(rbf, "nodes_m", pair.rbf.nodes_m, "m")
+            _dataset(rbf, "node_values", pair.rbf.node_values, "1")
+            _dataset(rbf, "weights", pair.rbf.weights, "1/m")
+            _dataset(rbf, "poly", pair.rbf.poly, "(1, 1/m, 1/m, 1/m)")
+        orient = f.create_group("orientation")
+        for finger, rot in artifact.orientation_compensation.items():
+            _dataset(orient, finger, rot, "1 (rotation)")
+        excluded = f.create_group("excluded")
+        for finger, reason in artifact.excluded.items():
+            excluded.attrs[finger] = reason
+        f.attrs["notes"] = json.dumps(list(artifact.notes))
+    return Path(path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -251,17 +246,40 @@ def write_artifact(artifact: Artifact, path: Path) -> Path:
 # --------------------------------------------------------------------------------------------
 
 
+class _DamagedError(Exception):
+    """A dataset of the wrong shape or with non-finite values (becomes an ArtifactError)."""
+
+
+def _array(group: h5py.Group, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A numeric dataset of ``shape`` (None: any length), all finite."""
+    ds = group[name]
+    value = np.asarray(ds[()])
+    want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+    fits = value.ndim == len(shape) and all(s in (None, v) for s, v in zip(shape, value.shape))
+    if not fits:
+        raise _DamagedError(f"{ds.name} has shape {value.shape}, expected {want}")
+    if value.dtype.kind not in "iuf":
+        raise _DamagedError(f"{ds.name} holds {value.dtype}, expected numbers")
+    if value.dtype.kind == "f" and not np.isfinite(value).all():
+        raise _DamagedError(f"{ds.name} holds non-finite values")
+    return value
+
+
 def _read_hull(group: h5py.Group) -> SideHull:
-    faces = group["hull_faces"][()].astype(np.int64)
+    faces = _array(group, "hull_faces", (None, 3)).astype(np.int64)
+    vertices = _array(group, "hull_vertices_m", (None, 3))
+    scaled = _array(group, "scaled_vertices_m", (len(vertices), 3))
+    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise _DamagedError(f"{group.name}/hull_faces index vertices that do not exist")
     idx = group["points_index"]
     return SideHull(
-        hull=Hull(group["hull_vertices_m"][()], faces, group["hull_equations"][()]),
-        scaled=Hull(group["scaled_vertices_m"][()], faces.copy(), group["scaled_equations"][()]),
-        centroid_m=group["centroid_m"][()],
-        transform_g_in_hand=group["transform_g_in_hand"][()],
+        hull=Hull(vertices, faces, _array(group, "hull_equations", (len(faces), 4))),
+        scaled=Hull(scaled, faces.copy(), _array(group, "scaled_equations", (len(faces), 4))),
+        centroid_m=_array(group, "centroid_m", (3,)),
+        transform_g_in_hand=_array(group, "transform_g_in_hand", (4, 4)),
         point_count=int(group.attrs["point_count"]),
         interior_count=int(group.attrs["interior_count"]),
-        points_index=idx[()],
+        points_index=_array(group, "points_index", (None, 3)),
         grid_origin_m=np.asarray(idx.attrs["grid_origin_m"]),
         granularity_m=float(idx.attrs["granularity_m"]),
     )
@@ -316,11 +334,12 @@ def read_artifact(path: str | Path, pair: PairSpec | None = None) -> Artifact:
                 master = _read_hull(g["master"])
                 slave = _read_hull(g["slave"])
                 r = g["master"]["rbf"]
+                nodes = _array(r, "nodes_m", (None, 3))
                 rbf = RbfTransition(
-                    r["nodes_m"][()],
-                    r["node_values"][()],
-                    r["weights"][()],
-                    r["poly"][()],
+                    nodes,
+                    _array(r, "node_values", (len(nodes),)),
+                    _array(r, "weights", (len(nodes),)),
+                    _array(r, "poly", (4,)),
                     master.hull,
                     master.scaled,
                 )
@@ -343,14 +362,21 @@ def read_artifact(path: str | Path, pair: PairSpec | None = None) -> Artifact:
                 inputs=inputs,
                 input_sha256=_text(f.attrs["input_sha256"]),
                 pairs=tuple(pairs),
-                orientation_compensation={k: v[()] for k, v in f["orientation"].items()},
+                orientation_compensation={
+                    k: _array(f["orientation"], k, (3, 3)) for k in f["orientation"]
+                },
                 excluded={k: _text(v) for k, v in f["excluded"].attrs.items()},
+                notes=tuple(json.loads(_text(f.attrs.get("notes", "[]")))),
                 hhm_version=_text(f.attrs["hhm_version"]),
                 format_version=version,
                 created_utc=_text(f.attrs["created_utc"]),
                 build_seconds=float(f.attrs["build_seconds"]),
             )
-    except (KeyError, ValueError, TypeError) as exc:
+    except _DamagedError as exc:
+        raise ArtifactError(
+            f"{path}: damaged artifact: {exc}; rebuild with `hhm build --force`"
+        ) from None
+    except (KeyError, ValueError, TypeError, OSError) as exc:
         raise ArtifactError(f"{path}: incomplete or damaged artifact ({exc})") from None
     if pair is not None:
         check_fresh(artifact, pair, str(path))

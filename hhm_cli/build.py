@@ -28,6 +28,7 @@ from hhm_cli.artifact import (
     read_artifact,
     write_artifact,
 )
+from hhm_cli.atomic import check_writable
 from hhm_cli.errors import BuildError
 from hhm_cli.frames import g_frame, orientation_compensation, scale_b
 from hhm_cli.hands import HANDS_DIR, BuildParams, Hand, Joint, PairSpec, load_pair
@@ -37,6 +38,7 @@ from hhm_cli.kinematics import HandKinematics, build_hand, home_frame_axes
 from hhm_cli.workspace import (
     HandVoxels,
     ReachabilityOracle,
+    VoxelGrid,
     hand_voxels,
     refine_contact_voxels,
 )
@@ -98,6 +100,8 @@ class _Contact:
 
     side: SideHull | None
     reason: str
+    note: str = ""
+    """Something the user should know about a hull that was built."""
 
 
 def _contact_hull(
@@ -106,19 +110,28 @@ def _contact_hull(
     finger: ReachabilityOracle,
     params: BuildParams,
     g_axes: np.ndarray,
+    label: str,
 ) -> _Contact:
-    flat, _ = refine_contact_voxels(thumb, finger)
+    refined = refine_contact_voxels(thumb, finger)
+    flat = refined.flat
     grid = voxels.grid
+    note = ""
+    if not refined.complete:
+        note = (
+            f"{label} thumb-{finger.chain.role}: the contact refinement stopped after "
+            f"{refined.rounds} rounds with voxels still to test; the hull may be too small "
+            f"(a coarser --granularity-mm needs fewer rounds)"
+        )
     if flat.size < 4:
         return _Contact(
-            None, f"the thumb and {finger.chain.role} workspaces share {flat.size} voxels"
+            None, f"the thumb and {finger.chain.role} workspaces share {flat.size} voxels", note
         )
     idx = grid.unflat(flat)
     points = grid.centers(idx)
     try:
         hull = convex_hull(points)
     except BuildError as exc:
-        return _Contact(None, f"the shared voxels span no volume ({exc})")
+        return _Contact(None, f"the shared voxels span no volume ({exc})", note)
     interior = grid_interior(hull, grid.origin_m, grid.granularity_m)
     centroid = interior.centroid_m
     side = SideHull(
@@ -132,7 +145,7 @@ def _contact_hull(
         grid_origin_m=grid.origin_m,
         granularity_m=grid.granularity_m,
     )
-    return _Contact(side, "")
+    return _Contact(side, "", note)
 
 
 def _hand_contacts(
@@ -153,7 +166,7 @@ def _hand_contacts(
         spec = kin.hand.finger(role)
         axes = home_frame_axes(kin.finger(role), spec.planes)
         finger = ReachabilityOracle(kin.finger(role), voxels.grid, voxels.by_role[role])
-        out[role] = _contact_hull(voxels, thumb, finger, params, axes)
+        out[role] = _contact_hull(voxels, thumb, finger, params, axes, label)
         if progress is not None:
             progress(f"{label} hulls", (n + 1) / len(fingers))
     return out
@@ -172,6 +185,8 @@ def build_artifact(
     master = build_hand(pair.master)
     slave = build_hand(pair.slave)
     sampled_master = build_hand(widened(pair.master, params.master_limit_margin_rad))
+    for kin in (sampled_master, slave):  # both grids fit, before either is sampled
+        VoxelGrid.around(kin.fingers, params.granularity_m)
     slave_fingers = [r for r in pair.slave.roles if r != "thumb"]
     master_fingers = [pair.finger_map[r] for r in slave_fingers]
     m_contacts = _hand_contacts(
@@ -179,6 +194,7 @@ def build_artifact(
     )
     s_contacts = _hand_contacts(slave, slave_fingers, params, "slave", progress)
 
+    notes = tuple(c.note for c in (*m_contacts.values(), *s_contacts.values()) if c.note)
     pairs: list[PairArtifact] = []
     excluded: dict[str, str] = {}
     for s_role, m_role in zip(slave_fingers, master_fingers):
@@ -223,6 +239,7 @@ def build_artifact(
         pairs=tuple(pairs),
         orientation_compensation=compensation,
         excluded=excluded,
+        notes=notes,
         created_utc=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         build_seconds=time.perf_counter() - t0,
     )
@@ -287,6 +304,7 @@ def ensure_artifact(
         existing = read_artifact(path)
         if existing.input_sha256 == input_hash(collect_inputs(pair), params):
             return BuildResult(existing, path, True, time.perf_counter() - t0)
+    check_writable(path)  # a read-only cache fails now, not after the build
     artifact = build_artifact(pair, params, progress)
     write_artifact(artifact, path)
     return BuildResult(artifact, path, False, time.perf_counter() - t0)

@@ -120,17 +120,40 @@ def pair_show(
             f"  {e.slave_joint:14s} = {e.scale:+.3f} * {src:12s} "
             f"{math.degrees(e.offset_rad):+8.2f} deg"
         )
-    typer.echo(f"build: {summary.build}")
+    b = summary.build
+    typer.echo(
+        f"build: d = {b['granularity_m'] * 1e3:g} mm, s = {b['scale']:g}, "
+        f"tip step {b['tip_step_m'] * 1e3:g} mm, "
+        f"master limit margin {math.degrees(b['master_limit_margin_rad']):g} deg"
+    )
+    m = summary.mapping
+    typer.echo(
+        f"mapping: transition {m['transition']}, orientation weight "
+        f"{m['orientation_weight']:g}, posture weight {m['posture_weight']:g}, "
+        f"{m['max_iterations']} iterations, tolerance {m['tolerance_rad']:g} rad, "
+        f"pull into slave hull {'on' if m['pull_into_slave_hull'] else 'off'}"
+    )
 
 
 class _Progress:
-    """Rich progress bars on stderr, one per stage; shown only once a stage reports."""
+    """Progress on stderr, one entry per stage, shown only once a stage reports: rich bars on
+    a terminal; otherwise (a log, CI, a pipe) plain lines as each stage passes a quarter, so
+    that progress arrives while it happens, not all at once at the end."""
 
-    def __init__(self) -> None:
+    def __init__(self, stream=None) -> None:
+        self._stream = stream or sys.stderr
+        self._live = self._stream.isatty()
         self._progress = None
         self._tasks: dict[str, int] = {}
+        self._quarters: dict[str, int] = {}
 
     def update(self, stage: str, fraction: float) -> None:
+        if not self._live:
+            quarter = min(4, int(fraction * 4 + 1e-9))
+            if quarter > self._quarters.get(stage, -1):
+                self._quarters[stage] = quarter
+                print(f"hhm: {stage}: {25 * quarter}%", file=self._stream, flush=True)
+            return
         if self._progress is None:
             from rich.console import Console
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -140,7 +163,7 @@ class _Progress:
                 BarColumn(),
                 TextColumn("{task.percentage:>5.1f}%"),
                 TimeElapsedColumn(),
-                console=Console(stderr=True),
+                console=Console(file=self._stream),
             )
             self._progress.start()
         if stage not in self._tasks:
@@ -207,6 +230,8 @@ def build_cmd(
     typer.echo(_summary_table(result.summary()))
     for finger, why in result.artifact.excluded.items():
         typer.echo(f"left out: thumb-{finger}: {why}")
+    for note in result.artifact.notes:
+        typer.echo(f"note: {note}")
 
 
 @app.command("inspect")
@@ -237,6 +262,7 @@ def inspect_cmd(
             ],
             "pairs": [asdict(r) for r in rows],
             "excluded": dict(artifact.excluded),
+            "notes": list(artifact.notes),
         }
         typer.echo(json.dumps(doc, indent=2))
         return
@@ -255,6 +281,8 @@ def inspect_cmd(
     typer.echo(_summary_table(rows))
     for finger, why in artifact.excluded.items():
         typer.echo(f"left out: thumb-{finger}: {why}")
+    for note in artifact.notes:
+        typer.echo(f"note: {note}")
 
 
 @app.command("export")
@@ -262,7 +290,13 @@ def export_cmd(
     artifact_path: Annotated[Path, typer.Argument(help="An artifact (.h5).")],
     fmt: Annotated[str, typer.Option("--format", help="glb, stl or ply.")] = "glb",
     output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="File (glb) or folder (stl, ply).")
+        Path | None,
+        typer.Option(
+            "-o",
+            "--output",
+            help="A file named .<format> (all hulls in one), or for stl and ply a folder "
+            "(one file per hull).",
+        ),
     ] = None,
 ) -> None:
     """Write the hulls H and H_s of every pair as meshes (trimesh)."""
@@ -280,13 +314,19 @@ def export_cmd(
 def plot_cmd(
     artifact_path: Annotated[Path, typer.Argument(help="An artifact (.h5).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="PNG file.")] = Path("hulls.png"),
+    pair: Annotated[
+        Path | None, typer.Option("--pair", help="Pair file for the hands (default: recorded).")
+    ] = None,
 ) -> None:
-    """Draw master and slave hulls per pair with centroids and {G} axes (paper Fig. 5)."""
+    """Draw master and slave hulls per pair with centroids, {G} axes and the hands (Fig. 5)."""
     from hhm_cli.artifact import read_artifact
-    from hhm_cli.plot import plot_hulls
+    from hhm_cli.plot import plot_artifact
 
     artifact = _run(lambda: read_artifact(artifact_path))
-    typer.echo(str(plot_hulls(artifact, output)))
+    path, note = _run(lambda: plot_artifact(artifact, output, pair))
+    if note:
+        typer.echo(f"hhm: {note}", err=True)
+    typer.echo(str(path))
 
 
 @app.command("map")
@@ -309,52 +349,43 @@ def map_cmd(
     ] = False,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
-    from hhm_cli.pipeline import load_mapper, map_file, map_stream
+    from hhm_cli.atomic import check_writable
+    from hhm_cli.csvio import open_stdin
+    from hhm_cli.pipeline import load_mapper, map_file, map_stream, map_stream_to_file
 
+    to_file = output not in (None, "-")
+    if to_file:  # before a build or a long batch, not after
+        _run(lambda: check_writable(output))
+    source = _run(open_stdin) if file == "-" else None
     progress, update = _progress()
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))
-    to_stdout = output in (None, "-")
-    if file == "-":
 
-        def stream(sink: object) -> object:
-            return map_stream(
-                mapper,
-                sys.stdin,
-                sink,
-                with_gains,
-                skip_bad_rows,
-                on_bad_row=lambda row: typer.echo(f"hhm: skipped {row.problem}", err=True),
+    def on_bad(row) -> None:
+        typer.echo(f"hhm: skipped {row.problem}", err=True)
+
+    if source is not None:
+        if to_file:
+            report = _run(
+                lambda: map_stream_to_file(
+                    mapper, source, Path(output), with_gains, skip_bad_rows, on_bad_row=on_bad
+                )
             )
-
-        if to_stdout:
-            report = _run(lambda: stream(sys.stdout))
         else:
-            report = _run(lambda: _stream_to_file(Path(output), stream))
+            report = _run(
+                lambda: map_stream(
+                    mapper, source, sys.stdout, with_gains, skip_bad_rows, on_bad_row=on_bad
+                )
+            )
     else:
         report = _run(
             lambda: map_file(
-                mapper, file, sys.stdout if to_stdout else output, with_gains, skip_bad_rows
+                mapper, file, output if to_file else sys.stdout, with_gains, skip_bad_rows
             )
         )
         for row in report.skipped:
-            typer.echo(f"hhm: skipped {row.problem}", err=True)
+            on_bad(row)
     typer.echo(f"hhm: {report.summary()}", err=True)
-
-
-def _stream_to_file(path: Path, stream: Callable):
-    """Stream into a temporary file renamed on success: an error leaves no partial file."""
-    import os
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with tmp.open("w", encoding="utf-8", newline="") as sink:
-            report = stream(sink)
-        os.replace(tmp, path)
-        return report
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 motion_app = typer.Typer(help="Generate master test motions.", no_args_is_help=True)
@@ -481,8 +512,7 @@ def send_cmd(
 ) -> None:
     """Publish a master joint CSV as a stream to a running `hhm serve`."""
     from hhm_cli.codecs import ENCODINGS
-    from hhm_cli.csvio import JointCsvReader, read_joint_csv
-    from hhm_cli.errors import HhmError
+    from hhm_cli.csvio import JointCsvReader, open_stdin, read_joint_csv
     from hhm_cli.transport import fetch_info, send_rows
 
     if encoding not in ENCODINGS:
@@ -496,7 +526,7 @@ def send_cmd(
         info = _run(lambda: fetch_info(session, keys))
         names = tuple(info["master_joint_names"])
         if file == "-":
-            reader = _run(lambda: JointCsvReader(sys.stdin, "<stdin>", names))
+            reader = _run(lambda: JointCsvReader(open_stdin(), "<stdin>", names))
             rows = (r.values for r in reader.rows())
         else:
             rows = _run(lambda: read_joint_csv(file, names))
@@ -582,8 +612,21 @@ def compare_cmd(
 
 
 def main() -> None:
-    """Console-script entry point."""
-    app(prog_name="hhm")
+    """Console-script entry point.
+
+    ``SIGTERM`` and ``SIGHUP`` unwind like Ctrl-C (temporary files removed); a reader that
+    goes away (``hhm map f.csv | head``) ends the command quietly, as for any Unix filter.
+    """
+    from hhm_cli.atomic import exit_on_signals
+
+    exit_on_signals()
+    try:
+        app(prog_name="hhm")
+    except BrokenPipeError:
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
+        sys.exit(141)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import yaml
 
+from hhm_cli.atomic import atomic_text, save_figure
 from hhm_cli.baselines.cartesian import CartesianMapping
 from hhm_cli.baselines.joint import JointMapping
 from hhm_cli.baselines.virtual_object import VirtualObjectMapping
@@ -203,7 +204,7 @@ def write_report(result: Comparison, out_dir: Path, title: str) -> Report:
 
 def _write_csv(result: Comparison, path: Path) -> Path:
     fields = list(SummaryRow.__dataclass_fields__)
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_text(path) as fh:
         writer = csv.writer(fh)
         writer.writerow(fields)
         for row in result.rows:
@@ -230,7 +231,8 @@ def _write_md(result: Comparison, path: Path, title: str) -> Path:
             f"{_fmt(r.distance_median_mm, 2)} [{_fmt(r.distance_q1_mm, 2)}, "
             f"{_fmt(r.distance_q3_mm, 2)}] | {_fmt(r.distance_min_mm, 3)} |"
         )
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with atomic_text(path) as fh:
+        fh.write("\n".join(lines) + "\n")
     return path
 
 
@@ -251,7 +253,7 @@ def _fig6(result: Comparison, path: Path, title: str) -> Path:
     axes[3].legend(ncol=4, fontsize=8, loc="upper right")
     fig.suptitle(f"{title}: slave fingertip positions and gains (hybrid mapping, cf. Fig. 6)")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return path
 
@@ -290,7 +292,7 @@ def _fig7(result: Comparison, path: Path, title: str) -> Path:
     fig.legend(handles, [LABELS[m] for m in METHOD_ORDER], loc="lower center", ncol=4)
     fig.suptitle(f"{title}: errors outside / inside the master scaled hull (cf. Fig. 7)")
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return path
 
@@ -357,7 +359,8 @@ def run_poses(mapper: HybridMapper, out_dir: Path) -> tuple[list[PoseRow], list[
         f"{r.shape_rad:.3f} | {_fmt(r.distance_mm, 2)} |"
         for r in rows
     ]
-    (out_dir / "poses.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+    with atomic_text(out_dir / "poses.md") as fh:
+        fh.write("\n".join(md) + "\n")
     files.append(out_dir / "poses.md")
     return rows, files
 
@@ -382,6 +385,6 @@ def _draw_pose(
     fig.suptitle(f"{name} (shape error: hybrid {result.shape_rad['hybrid'][i]:.3f} rad)")
     fig.tight_layout()
     path = out_dir / f"pose_{name}.png"
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path

@@ -2,8 +2,9 @@
 
 Columns are matched by name (order free). A missing or unknown column, a non-numeric or
 non-finite cell, or a row with the wrong number of cells is an :class:`InputDataError` that
-names the file, line and column. Output files are written to a temporary name and renamed, so
-an error never leaves a partial file behind.
+names the file, line and column; so is a line that is not UTF-8, a NUL byte or a cell longer
+than :data:`MAX_CELL_CHARS`. A UTF-8 byte-order mark (spreadsheets write one) is accepted. Output
+files are written atomically (:mod:`hhm_cli.atomic`), so an error never leaves a partial file.
 """
 
 from __future__ import annotations
@@ -11,14 +12,15 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import BinaryIO, TextIO
 
 import numpy as np
 
+from hhm_cli.atomic import atomic_text
 from hhm_cli.errors import InputDataError
 
 
@@ -38,19 +40,54 @@ class JointRow:
     values: np.ndarray
 
 
-class JointCsvReader:
-    """Reads a joint CSV row by row, reordering columns to ``expected`` names."""
+MAX_CELL_CHARS = 131_072
+"""The csv module's field limit: no number needs more, so a longer cell is bad input."""
 
-    def __init__(self, stream: TextIO, source: str, expected: Sequence[str]) -> None:
+
+def open_stdin() -> BinaryIO:
+    """Standard input as bytes, decoded line by line by :class:`JointCsvReader` (strict UTF-8
+    whatever the locale, so that a bad byte is named with its line).
+
+    Raises:
+        InputDataError: Standard input is closed (``hhm map - <&-``).
+    """
+    buffer = getattr(sys.stdin, "buffer", None)  # sys.stdin is None when the shell closed it
+    if buffer is None or buffer.closed:
+        raise InputDataError("<stdin>: standard input is closed (give a file, or pipe rows in)")
+    return buffer
+
+
+def _text_lines(stream: Iterable[bytes | str], source: str) -> Iterator[str]:
+    """Lines as text: bytes decoded as strict UTF-8 one line at a time (so an error names its
+    line), a leading byte-order mark dropped (spreadsheets write one)."""
+    for number, raw in enumerate(stream, start=1):
+        if isinstance(raw, bytes):
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise InputDataError(
+                    f"{source}: line {number}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at "
+                    f"column {exc.start + 1}); joint CSVs are UTF-8"
+                ) from None
+        else:
+            line = raw
+        yield line.removeprefix("\ufeff") if number == 1 else line
+
+
+class JointCsvReader:
+    """Reads a joint CSV row by row, reordering columns to ``expected`` names.
+
+    ``stream`` yields lines, as bytes (a file opened ``rb``, standard input: decoded here) or
+    as text.
+    """
+
+    def __init__(self, stream: Iterable[bytes | str], source: str, expected: Sequence[str]) -> None:
         self.source = source
         self.expected = tuple(expected)
-        self._reader = csv.reader(stream)
-        try:
-            header = next(self._reader)
-        except StopIteration:
-            raise InputDataError(
-                f"{source}: empty file (expected a header of joint names)"
-            ) from None
+        self._reader = csv.reader(_text_lines(stream, source))
+        header = self._next()
+        if header is None:
+            raise InputDataError(f"{source}: empty file (expected a header of joint names)")
         header = [h.strip() for h in header]
         self.header = header
         missing = [n for n in self.expected if n not in header]
@@ -69,6 +106,22 @@ class JointCsvReader:
         if dupes:
             raise InputDataError(f"{source}: line 1: column '{dupes[0]}' appears twice")
         self._order = [header.index(n) for n in self.expected]
+
+    def _next(self) -> list[str] | None:
+        """The next record, or None at the end; unreadable text raises naming the line."""
+        try:
+            return next(self._reader)
+        except StopIteration:
+            return None
+        except csv.Error as exc:
+            line = self._reader.line_num
+            if "field larger" in str(exc):
+                problem = f"a cell longer than {MAX_CELL_CHARS} characters"
+            elif "NUL" in str(exc):
+                problem = "a NUL byte (binary data, not a CSV)"
+            else:
+                problem = f"not CSV ({exc})"
+            raise InputDataError(f"{self.source}: line {line}: {problem}") from None
 
     def parse(self, cells: list[str], line: int) -> np.ndarray:
         """Values of one row in the expected order; raises naming line and column."""
@@ -100,7 +153,7 @@ class JointCsvReader:
     ) -> Iterator[JointRow]:
         """Yield rows; with ``bad`` given, bad rows are recorded there (and passed to
         ``on_bad`` as they occur) and skipped; without it the first bad row raises."""
-        for cells in self._reader:
+        while (cells := self._next()) is not None:
             line = self._reader.line_num
             if not cells or all(not c.strip() for c in cells):
                 continue
@@ -122,7 +175,11 @@ def read_joint_csv(
     path = Path(path)
     if not path.is_file():
         raise InputDataError(f"{path}: file not found")
-    with path.open(newline="", encoding="utf-8") as fh:
+    try:
+        fh = path.open("rb")
+    except OSError as exc:
+        raise InputDataError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    with fh:
         reader = JointCsvReader(fh, str(path), expected)
         rows = [r.values for r in reader.rows(bad)]
     if not rows:
@@ -136,18 +193,10 @@ def format_row(values: Iterable[float]) -> str:
 
 
 def write_joint_csv(path: str | Path, header: Sequence[str], rows: np.ndarray) -> Path:
-    """Write a CSV atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with tmp.open("w", encoding="utf-8", newline="") as fh:
-            write_rows(fh, header, rows)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    """Write a CSV atomically (:func:`hhm_cli.atomic.atomic_text`)."""
+    with atomic_text(path) as fh:
+        write_rows(fh, header, rows)
+    return Path(path)
 
 
 def write_rows(stream: TextIO, header: Sequence[str], rows: np.ndarray) -> None:

@@ -97,6 +97,8 @@ class PairSummary:
     finger_map: dict[str, str]
     joint_map: tuple[JointMapSummary, ...]
     build: dict[str, float]
+    """SI units, as the names say (``granularity_m``, ``master_limit_margin_rad``)."""
+    mapping: dict[str, object]
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -115,4 +117,5 @@ def summarise_pair(path: str | Path) -> PairSummary:
             JointMapSummary(e.slave_joint, e.source, e.scale, e.offset_rad) for e in pair.joint_map
         ),
         build=pair.build.as_dict(),
+        mapping=asdict(pair.mapping),
     )

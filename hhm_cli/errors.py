@@ -56,3 +56,7 @@ class TransportError(HhmError):
 
 class RealtimeError(HhmError):
     """The process cannot be given the real-time scheduling it was asked for."""
+
+
+class OutputError(HhmError):
+    """An output file cannot be written (a missing permission, a folder in the way, no space)."""

@@ -1,4 +1,4 @@
-"""Hull meshes out of an artifact (trimesh): GLB scenes, or one STL/PLY per hull."""
+"""Hull meshes out of an artifact (trimesh): one GLB scene, STL or PLY file, or one per hull."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 import trimesh
 
 from hhm_cli.artifact import Artifact
+from hhm_cli.atomic import atomic_path
 from hhm_cli.errors import HhmError
 
 FORMATS: tuple[str, ...] = ("glb", "stl", "ply")
@@ -42,25 +43,40 @@ def hull_meshes(artifact: Artifact, scaled: bool = True) -> dict[str, trimesh.Tr
 
 
 def export_hulls(artifact: Artifact, fmt: str, output: Path) -> ExportResult:
-    """Write the hulls: GLB as one scene file; STL and PLY as one file per hull in a folder.
+    """Write the hulls. A path ending in ``.<fmt>`` gets every hull in one file (GLB as a
+    scene of named nodes, STL and PLY as one mesh); for STL and PLY any other path is a folder
+    with one file per hull. Files are written atomically.
 
     Raises:
-        HhmError: For an unknown format (lists the valid ones).
+        HhmError: An unknown format (lists the valid ones), or GLB to a path not ending .glb.
     """
     if fmt not in FORMATS:
         raise HhmError(f"unknown export format '{fmt}' (valid: {', '.join(FORMATS)})")
     meshes = hull_meshes(artifact)
-    if fmt == "glb":
-        scene = trimesh.Scene()
-        for name, mesh in meshes.items():
-            scene.add_geometry(mesh, node_name=name, geom_name=name)
-        output.parent.mkdir(parents=True, exist_ok=True)
-        output.write_bytes(scene.export(file_type="glb"))
+    output = Path(output)
+    if output.suffix.lower() == f".{fmt}":
+        if fmt == "glb":
+            scene = trimesh.Scene()
+            for name, mesh in meshes.items():
+                scene.add_geometry(mesh, node_name=name, geom_name=name)
+            data = scene.export(file_type="glb")
+        else:
+            data = trimesh.util.concatenate(list(meshes.values())).export(file_type=fmt)
+        _write(output, data)
         return ExportResult((output,))
-    output.mkdir(parents=True, exist_ok=True)
+    if fmt == "glb" or output.suffix.lower() in {f".{f}" for f in FORMATS}:
+        raise HhmError(
+            f"{output}: a {fmt} export goes to a file named *.{fmt}"
+            + ("" if fmt == "glb" else " or to a folder")
+        )
     files = []
     for name, mesh in meshes.items():
         path = output / f"{name}.{fmt}"
-        mesh.export(path, file_type=fmt)
+        _write(path, mesh.export(file_type=fmt))
         files.append(path)
     return ExportResult(tuple(files))
+
+
+def _write(path: Path, data: bytes | str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data if isinstance(data, bytes) else data.encode())

@@ -32,11 +32,16 @@ ROLES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0}
 MODEL_SUFFIXES: dict[str, str] = {".urdf": "urdf", ".xml": "mjcf", ".mjcf": "mjcf"}
+MAX_LENGTH_M = 1.0
+"""No link, offset or finger base of a hand is a metre away: a longer one is a unit mistake
+(and would make the build's voxel grid astronomically large)."""
 
 HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
 """The shipped hand and pair files (a source checkout or editable install)."""
 
 DEFAULT_PAIR_FILE = HANDS_DIR / "paradigmatic_ubhand.yaml"
+MAX_SCALE = 10.0
+"""Largest hull scale s of eq. (9): beyond it H_s covers the whole hand (the paper uses 1.2)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -248,9 +253,24 @@ class _Ctx:
     def number(self, value: Any, key: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"expected a number, got {_kind(value)}")
-        if not math.isfinite(value):
+        try:
+            out = float(value)
+        except OverflowError:  # a YAML integer beyond any float (10**400)
+            raise self.fail(key, "number too large") from None
+        if not math.isfinite(out):
             raise self.fail(key, f"expected a finite number, got {value}")
-        return float(value)
+        return out
+
+    def length(self, value: Any, key: str, scale_m: float) -> float:
+        """A length in the file's unit, as metres, no longer than :data:`MAX_LENGTH_M`."""
+        out = self.number(value, key) * scale_m
+        if abs(out) > MAX_LENGTH_M:
+            raise self.fail(
+                key,
+                f"{value:g} {_unit_name(scale_m)} is longer than any hand "
+                f"(at most {MAX_LENGTH_M / scale_m:g} {_unit_name(scale_m)}; check length_unit)",
+            )
+        return out
 
     def string(self, value: Any, key: str) -> str:
         if not isinstance(value, str) or not value:
@@ -268,6 +288,10 @@ class _Ctx:
         return str(value)
 
 
+def _unit_name(scale_m: float) -> str:
+    return next((u for u, s in LENGTH_UNITS.items() if s == scale_m), "m")
+
+
 def _join(prefix: str, key: str) -> str:
     return f"{prefix}.{key}" if prefix else key
 
@@ -282,7 +306,13 @@ def _read_yaml(path: Path) -> Any:
     if not path.is_file():
         raise HandFileError(path, "", "file not found")
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
+        return yaml.safe_load(path.read_text(encoding="utf-8-sig"))
+    except OSError as exc:
+        raise HandFileError(path, "", f"cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise HandFileError(
+            path, "", f"not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})"
+        ) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else ""
@@ -328,7 +358,10 @@ def _transform(ctx: _Ctx, value: Any, key: str, length_scale: float, angle_scale
     if "rpy" in spec:
         out[:3, :3] = rpy_matrix(*(ctx.vector(spec["rpy"], _join(key, "rpy"), 3) * angle_scale))
     if "translation" in spec:
-        out[:3, 3] = ctx.vector(spec["translation"], _join(key, "translation"), 3) * length_scale
+        tkey = _join(key, "translation")
+        raw = spec["translation"]
+        ctx.vector(raw, tkey, 3)
+        out[:3, 3] = [ctx.length(v, f"{tkey}[{i}]", length_scale) for i, v in enumerate(raw)]
     return out
 
 
@@ -489,7 +522,17 @@ def _dh_chain(
             name = ctx.string(js.get("name", f"{role}_{j + 1}"), _join(jkey, "name"))
         lo, hi = _limits(ctx, lo, hi, jkey)
         lo_rad, hi_rad = lo * ang, hi * ang
-        rows.append(DhRow(alpha_rad=alpha * ang, a_m=a * ls, d_m=d * ls))
+        a_key, d_key = (
+            (f"{jkey}[1]", f"{jkey}[2]")
+            if isinstance(row, list)
+            else (
+                _join(jkey, "a"),
+                _join(jkey, "d"),
+            )
+        )
+        rows.append(
+            DhRow(alpha_rad=alpha * ang, a_m=ctx.length(a, a_key, ls), d_m=ctx.length(d, d_key, ls))
+        )
         joints.append(Joint(name=name, lower_rad=lo_rad, upper_rad=hi_rad))
     chain = DhChain(transform_finger_base_in_hand=root @ base, rows=tuple(rows))
     return chain, tuple(joints)
@@ -605,6 +648,13 @@ def _finger_map(ctx: _Ctx, raw: Any, master: Hand, slave: Hand) -> dict[str, str
         if m_role not in master.roles:
             raise ctx.fail(key, f"master hand has no '{m_role}' (has: {', '.join(master.roles)})")
         out[s_role] = m_role
+    unmapped = [r for r in slave.roles if r not in out]
+    if unmapped:
+        raise ctx.fail(
+            f"fingers.{unmapped[0]}",
+            f"missing key: every slave finger follows a master finger "
+            f"(master fingers: {', '.join(master.roles)})",
+        )
     if out.get("thumb") != "thumb":
         raise ctx.fail("fingers.thumb", "the slave thumb must follow the master thumb")
     return out
@@ -693,8 +743,11 @@ def validated_build_params(
         raise _fail(
             "build.granularity_mm", f"must be within [0.05, 20] mm, got {granularity_m * 1e3:g}"
         )
-    if not scale > 1.0:
-        raise _fail("build.scale", f"the hull scale s must be > 1 (eq. 9), got {scale:g}")
+    if not 1.0 < scale <= MAX_SCALE:
+        raise _fail(
+            "build.scale",
+            f"the hull scale s must be within (1, {MAX_SCALE:g}] (eq. 9), got {scale:g}",
+        )
     if not 0.1e-3 <= tip_step_m <= 50e-3:
         raise _fail("build.tip_step_mm", f"must be within [0.1, 50] mm, got {tip_step_m * 1e3:g}")
     if not 0.0 <= master_limit_margin_rad <= math.pi / 4:

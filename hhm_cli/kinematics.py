@@ -14,8 +14,12 @@ millions of configurations; there the numpy recursion over arrays of N configura
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import os
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from hhm_cli.errors import HandFileError, KinematicsError
-from hhm_cli.hands import DhChain, Finger, Hand, Joint, ModelChain
+from hhm_cli.hands import MAX_LENGTH_M, DhChain, Finger, Hand, Joint, ModelChain
 
 _AXIS_OF_TYPE = {
     "JointModelRX": (1.0, 0.0, 0.0),
@@ -418,14 +422,49 @@ def _build_dh(finger: Finger, chain: DhChain) -> FingerChain:
     )
 
 
+@contextlib.contextmanager
+def _native_stderr(lines: list[str]):
+    """Collect what native code (urdfdom, the MJCF parser) writes to file descriptor 2 into
+    ``lines`` instead of the terminal, so that a bad model gives hhm's one line, not the
+    parser's several, and the parser's own reason can go into that line."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
+
+
+def _parser_reason(lines: list[str]) -> str:
+    """The parser's first error message, without its source-file location lines."""
+    for line in lines:
+        text = line.strip()
+        if text.startswith("Error:"):
+            return text[len("Error:") :].strip()
+    return next((x.strip() for x in lines if x.strip() and not x.strip().startswith("at ")), "")
+
+
 @functools.lru_cache(maxsize=16)
 def _load_full_model(path: Path, fmt: str) -> pin.Model:
+    lines: list[str] = []
     try:
-        if fmt == "urdf":
-            return pin.buildModelFromUrdf(str(path))
-        return pin.buildModelFromMJCF(str(path))
+        with _native_stderr(lines):
+            if fmt == "urdf":
+                model = pin.buildModelFromUrdf(str(path))
+            else:
+                model = pin.buildModelFromMJCF(str(path))
     except (RuntimeError, ValueError) as exc:
-        raise KinematicsError(f"{path}: Pinocchio cannot parse this {fmt.upper()} ({exc})") from exc
+        reason = _parser_reason(lines) or str(exc)
+        raise KinematicsError(f"{path}: not a valid {fmt.upper()} model: {reason}") from None
+    for line in lines:  # warnings of a model that did load: shown, not swallowed
+        if line.strip():
+            print(f"hhm: {path.name}: {line.strip()}", file=sys.stderr)
+    return model
 
 
 def _build_model_chain(hand_path: Path, index: int, finger: Finger, chain: ModelChain):
@@ -552,11 +591,29 @@ def _chain_from_model(
 
 
 def build_finger(hand: Hand, index: int) -> FingerChain:
-    """Build the chain of ``hand.fingers[index]``."""
+    """Build the chain of ``hand.fingers[index]``.
+
+    Raises:
+        HandFileError: The chain reaches further than :data:`MAX_LENGTH_M` or its base lies
+            further than that from the hand frame: a unit mistake, not a hand.
+    """
     finger = hand.fingers[index]
     if isinstance(finger.chain, DhChain):
-        return _build_dh(finger, finger.chain)
-    return _build_model_chain(hand.path, index, finger, finger.chain)
+        chain = _build_dh(finger, finger.chain)
+        key = f"fingers[{index}].dh"
+    else:
+        chain = _build_model_chain(hand.path, index, finger, finger.chain)
+        key = f"fingers[{index}].model"
+    base_m = float(np.linalg.norm(chain.base_origin_in_hand()))
+    for what, value in (("reaches", chain.reach_m()), ("has its base", base_m)):
+        if not value <= MAX_LENGTH_M:
+            raise HandFileError(
+                hand.path,
+                key,
+                f"finger '{finger.role}' {what} {value:.3g} m from its first joint or the hand "
+                f"frame, more than any hand ({MAX_LENGTH_M:g} m); check the model's units",
+            )
+    return chain
 
 
 @dataclass(frozen=True, eq=False)
@@ -639,7 +696,13 @@ def home_frame_axes(chain: FingerChain, planes=None) -> np.ndarray:
     mid = 0.5 * (chain.lower_rad + chain.upper_rad)
     tips = chain.tip_positions(np.vstack([home, mid]))
     z = tips[0] - chain.base_origin_in_hand()
-    z /= np.linalg.norm(z)
+    length = np.linalg.norm(z)
+    if length < 1e-6:
+        raise KinematicsError(
+            f"finger '{chain.role}': the tip at home lies on the finger base "
+            f"({length * 1e3:.2g} mm away), so the finger axis is undefined; give 'planes'"
+        )
+    z /= length
     move = tips[1] - tips[0]
     x = move - (move @ z) * z
     norm = np.linalg.norm(x)

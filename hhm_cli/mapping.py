@@ -137,11 +137,28 @@ class _FingerRuntime:
 
 
 @dataclass
-class _Counters:
+class MappingCounters:
+    """What a mapper has seen since it was made: the one count of master frames outside the
+    model limits (per joint) and of IK solves that stopped before converging."""
+
     frames: int = 0
     frames_out_of_limits: int = 0
     ik_not_converged: int = 0
+    """Cartesian solves that hit the iteration limit (their result is still within limits)."""
     by_joint: dict[str, int] = field(default_factory=dict)
+
+    def since(self, earlier: MappingCounters) -> MappingCounters:
+        """The counts added after ``earlier`` (a copy taken with :func:`copy.deepcopy`)."""
+        return MappingCounters(
+            frames=self.frames - earlier.frames,
+            frames_out_of_limits=self.frames_out_of_limits - earlier.frames_out_of_limits,
+            ik_not_converged=self.ik_not_converged - earlier.ik_not_converged,
+            by_joint={
+                k: v - earlier.by_joint.get(k, 0)
+                for k, v in self.by_joint.items()
+                if v != earlier.by_joint.get(k, 0)
+            },
+        )
 
 
 class HybridMapper:
@@ -203,7 +220,7 @@ class HybridMapper:
                 )
             )
         self._previous_cartesian: dict[str, np.ndarray] = {}
-        self.counters = _Counters()
+        self.counters = MappingCounters()
         self._warm_up()
 
     def _warm_up(self) -> None:

@@ -7,15 +7,15 @@ From a file the frames are mapped in one ``map_batch``; from a stream (stdin) ro
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-import numpy as np
-
+from hhm_cli.atomic import atomic_text
 from hhm_cli.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
-from hhm_cli.mapping import BatchResult, HybridMapper
+from hhm_cli.mapping import BatchResult, HybridMapper, MappingCounters
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,7 @@ class MapReport:
     skipped: tuple[BadRow, ...] = ()
     frames_out_of_limits: int = 0
     out_of_limits_by_joint: dict[str, int] = field(default_factory=dict)
+    ik_not_converged: int = 0
 
     def summary(self) -> str:
         text = f"mapped {self.frames} frames"
@@ -36,6 +37,12 @@ class MapReport:
             text += (
                 f"; {self.frames_out_of_limits} frames had master joints outside the model "
                 f"limits (mapped as given; {joints})"
+            )
+        if self.ik_not_converged:
+            text += (
+                f"; {self.ik_not_converged} IK solves stopped at the iteration limit before "
+                f"converging (their joints are within limits; mapping.max_iterations sets the "
+                f"limit)"
             )
         return text
 
@@ -73,16 +80,15 @@ def _gain_cells(mapper: HybridMapper, result: BatchResult, i: int) -> str:
     return ",".join(f"{v:.12g}" for v in result.k[i]) + f",{name}"
 
 
-def _report(mapper: HybridMapper, frames: int, skipped, out_of_limits: np.ndarray) -> MapReport:
-    by_joint = {
-        mapper.master_joint_names[j]: int(out_of_limits[:, j].sum())
-        for j in np.flatnonzero(out_of_limits.any(axis=0))
-    }
+def _report(mapper: HybridMapper, before: MappingCounters, skipped) -> MapReport:
+    """The run's report from the mapper's own counters (the one place frames are counted)."""
+    run = mapper.counters.since(before)
     return MapReport(
-        frames=frames,
+        frames=run.frames,
         skipped=tuple(skipped),
-        frames_out_of_limits=int(out_of_limits.any(axis=1).sum()),
-        out_of_limits_by_joint=by_joint,
+        frames_out_of_limits=run.frames_out_of_limits,
+        out_of_limits_by_joint=dict(run.by_joint),
+        ik_not_converged=run.ik_not_converged,
     )
 
 
@@ -96,6 +102,7 @@ def map_file(
     """Map a whole CSV file in one batch; write a file atomically, or to a text stream."""
     bad: list[BadRow] | None = [] if skip_bad_rows else None
     q = read_joint_csv(input_path, mapper.master_joint_names, bad)
+    before = copy.deepcopy(mapper.counters)
     result = mapper.map_batch(q)
     rows = result.q_slave
     header = output_header(mapper, with_gains)
@@ -105,7 +112,8 @@ def map_file(
         ]
         text = ",".join(header) + "\n" + "\n".join(lines) + "\n"
         if isinstance(output, (str, Path)):
-            _write_text_atomic(Path(output), text)
+            with atomic_text(output) as fh:
+                fh.write(text)
         else:
             output.write(text)
     elif isinstance(output, (str, Path)):
@@ -113,20 +121,22 @@ def map_file(
     else:
         output.write(",".join(header) + "\n")
         output.write("".join(format_row(r) + "\n" for r in rows))
-    return _report(mapper, len(rows), bad or (), result.master_out_of_limits)
+    return _report(mapper, before, bad or ())
 
 
-def _write_text_atomic(path: Path, text: str) -> None:
-    import os
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+def map_stream_to_file(
+    mapper: HybridMapper,
+    source: TextIO,
+    path: Path,
+    with_gains: bool = False,
+    skip_bad_rows: bool = False,
+    source_name: str = "<stdin>",
+    on_bad_row: Callable[[BadRow], None] | None = None,
+) -> MapReport:
+    """:func:`map_stream` into a file that appears only when the stream has ended well; an
+    error or a signal (``SIGTERM``, ``SIGINT``) leaves no partial file."""
+    with atomic_text(path) as sink:
+        return map_stream(mapper, source, sink, with_gains, skip_bad_rows, source_name, on_bad_row)
 
 
 def map_stream(
@@ -143,8 +153,7 @@ def map_stream(
     sink.write(",".join(output_header(mapper, with_gains)) + "\n")
     sink.flush()
     bad: list[BadRow] = []
-    frames = 0
-    out_of_limits = []
+    before = copy.deepcopy(mapper.counters)
     mapper.reset()
     for row in reader.rows(bad if skip_bad_rows else None, on_bad_row):
         frame = mapper.map(row.values)
@@ -154,11 +163,4 @@ def map_stream(
             line_out += f",{k},{frame.thumb_pair or 'none'}"
         sink.write(line_out + "\n")
         sink.flush()
-        frames += 1
-        out_of_limits.append(
-            np.array([n in frame.master_out_of_limits for n in mapper.master_joint_names])
-        )
-    ool = (
-        np.array(out_of_limits) if out_of_limits else np.zeros((0, len(mapper.master_joint_names)))
-    )
-    return _report(mapper, frames, bad, ool.astype(bool))
+    return _report(mapper, before, bad)

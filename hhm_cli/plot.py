@@ -1,6 +1,10 @@
 """Figures of an artifact: master and slave hulls per pair, as in the paper's Fig. 5.
 
-matplotlib with the Agg backend, so no display is needed.
+matplotlib with the Agg backend, so no display is needed. What the figure has to make
+visible, in this order: the contact hulls H (solid), where the transition starts (H_s, faint so
+that a large s does not bury H), each hull's centroid g and {G} axes (drawn on top), and the
+hand at home for scale and context. Pair colours avoid red, green and blue, which are the
+{G} axes'.
 """
 
 from __future__ import annotations
@@ -8,61 +12,126 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from hhm_cli.artifact import Artifact, SideHull
+from hhm_cli.atomic import save_figure
+from hhm_cli.kinematics import HandKinematics
 
-COLOURS = {"index": "tab:blue", "middle": "tab:green", "ring": "tab:red", "little": "tab:purple"}
+COLOURS = {"index": "#ff7f0e", "middle": "#9467bd", "ring": "#8c564b", "little": "#e377c2"}
+"""Pair colours: orange, purple, brown, pink (none of the axes' red, green, blue)."""
+AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
+AXIS_LENGTH_MM = 15.0
+MM = 1e3
 
 
-def _draw_side(ax, side: SideHull, colour: str, label: str) -> None:
-    mm = 1e3
-    inner = side.hull.vertices_m[side.hull.faces] * mm
-    outer = side.scaled.vertices_m[side.scaled.faces] * mm
-    ax.add_collection3d(Poly3DCollection(inner, facecolor=colour, alpha=0.35, edgecolor="none"))
+def _draw_side(ax, side: SideHull, colour: str) -> None:
+    inner = side.hull.vertices_m[side.hull.faces] * MM
+    outer = side.scaled.vertices_m[side.scaled.faces] * MM
     ax.add_collection3d(
-        Poly3DCollection(outer, facecolor="none", edgecolor=colour, alpha=0.12, linewidth=0.3)
+        Poly3DCollection(outer, facecolor=colour, alpha=0.05, edgecolor="none", zorder=1)
     )
-    g = side.centroid_m * mm
-    ax.scatter(*g, color="k", s=12)
-    length = 12.0
-    for axis, style in zip(range(3), ("r", "g", "b")):
-        tip = g + side.transform_g_in_hand[:3, axis] * length
-        ax.plot(*zip(g, tip), color=style, linewidth=1.2)
-    ax.plot([], [], color=colour, label=label)
+    ax.add_collection3d(
+        Poly3DCollection(
+            inner, facecolor=colour, alpha=0.45, edgecolor=colour, linewidth=0.15, zorder=2
+        )
+    )
 
 
-def plot_hulls(artifact: Artifact, output: Path) -> Path:
-    """Draw master (left) and slave (right) hulls of every pair with centroids and {G} axes;
-    solid H, wire-frame H_s (eq. 9)."""
-    fig = plt.figure(figsize=(12, 6))
+def _draw_frame(ax, side: SideHull) -> None:
+    g = side.centroid_m * MM
+    for axis, colour in enumerate(AXIS_COLOURS):
+        tip = g + side.transform_g_in_hand[:3, axis] * AXIS_LENGTH_MM
+        ax.plot(*zip(g, tip), color=colour, linewidth=2.2, zorder=10)
+    ax.scatter(*g, s=36, color="black", edgecolors="white", depthshade=False, zorder=11)
+
+
+def _draw_hand(ax, hand: HandKinematics) -> np.ndarray:
+    """The fingers at home (q = 0 clamped into the limits) as grey polylines; their points."""
+    points = []
+    for chain in hand.fingers:
+        home = np.clip(np.zeros(chain.n_joints), chain.lower_rad, chain.upper_rad)
+        pts = chain.joint_positions(home) * MM
+        ax.plot(*pts.T, color="0.45", linewidth=1.4, marker="o", markersize=2.5, zorder=5)
+        points.append(pts)
+    return np.vstack(points)
+
+
+def plot_hulls(
+    artifact: Artifact,
+    output: Path,
+    hands: tuple[HandKinematics, HandKinematics] | None = None,
+) -> Path:
+    """Draw master (left) and slave (right) hulls of every pair: solid H, faint H_s (eq. 9),
+    centroid g and {G} axes on top, and with ``hands`` (master, slave) each hand at home."""
+    fig = plt.figure(figsize=(14, 7.2))
     for col, side_name in enumerate(("master", "slave")):
-        ax = fig.add_subplot(1, 2, col + 1, projection="3d")
+        ax = fig.add_subplot(1, 2, col + 1, projection="3d", computed_zorder=False)
         pts = []
         for pair in artifact.pairs:
             side = pair.master if side_name == "master" else pair.slave
-            _draw_side(ax, side, COLOURS.get(pair.finger, "tab:gray"), f"thumb-{pair.finger}")
-            pts.append(side.scaled.vertices_m * 1e3)
+            _draw_side(ax, side, COLOURS.get(pair.finger, "0.5"))
+            pts.append(side.scaled.vertices_m * MM)
+        if hands is not None:
+            pts.append(_draw_hand(ax, hands[col]))
+        for pair in artifact.pairs:
+            _draw_frame(ax, pair.master if side_name == "master" else pair.slave)
         if pts:
-            import numpy as np
-
             allp = np.vstack(pts)
-            centre = allp.mean(axis=0)
-            half = (allp.max(axis=0) - allp.min(axis=0)).max() / 2
+            centre = 0.5 * (allp.max(axis=0) + allp.min(axis=0))
+            half = 0.5 * (allp.max(axis=0) - allp.min(axis=0)).max()
             ax.set_xlim(centre[0] - half, centre[0] + half)
             ax.set_ylim(centre[1] - half, centre[1] + half)
             ax.set_zlim(centre[2] - half, centre[2] + half)
+            ax.set_box_aspect((1, 1, 1))
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_zlabel("z [mm]")
-        ax.set_title(f"{side_name} hand: thumb-finger hulls H (solid), H_s (wire)")
-        ax.legend(loc="upper left", fontsize=8)
-    fig.suptitle(f"{artifact.pair_name}: centroids g and {{G}} axes (x red, y green, z blue)")
-    fig.tight_layout()
-    output.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(output, dpi=110)
+        name = hands[col].hand.name if hands is not None else side_name
+        ax.set_title(f"{side_name}: {name}", fontsize=11, pad=2)
+    handles = [
+        Patch(facecolor=COLOURS.get(p.finger, "0.5"), alpha=0.6, label=f"thumb-{p.finger}")
+        for p in artifact.pairs
+    ]
+    handles += [
+        Line2D([], [], color=c, linewidth=2.2, label=f"{{G}} {a}")
+        for a, c in zip("xyz", AXIS_COLOURS)
+    ]
+    handles.append(Line2D([], [], color="black", marker="o", linestyle="", label="centroid g"))
+    if hands is not None:
+        handles.append(Line2D([], [], color="0.45", marker="o", markersize=3, label="hand at home"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+    fig.suptitle(
+        f"{artifact.pair_name}: contact hulls H (solid) and H_s (faint, s = "
+        f"{artifact.params.scale:g}), centroids and {{G}} frames",
+        fontsize=12,
+    )
+    fig.subplots_adjust(left=0.02, right=0.98, top=0.90, bottom=0.08, wspace=0.05)
+    save_figure(fig, output, dpi=110)
     plt.close(fig)
     return output
+
+
+def plot_artifact(
+    artifact: Artifact, output: Path, pair_file: str | Path | None = None
+) -> tuple[Path, str]:
+    """:func:`plot_hulls` with both hands drawn from ``pair_file`` (default: the pair file the
+    artifact was built from). Returns the figure's path and a note: empty, or why no hand is
+    drawn (the recorded pair file is gone), so that the caller can say so."""
+    from hhm_cli.hands import load_pair
+    from hhm_cli.kinematics import build_hand
+
+    if pair_file is None:
+        recorded = [i.path for i in artifact.inputs if i.role == "pair"]
+        if not recorded or not Path(recorded[0]).is_file():
+            where = recorded[0] if recorded else "none recorded"
+            return plot_hulls(artifact, output), f"hands not drawn: pair file {where} not found"
+        pair_file = recorded[0]
+    pair = load_pair(pair_file)
+    return plot_hulls(artifact, output, (build_hand(pair.master), build_hand(pair.slave))), ""

@@ -30,10 +30,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from hhm_cli.errors import BuildError
 from hhm_cli.ik import solve
 from hhm_cli.kinematics import FingerChain
 
 ProgressFn = Callable[[float], None]
+
+MAX_VOXELS = 150_000_000
+"""Largest voxel grid a build allocates (a boolean grid per finger and per test: about 1.5 GB
+in all at this size); past it the build stops before it starts and names a coarser d."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +67,14 @@ class VoxelGrid:
         start = np.floor(lo / granularity_m) - 1
         stop = np.ceil(hi / granularity_m) + 1
         shape = tuple(int(v) for v in (stop - start + 1))
+        voxels = math.prod(shape)
+        if voxels > MAX_VOXELS:
+            coarser = granularity_m * (voxels / MAX_VOXELS) ** (1 / 3)
+            raise BuildError(
+                f"the voxel grid around the hand would have {voxels:.3g} voxels at "
+                f"d = {granularity_m * 1e3:g} mm (at most {MAX_VOXELS:.0e}): choose "
+                f"--granularity-mm {math.ceil(coarser * 1e4) / 10:g} or more"
+            )
         return cls(origin_m=start * granularity_m, granularity_m=granularity_m, shape=shape)
 
     def indices(self, points_m: np.ndarray) -> np.ndarray:
@@ -236,36 +249,43 @@ class ReachabilityOracle:
         return out
 
 
+@dataclass(frozen=True)
+class RefinedContact:
+    """The contact set P after :func:`refine_contact_voxels`."""
+
+    flat: np.ndarray
+    """Flat grid indices of P."""
+    added: int
+    """Voxels the refinement added to the sampled P."""
+    rounds: int
+    complete: bool
+    """False when the round limit stopped the growth with a frontier still open: P may miss
+    some contact voxels (the build says so)."""
+
+
 def refine_contact_voxels(
     thumb: ReachabilityOracle, finger: ReachabilityOracle, max_rounds: int = 200
-) -> tuple[np.ndarray, int]:
-    """Grow ``P = D_T ∩ D_F`` (eq. 6) over its boundary by exact reachability (eq. 5).
-
-    Returns:
-        (flat indices of the refined P, number of voxels added).
-    """
+) -> RefinedContact:
+    """Grow ``P = D_T ∩ D_F`` (eq. 6) over its boundary by exact reachability (eq. 5),
+    one ring of neighbours a round, until no neighbour is reachable by both fingers."""
     grid = thumb.grid
     contact = thumb.known & finger.known
     frontier = np.flatnonzero(contact)
     tested = np.zeros(grid.size, dtype=bool)
     added = 0
     shape = np.array(grid.shape)
-    for _ in range(max_rounds):
-        if frontier.size == 0:
-            break
+    rounds = 0
+    while frontier.size and rounds < max_rounds:
+        rounds += 1
         idx = grid.unflat(frontier)
         cand = (idx[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
         cand = cand[((cand >= 0) & (cand < shape)).all(axis=1)]
         flat = np.unique(grid.flat(cand))
         flat = flat[~contact[flat] & ~tested[flat]]
         tested[flat] = True
-        if flat.size == 0:
-            break
-        both = thumb.reached(flat)
-        keep = flat[both]
-        both_f = finger.reached(keep)
-        accepted = keep[both_f]
+        keep = flat[thumb.reached(flat)]
+        accepted = keep[finger.reached(keep)]
         contact[accepted] = True
         added += accepted.size
         frontier = accepted
-    return np.flatnonzero(contact), added
+    return RefinedContact(np.flatnonzero(contact), added, rounds, frontier.size == 0)

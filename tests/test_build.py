@@ -276,14 +276,16 @@ def test_truncated_foreign_and_missing_files_are_refused(seed_build, tmp_path):
 
 
 def test_failed_write_leaves_no_file(seed_build, tmp_path, monkeypatch):
-    """Written to a temporary file and renamed: a failure mid-write leaves nothing behind."""
+    """Written to a temporary file and renamed: a failure mid-write leaves nothing behind,
+    and is one OutputError line naming the file."""
     import hhm_cli.artifact as artifact_mod
+    from hhm_cli.errors import OutputError
 
     def boom(*args, **kwargs):
         raise OSError("disk full")
 
     monkeypatch.setattr(artifact_mod, "_write_hull", boom)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(OutputError, match=r"out\.h5: cannot write: disk full"):
         write_artifact(seed_build.artifact, tmp_path / "out.h5")
     assert list(tmp_path.iterdir()) == []
 
@@ -326,7 +328,7 @@ def test_cli_build_reuses_and_force_rebuilds(seed_build, tmp_path):
         app,
         ["build", str(HANDS / "paradigmatic_ubhand.yaml"), "-o", str(out), "--scale", "0.9"],
     )
-    assert result.exit_code == 2 and "must be > 1" in result.stderr
+    assert result.exit_code == 2 and "must be within (1, 10]" in result.stderr
 
 
 def test_cli_inspect_export_plot(seed_build, tmp_path):
