@@ -21,8 +21,8 @@ from _common import machine
 CHILD = r"""
 import json, sys, time
 from dataclasses import replace
-from hhm_cli.build import build_artifact
-from hhm_cli.hands import load_pair
+from hhm_cli.build.builder import build_artifact
+from hhm_cli.model.pair_file import load_pair
 pair = load_pair(sys.argv[1])
 params = replace(pair.build, tip_step_m=float(sys.argv[2]))
 t0 = time.perf_counter()
@@ -49,7 +49,7 @@ def run(pair: str, tip_step_m: float) -> dict:
 
 
 def main() -> None:
-    from hhm_cli.hands import DEFAULT_PAIR_FILE, load_pair
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--pair", default=str(DEFAULT_PAIR_FILE))

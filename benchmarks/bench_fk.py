@@ -18,8 +18,8 @@ single_core()
 
 import numpy as np  # noqa: E402
 
-from hhm_cli.hands import HANDS_DIR, load_hand  # noqa: E402
-from hhm_cli.kinematics import build_hand  # noqa: E402
+from hhm_cli.model.hand_file import HANDS_DIR, load_hand  # noqa: E402
+from hhm_cli.model.kinematics import build_hand  # noqa: E402
 
 
 def main() -> None:

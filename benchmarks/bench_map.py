@@ -20,8 +20,8 @@ single_core()
 
 import numpy as np  # noqa: E402
 
-from hhm_cli.motion import tips_to_tips  # noqa: E402
-from hhm_cli.pipeline import load_mapper  # noqa: E402
+from hhm_cli.evaluation.motion import tips_to_tips  # noqa: E402
+from hhm_cli.io.batch import load_mapper  # noqa: E402
 
 
 def main() -> None:

@@ -26,11 +26,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np
 from _common import machine
 
-from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
-from hhm_cli.motion import tips_to_tips
-from hhm_cli.pipeline import load_mapper
-from hhm_cli.realtime import set_realtime_priority
-from hhm_cli.transport import open_session, zenoh_config
+from hhm_cli.evaluation.motion import tips_to_tips
+from hhm_cli.io.batch import load_mapper
+from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
+from hhm_cli.io.realtime import set_realtime_priority
+from hhm_cli.io.transport import open_session, zenoh_config
 
 
 def rss_mb(pid: int, field: str = "VmRSS") -> float:

@@ -66,7 +66,7 @@ def _main(
 @app.command("hands")
 def hands_cmd() -> None:
     """List the shipped hand and pair files."""
-    from hhm_cli.describe import list_shipped
+    from hhm_cli.model.describe import list_shipped
 
     for item in list_shipped():
         typer.echo(f"{item.kind:5s}  {item.path}")
@@ -78,7 +78,7 @@ def hand_show(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Fingers, joints, limits, tips at home and the derived {G} axes of a hand."""
-    from hhm_cli.describe import summarise_hand
+    from hhm_cli.model.describe import summarise_hand
 
     summary = _run(lambda: summarise_hand(file))
     if as_json:
@@ -104,7 +104,7 @@ def pair_show(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Both hands, the finger correspondence and the joint map (eq. 24) of a pair."""
-    from hhm_cli.describe import summarise_pair
+    from hhm_cli.model.describe import summarise_pair
 
     summary = _run(lambda: summarise_pair(file))
     if as_json:
@@ -211,7 +211,7 @@ def build_cmd(
     force: Annotated[bool, typer.Option("--force", help="Rebuild even if up to date.")] = False,
 ) -> None:
     """Precompute the thumb-finger workspaces, hulls and frames into one HDF5 artifact."""
-    from hhm_cli.build import ensure_artifact
+    from hhm_cli.build.builder import ensure_artifact
 
     progress, update = _progress()
     with progress:
@@ -242,8 +242,8 @@ def inspect_cmd(
     """Summarise an artifact: parameters, inputs, and per pair voxels, hulls, centroids, b."""
     from dataclasses import asdict
 
-    from hhm_cli.artifact import read_artifact
-    from hhm_cli.build import summarise
+    from hhm_cli.build.artifact import read_artifact
+    from hhm_cli.build.builder import summarise
 
     artifact = _run(lambda: read_artifact(artifact_path))
     rows = summarise(artifact)
@@ -300,8 +300,8 @@ def export_cmd(
     ] = None,
 ) -> None:
     """Write the hulls H and H_s of every pair as meshes (trimesh)."""
-    from hhm_cli.artifact import read_artifact
-    from hhm_cli.export import export_hulls
+    from hhm_cli.build.artifact import read_artifact
+    from hhm_cli.view.export import export_hulls
 
     artifact = _run(lambda: read_artifact(artifact_path))
     default = artifact_path.with_suffix(".glb") if fmt == "glb" else artifact_path.with_suffix("")
@@ -319,8 +319,8 @@ def plot_cmd(
     ] = None,
 ) -> None:
     """Draw master and slave hulls per pair with centroids, {G} axes and the hands (Fig. 5)."""
-    from hhm_cli.artifact import read_artifact
-    from hhm_cli.plot import plot_artifact
+    from hhm_cli.build.artifact import read_artifact
+    from hhm_cli.view.plot import plot_artifact
 
     artifact = _run(lambda: read_artifact(artifact_path))
     path, note = _run(lambda: plot_artifact(artifact, output, pair))
@@ -350,8 +350,8 @@ def map_cmd(
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
-    from hhm_cli.csvio import open_stdin
-    from hhm_cli.pipeline import load_mapper, map_file, map_stream, map_stream_to_file
+    from hhm_cli.io.batch import load_mapper, map_file, map_stream, map_stream_to_file
+    from hhm_cli.io.csvio import open_stdin
 
     to_file = output not in (None, "-")
     if to_file:  # before a build or a long batch, not after
@@ -400,8 +400,8 @@ def motion_tips(
     ] = None,
 ) -> None:
     """The paper's Fig. 6 motion: rest, thumb to each fingertip and back (801 or 8000 frames)."""
-    from hhm_cli.csvio import write_joint_csv, write_rows
-    from hhm_cli.motion import tips_to_tips
+    from hhm_cli.evaluation.motion import tips_to_tips
+    from hhm_cli.io.csvio import write_joint_csv, write_rows
 
     motion = _run(lambda: tips_to_tips(samples))
     if output is None:
@@ -452,8 +452,8 @@ def serve_cmd(
     import signal
     import threading
 
-    from hhm_cli.pipeline import load_mapper
-    from hhm_cli.transport import DEFAULT_ENDPOINT, DEFAULT_MAX_LAG_S, MappingService
+    from hhm_cli.io.batch import load_mapper
+    from hhm_cli.io.transport import DEFAULT_ENDPOINT, DEFAULT_MAX_LAG_S, MappingService
 
     progress, update = _progress()
     with progress:
@@ -492,7 +492,7 @@ def serve_cmd(
 
 
 def _client(name: str, connect: list[str] | None):
-    from hhm_cli.transport import DEFAULT_ENDPOINT, ServiceKeys, open_session, zenoh_config
+    from hhm_cli.io.transport import DEFAULT_ENDPOINT, ServiceKeys, open_session, zenoh_config
 
     session = _run(lambda: open_session(zenoh_config(connect=connect or [DEFAULT_ENDPOINT])))
     return session, ServiceKeys.for_name(name)
@@ -511,9 +511,9 @@ def send_cmd(
     ] = None,
 ) -> None:
     """Publish a master joint CSV as a stream to a running `hhm serve`."""
-    from hhm_cli.codecs import ENCODINGS
-    from hhm_cli.csvio import JointCsvReader, open_stdin, read_joint_csv
-    from hhm_cli.transport import fetch_info, send_rows
+    from hhm_cli.io.codecs import ENCODINGS
+    from hhm_cli.io.csvio import JointCsvReader, open_stdin, read_joint_csv
+    from hhm_cli.io.transport import fetch_info, send_rows
 
     if encoding not in ENCODINGS:
         _run(
@@ -551,8 +551,8 @@ def echo_cmd(
     import signal
     import threading
 
-    from hhm_cli.csvio import format_row
-    from hhm_cli.transport import echo_rows, fetch_info
+    from hhm_cli.io.csvio import format_row
+    from hhm_cli.io.transport import echo_rows, fetch_info
 
     session, keys = _client(name, connect)
     stop = threading.Event()
@@ -587,10 +587,10 @@ def compare_cmd(
     ] = False,
 ) -> None:
     """Hybrid vs direct joint, direct Cartesian and virtual-object mappings (Figs. 6-7)."""
-    from hhm_cli.compare import run_comparison, run_poses, write_report
-    from hhm_cli.csvio import read_joint_csv
-    from hhm_cli.motion import tips_to_tips
-    from hhm_cli.pipeline import load_mapper
+    from hhm_cli.evaluation.compare import run_comparison, run_poses, write_report
+    from hhm_cli.evaluation.motion import tips_to_tips
+    from hhm_cli.io.batch import load_mapper
+    from hhm_cli.io.csvio import read_joint_csv
 
     progress, update = _progress()
     with progress:

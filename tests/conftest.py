@@ -39,7 +39,7 @@ def paradigmatic_doc() -> dict:
 @pytest.fixture(scope="session")
 def seed_build(tmp_path_factory):
     """The seed pair built once per test session at the default parameters (about 25 s)."""
-    from hhm_cli.build import ensure_artifact
+    from hhm_cli.build.builder import ensure_artifact
 
     out = tmp_path_factory.mktemp("artifact") / "seed.h5"
     return ensure_artifact(HANDS / "paradigmatic_ubhand.yaml", out)
@@ -47,14 +47,14 @@ def seed_build(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def seed_pair():
-    from hhm_cli.hands import load_pair
+    from hhm_cli.model.pair_file import load_pair
 
     return load_pair(HANDS / "paradigmatic_ubhand.yaml")
 
 
 @pytest.fixture(scope="session")
 def seed_mapper(seed_build):
-    from hhm_cli.mapping import HybridMapper
+    from hhm_cli.mapping.mapper import HybridMapper
 
     return HybridMapper.from_files(seed_build.path, HANDS / "paradigmatic_ubhand.yaml")
 

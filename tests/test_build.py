@@ -12,15 +12,20 @@ from conftest import HANDS
 from scipy.interpolate import RBFInterpolator
 from typer.testing import CliRunner
 
-from hhm_cli.artifact import read_artifact, write_artifact
-from hhm_cli.build import build_artifact
+from hhm_cli.build.artifact import read_artifact, write_artifact
+from hhm_cli.build.builder import build_artifact
+from hhm_cli.build.frames import (
+    CartesianMap,
+    cartesian_targets,
+    hull_in_g,
+    tip_rotation_in_base,
+)
+from hhm_cli.build.hull import RadialTransition, grid_interior
 from hhm_cli.cli import app
 from hhm_cli.errors import ArtifactError, StaleArtifactError
-from hhm_cli.frames import CartesianMap, cartesian_targets, hull_in_g, tip_rotation_in_base
-from hhm_cli.hands import BuildParams, load_pair
-from hhm_cli.hull import RadialTransition, grid_interior
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import build_hand
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import build_hand
+from hhm_cli.model.pair_file import BuildParams, load_pair
 
 runner = CliRunner()
 
@@ -57,7 +62,7 @@ def test_centroid_is_inside_h_and_is_the_grid_mean(seed_build):
 def test_grid_interior_matches_brute_force():
     """The closed-form line-interval count of eq. (8) equals testing every grid point."""
     rng = np.random.default_rng(5)
-    from hhm_cli.hull import convex_hull
+    from hhm_cli.build.hull import convex_hull
 
     hull = convex_hull(rng.normal(size=(200, 3)) * 0.01)
     origin = np.array([-0.0503, -0.0507, -0.05002])
@@ -278,7 +283,7 @@ def test_truncated_foreign_and_missing_files_are_refused(seed_build, tmp_path):
 def test_failed_write_leaves_no_file(seed_build, tmp_path, monkeypatch):
     """Written to a temporary file and renamed: a failure mid-write leaves nothing behind,
     and is one OutputError line naming the file."""
-    import hhm_cli.artifact as artifact_mod
+    import hhm_cli.build.artifact as artifact_mod
     from hhm_cli.errors import OutputError
 
     def boom(*args, **kwargs):
@@ -358,7 +363,7 @@ def test_cli_inspect_export_plot(seed_build, tmp_path):
 
 
 def test_ensure_artifact_default_path_is_named_from_pair_and_hash(seed_pair):
-    from hhm_cli.build import default_artifact_path
+    from hhm_cli.build.builder import default_artifact_path
 
     path = default_artifact_path(seed_pair)
     assert path.name.startswith("paradigmatic_ubhand-") and path.suffix == ".h5"

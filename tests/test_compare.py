@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from hhm_cli.baselines import HandAlignment
-from hhm_cli.baselines.cartesian import CartesianMapping
-from hhm_cli.baselines.virtual_object import VirtualObjectMapping, _sphere
 from hhm_cli.cli import app
-from hhm_cli.compare import run_comparison, run_poses, write_report
-from hhm_cli.motion import tips_to_tips
+from hhm_cli.evaluation.baselines import HandAlignment
+from hhm_cli.evaluation.baselines.cartesian import CartesianMapping
+from hhm_cli.evaluation.baselines.virtual_object import VirtualObjectMapping, _sphere
+from hhm_cli.evaluation.compare import run_comparison, run_poses, write_report
+from hhm_cli.evaluation.motion import tips_to_tips
 
 runner = CliRunner()
 
@@ -119,7 +119,7 @@ def test_poses_table_and_figures(seed_mapper, tmp_path):
 
 
 def test_cli_compare_on_a_motion_file(seed_build, tmp_path):
-    from hhm_cli.csvio import write_joint_csv
+    from hhm_cli.io.csvio import write_joint_csv
 
     motion = tips_to_tips(241)
     path = write_joint_csv(tmp_path / "m.csv", motion.joint_names, motion.q)

@@ -13,10 +13,10 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hhm_cli.codecs import ENCODINGS, DecodeError, JointMessage, decode, encode
-from hhm_cli.csvio import JointCsvReader
 from hhm_cli.errors import HandFileError, HhmError, TransportError
-from hhm_cli.hands import load_hand
+from hhm_cli.io.codecs import ENCODINGS, DecodeError, JointMessage, decode, encode
+from hhm_cli.io.csvio import JointCsvReader
+from hhm_cli.model.hand_file import load_hand
 
 NAMES = ("a", "b", "c")
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 
 from hhm_cli.cli import app
 from hhm_cli.errors import HandFileError
-from hhm_cli.hands import load_hand, load_pair
+from hhm_cli.model.hand_file import load_hand
+from hhm_cli.model.pair_file import load_pair
 
 runner = CliRunner()
 

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 from conftest import HANDS, SHADOW_HAND, SHADOW_URDF
 
-from hhm_cli.hands import load_hand
-from hhm_cli.kinematics import build_hand, home_frame_axes, resolve_hand_joints
+from hhm_cli.model.hand_file import load_hand
+from hhm_cli.model.kinematics import build_hand, home_frame_axes, resolve_hand_joints
 
 MM = 1e-3
 TOL_CHECK = 0.01 * MM  # KINEMATICS.md check values are to 0.01 mm

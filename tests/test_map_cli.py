@@ -12,7 +12,7 @@ from conftest import HANDS, REFERENCE_MOTION
 from typer.testing import CliRunner
 
 from hhm_cli.cli import app
-from hhm_cli.motion import tips_to_tips
+from hhm_cli.evaluation.motion import tips_to_tips
 
 runner = CliRunner()
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")

@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hhm_cli.build.hull import sigmoid_gain
 from hhm_cli.errors import InputDataError
-from hhm_cli.hull import sigmoid_gain
-from hhm_cli.ik import IkWeights, solve
+from hhm_cli.model.ik import IkWeights, solve
 
 CONTACTS = ((100, "index"), (300, "middle"), (500, "ring"), (700, "little"))
 
@@ -71,7 +71,7 @@ def test_solves_stopped_at_the_iteration_cap_are_counted(seed_build, seed_pair, 
     iterations allowed most hull frames stop at the cap, with the shipped cap almost none."""
     import dataclasses
 
-    from hhm_cli.mapping import HybridMapper
+    from hhm_cli.mapping.mapper import HybridMapper
 
     capped = dataclasses.replace(
         seed_pair, mapping=dataclasses.replace(seed_pair.mapping, max_iterations=2)
@@ -106,7 +106,7 @@ def test_thumb_tie_goes_to_the_lower_finger(seed_build, seed_pair, reference_mot
     """With index and middle both at k = 1 the thumb follows the index (the lower finger)."""
     import dataclasses
 
-    from hhm_cli.mapping import HybridMapper
+    from hhm_cli.mapping.mapper import HybridMapper
 
     class Inside:
         def value(self, points):
@@ -184,7 +184,7 @@ def test_any_master_frame_maps_safely(seed_mapper, values):
 def test_ik_kernel_kinematics_equal_pinocchio(seed_mapper):
     """The compiled IK kernel's tip pose and Jacobian equal Pinocchio's (every slave finger,
     random in-limit configurations), so the IK solves the same kinematics as the FK."""
-    from hhm_cli.ik import pose_jacobian
+    from hhm_cli.model.ik import pose_jacobian
 
     rng = np.random.default_rng(2)
     for chain in seed_mapper.slave.fingers:

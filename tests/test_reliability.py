@@ -287,8 +287,8 @@ def test_artifact_with_non_finite_values(seed_build, tmp_path):
 def test_ik_non_convergence_is_reported_by_map(seed_build, seed_pair, tmp_path):
     """Solves that stop at the iteration limit are reported by `hhm map`, and fewer
     iterations leave more of them (the shipped settings leave a few on this motion too)."""
-    from hhm_cli.mapping import HybridMapper
-    from hhm_cli.pipeline import map_file
+    from hhm_cli.io.batch import map_file
+    from hhm_cli.mapping.mapper import HybridMapper
 
     pair = replace(seed_pair, mapping=replace(seed_pair.mapping, max_iterations=1))
     mapper = HybridMapper(seed_build.artifact, pair)
@@ -302,7 +302,7 @@ def test_ik_non_convergence_is_reported_by_map(seed_build, seed_pair, tmp_path):
 def test_out_of_limit_count_is_the_mappers_own(seed_mapper, tmp_path):
     """Stream and batch report the same out-of-limit frames: 32 frames of the authors' motion
     hold a master joint beyond the model's limits (checked here against the limits directly)."""
-    from hhm_cli.pipeline import map_file, map_stream
+    from hhm_cli.io.batch import map_file, map_stream
 
     q = np.loadtxt(REFERENCE_MOTION, delimiter=",", skiprows=1)
     lo, hi = seed_mapper.master.lower_rad, seed_mapper.master.upper_rad
@@ -318,10 +318,14 @@ def test_contact_refinement_cut_short_is_said(seed_pair, monkeypatch):
     """A refinement stopped by its round limit reports itself incomplete, and the build says
     so in the artifact's notes; one run to the end reports complete and contains every voxel
     of the short one."""
-    import hhm_cli.build as build_mod
-    from hhm_cli.hands import BuildParams
-    from hhm_cli.kinematics import build_hand
-    from hhm_cli.workspace import ReachabilityOracle, hand_voxels, refine_contact_voxels
+    import hhm_cli.build.builder as build_mod
+    from hhm_cli.build.workspace import (
+        ReachabilityOracle,
+        hand_voxels,
+        refine_contact_voxels,
+    )
+    from hhm_cli.model.kinematics import build_hand
+    from hhm_cli.model.pair_file import BuildParams
 
     kin = build_hand(seed_pair.master)
     fingers = (kin.finger("thumb"), kin.finger("index"))
@@ -381,7 +385,7 @@ def test_tests_read_nothing_outside_the_repository():
 
 
 def test_plot_draws_the_hands_or_says_why_not(seed_build, tmp_path):
-    from hhm_cli.plot import plot_artifact
+    from hhm_cli.view.plot import plot_artifact
 
     png = tmp_path / "hulls.png"
     path, note = plot_artifact(seed_build.artifact, png)

@@ -16,9 +16,9 @@ import pytest
 import zenoh
 from conftest import HANDS, REFERENCE_MOTION
 
-from hhm_cli.codecs import ZENOH_ENCODING, JointMessage, decode, encode
 from hhm_cli.errors import TransportError
-from hhm_cli.transport import (
+from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
+from hhm_cli.io.transport import (
     DEFAULT_MAX_LAG_S,
     MAX_WAITING,
     MappingService,
@@ -441,8 +441,8 @@ def test_jointstate_in_and_out_through_the_tools(seed_build, seed_batch, tmp_pat
 def test_realtime_refusal_and_vanished_threads(monkeypatch):
     """A refused SCHED_FIFO is one RealtimeError saying what it needs; a thread that ends
     between the listing and the call is skipped, not an error."""
-    from hhm_cli import realtime
     from hhm_cli.errors import RealtimeError
+    from hhm_cli.io import realtime
 
     def refuse(tid, policy, param):
         raise PermissionError(1, "Operation not permitted")
@@ -465,8 +465,8 @@ def test_realtime_refusal_and_vanished_threads(monkeypatch):
 def test_realtime_failure_after_the_session_opened_closes_it(seed_mapper, seed_build, monkeypatch):
     """If the second SCHED_FIFO pass fails (after the session opened), start() closes the
     session and raises rather than leaving a half-started service."""
-    from hhm_cli import transport
     from hhm_cli.errors import RealtimeError
+    from hhm_cli.io import transport
 
     calls: list[int] = []
 
@@ -541,7 +541,7 @@ def test_a_late_frame_within_the_window_is_still_rejected(service, reference_mot
 
 def test_a_seq_behind_after_stale_starts_a_new_stream(seed_mapper, seed_build, reference_motion):
     """After more than 1 s without input, even a seq one behind starts a new stream."""
-    import hhm_cli.transport as transport
+    import hhm_cli.io.transport as transport
 
     svc = MappingService(seed_mapper, str(seed_build.path), listen=[])
     svc._last_input_t = None

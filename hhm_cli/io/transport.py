@@ -36,7 +36,8 @@ import numpy as np
 import zenoh
 
 from hhm_cli import __version__
-from hhm_cli.codecs import (
+from hhm_cli.errors import RealtimeError, TransportError
+from hhm_cli.io.codecs import (
     ENCODINGS,
     REJECT_KINDS,
     ZENOH_ENCODING,
@@ -47,14 +48,13 @@ from hhm_cli.codecs import (
     encode,
     encoding_of,
 )
-from hhm_cli.errors import RealtimeError, TransportError
-from hhm_cli.mapping import HybridMapper
-from hhm_cli.realtime import (
+from hhm_cli.io.realtime import (
     check_priority,
     freeze_heap,
     realtime_priority,
     set_realtime_priority,
 )
+from hhm_cli.mapping.mapper import HybridMapper
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 STALE_AFTER_S = 1.0
@@ -179,7 +179,7 @@ class MappingService:
                 dropped as stale; 0 keeps only the newest (strict latest wins). It bounds the
                 lag a backlog can add.
             realtime_priority: Run the process's threads under ``SCHED_FIFO`` at this
-                priority (:mod:`hhm_cli.realtime` says why); None leaves scheduling alone.
+                priority (:mod:`hhm_cli.io.realtime` says why); None leaves scheduling alone.
             freeze_gc: Freeze the heap once started, so that a full garbage collection
                 (37 ms here) cannot stall the stream.
         """

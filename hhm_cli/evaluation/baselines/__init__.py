@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hhm_cli.hands import PairSpec
-from hhm_cli.ik import IkWeights, solve
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import HandKinematics, home_frame_axes
+from hhm_cli.model.ik import IkWeights, solve
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import HandKinematics, home_frame_axes
+from hhm_cli.model.pair_file import PairSpec
 
 POSTURE_WEIGHT = 1e-4
 """Among the IK solutions of a position target, prefer the one nearest the joint map."""

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import HandKinematics
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import HandKinematics
 
 
 def shape_error_rad(q_slave: np.ndarray, q_master: np.ndarray, joint_map: JointMap) -> np.ndarray:

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from hhm_cli.errors import HandFileError, KinematicsError
-from hhm_cli.hands import MAX_LENGTH_M, DhChain, Finger, Hand, Joint, ModelChain
+from hhm_cli.model.hand_file import MAX_LENGTH_M, DhChain, Finger, Hand, Joint, ModelChain
 
 _AXIS_OF_TYPE = {
     "JointModelRX": (1.0, 0.0, 0.0),

@@ -20,9 +20,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from hhm_cli.artifact import Artifact, SideHull
 from hhm_cli.atomic import save_figure
-from hhm_cli.kinematics import HandKinematics
+from hhm_cli.build.artifact import Artifact, SideHull
+from hhm_cli.model.kinematics import HandKinematics
 
 COLOURS = {"index": "#ff7f0e", "middle": "#9467bd", "ring": "#8c564b", "little": "#e377c2"}
 """Pair colours: orange, purple, brown, pink (none of the axes' red, green, blue)."""
@@ -124,8 +124,8 @@ def plot_artifact(
     """:func:`plot_hulls` with both hands drawn from ``pair_file`` (default: the pair file the
     artifact was built from). Returns the figure's path and a note: empty, or why no hand is
     drawn (the recorded pair file is gone), so that the caller can say so."""
-    from hhm_cli.hands import load_pair
-    from hhm_cli.kinematics import build_hand
+    from hhm_cli.model.kinematics import build_hand
+    from hhm_cli.model.pair_file import load_pair
 
     if pair_file is None:
         recorded = [i.path for i in artifact.inputs if i.role == "pair"]

@@ -1,6 +1,6 @@
 """The offline build (paper eqs. 1-10, 18-21): hand files in, an artifact out.
 
-For each hand: the voxel sets of every finger (eqs. 1-5, :mod:`hhm_cli.workspace`); for each
+For each hand: the voxel sets of every finger (eqs. 1-5, :mod:`hhm_cli.build.workspace`); for each
 thumb-finger pair: the contact set P (eq. 6) refined over its boundary by exact reachability,
 its hull H (eq. 7), centroid g (eq. 8), scaled hull H_s (eq. 9), the transition's RBF (eq. 10);
 then per pair the frames {G} and the scale b (eqs. 20-21) and per finger the orientation
@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hhm_cli.artifact import (
+from hhm_cli.atomic import check_writable
+from hhm_cli.build.artifact import (
     Artifact,
     PairArtifact,
     SideHull,
@@ -28,20 +29,20 @@ from hhm_cli.artifact import (
     read_artifact,
     write_artifact,
 )
-from hhm_cli.atomic import check_writable
-from hhm_cli.errors import BuildError
-from hhm_cli.frames import g_frame, orientation_compensation, scale_b
-from hhm_cli.hands import HANDS_DIR, BuildParams, Hand, Joint, PairSpec, load_pair
-from hhm_cli.hull import RbfTransition, convex_hull, grid_interior, scaled_hull
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import HandKinematics, build_hand, home_frame_axes
-from hhm_cli.workspace import (
+from hhm_cli.build.frames import g_frame, orientation_compensation, scale_b
+from hhm_cli.build.hull import RbfTransition, convex_hull, grid_interior, scaled_hull
+from hhm_cli.build.workspace import (
     HandVoxels,
     ReachabilityOracle,
     VoxelGrid,
     hand_voxels,
     refine_contact_voxels,
 )
+from hhm_cli.errors import BuildError
+from hhm_cli.model.hand_file import HANDS_DIR, Hand, Joint
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import HandKinematics, build_hand, home_frame_axes
+from hhm_cli.model.pair_file import BuildParams, PairSpec, load_pair
 
 ProgressFn = Callable[[str, float], None]
 """Called with (stage description, done fraction in [0, 1])."""
@@ -286,7 +287,7 @@ def ensure_artifact(
         force: Rebuild even if an up-to-date artifact exists.
         progress: Stage progress callback.
     """
-    from hhm_cli.hands import DEFAULT_PAIR_FILE, validated_build_params
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, validated_build_params
 
     pair = load_pair(pair_file or DEFAULT_PAIR_FILE)
     params = pair.build

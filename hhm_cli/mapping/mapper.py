@@ -11,7 +11,7 @@ Per frame and per thumb-finger pair:
 5. the Cartesian targets ``S_p_C = b (T_SG T_MG^-1 M_p - S_g) + S_g`` (eqs. 22-23);
 6. the blend in Cartesian space ``S_p_input = (1 - k) S_p_Q + k S_p_C`` (eq. 16);
 7. the orientation input ``SM_o = R_SM M_R_o`` (eqs. 18-19), see below;
-8. the slave IK of eq. (14), position first (footnote 2, :mod:`hhm_cli.ik`).
+8. the slave IK of eq. (14), position first (footnote 2, :mod:`hhm_cli.model.ik`).
 
 Where the paper is silent or where following it literally would break a property it claims,
 hhm chooses as follows (``docs/mapping.md``):
@@ -37,15 +37,15 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from hhm_cli.artifact import Artifact, read_artifact
-from hhm_cli.blend import finger_blend, orientation_targets, select_start
+from hhm_cli.build.artifact import Artifact, read_artifact
+from hhm_cli.build.frames import CartesianMap, orientation_map
+from hhm_cli.build.hull import RadialTransition, sigmoid_gain
 from hhm_cli.errors import ArtifactError, InputDataError
-from hhm_cli.frames import CartesianMap, orientation_map
-from hhm_cli.hands import PairSpec, load_pair
-from hhm_cli.hull import RadialTransition, sigmoid_gain
-from hhm_cli.ik import IkWeights, solve
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import FingerChain, HandKinematics, build_hand
+from hhm_cli.mapping.blend import finger_blend, orientation_targets, select_start
+from hhm_cli.model.ik import IkWeights, solve
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import FingerChain, HandKinematics, build_hand
+from hhm_cli.model.pair_file import PairSpec, load_pair
 
 CODEBOOK = 1 << 14
 """Random in-limit configurations per slave finger whose tips seed the Cartesian IK."""
@@ -128,7 +128,7 @@ class _FingerRuntime:
     slave_cols: slice
     master_cols: slice
     orientation: np.ndarray
-    """C of :func:`hhm_cli.frames.orientation_map`."""
+    """C of :func:`hhm_cli.build.frames.orientation_map`."""
     pair_index: int
     """Column of the finger's pair in the pair list (-1: no pair); -2 for the thumb."""
     codebook_q: np.ndarray
@@ -254,7 +254,7 @@ class HybridMapper:
                 raise ArtifactError(f"{artifact_path}: records no pair file; pass --pair")
             pair_file = recorded[0]
         pair = load_pair(pair_file)
-        from hhm_cli.artifact import check_fresh
+        from hhm_cli.build.artifact import check_fresh
 
         check_fresh(artifact, pair, str(artifact_path))
         return cls(artifact, pair)
@@ -375,7 +375,7 @@ class HybridMapper:
 
     def _solve_finger(self, fr, qs_joint, qm, pos_c, gain, stream: bool):
         """R_map (eqs. 18-19), q_C's start, then q_C and the blend of eq. (16), compiled
-        (:mod:`hhm_cli.blend`); counts the solves that did not converge."""
+        (:mod:`hhm_cli.mapping.blend`); counts the solves that did not converge."""
         rot_map = orientation_targets(fr.master, fr.orientation, qm)
         start = self._cartesian_start(fr, pos_c, rot_map, qs_joint, stream)
         solved = finger_blend(

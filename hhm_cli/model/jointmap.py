@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hhm_cli.hands import PairSpec
-from hhm_cli.kinematics import HandKinematics
+from hhm_cli.model.kinematics import HandKinematics
+from hhm_cli.model.pair_file import PairSpec
 
 
 @dataclass(frozen=True)

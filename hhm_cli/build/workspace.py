@@ -31,8 +31,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hhm_cli.errors import BuildError
-from hhm_cli.ik import solve
-from hhm_cli.kinematics import FingerChain
+from hhm_cli.model.ik import solve
+from hhm_cli.model.kinematics import FingerChain
 
 ProgressFn = Callable[[float], None]
 

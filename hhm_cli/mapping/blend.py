@@ -1,7 +1,7 @@
 """One finger's hybrid solve, compiled: the orientation input, q_C, and the blend (Fig. 3).
 
 For each frame (row) in which the finger's gain k is above 0, this does in one compiled call
-what :mod:`hhm_cli.mapping` describes step by step:
+what :mod:`hhm_cli.mapping.mapper` describes step by step:
 
 1. the orientation input ``R_map = C R_M`` of eqs. (18)-(19) from the master finger's tip
    rotation (its forward kinematics) and the finger's fixed ``C``;
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from hhm_cli.ik import (
+from hhm_cli.model.ik import (
     PARALLEL_CHUNK,
     PARALLEL_MIN,
     IkWeights,
@@ -35,7 +35,7 @@ from hhm_cli.ik import (
     as_rows,
     chain_arrays,
 )
-from hhm_cli.kinematics import FingerChain
+from hhm_cli.model.kinematics import FingerChain
 
 
 @dataclass(frozen=True)
@@ -140,7 +140,7 @@ def select_start(
     iterations: int,
 ) -> np.ndarray:
     """(n,) the multi-start winner for one frame, compiled (the stream's first frame in a
-    hull; :meth:`hhm_cli.mapping.HybridMapper._cartesian_start` documents the rule).
+    hull; :meth:`hhm_cli.mapping.mapper.HybridMapper._cartesian_start` documents the rule).
 
     The same candidates as the batch path's KD-tree query (the two codebook tips nearest to
     the target, exact distances) and the same short solves, so the same winner.
@@ -202,7 +202,7 @@ def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
 def _blend_range(k0, k1, chain, rows_in, params, outs):
     """Steps 2-4 of the module docstring for rows k0 .. k1 - 1 (on views of them).
 
-    ``chain``: the slave finger as :func:`hhm_cli.ik.chain_arrays`; ``rows_in = (q_joint,
+    ``chain``: the slave finger as :func:`hhm_cli.model.ik.chain_arrays`; ``rows_in = (q_joint,
     rot_map, p_cart, gain, q_start)``;
     ``params = (w_o, w_r, max_iterations, tolerance)``; ``outs = (q_out, q_cart, target,
     reached, failures)``.

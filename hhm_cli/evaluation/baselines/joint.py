@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hhm_cli.jointmap import JointMap
+from hhm_cli.model.jointmap import JointMap
 
 
 class JointMapping:

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from hhm_cli.artifact import Artifact
 from hhm_cli.atomic import atomic_path
+from hhm_cli.build.artifact import Artifact
 from hhm_cli.errors import HhmError
 
 FORMATS: tuple[str, ...] = ("glb", "stl", "ply")

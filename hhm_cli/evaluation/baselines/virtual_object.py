@@ -6,7 +6,8 @@ A virtual sphere is fitted to the master fingertips; its centre and radius are m
 slave, and the slave fingertips are placed on the mapped sphere. Choices where the paper (and
 ref. [12]) leave room: the sphere's centre is the mean of the fingertips and its radius their
 mean distance to it (ref. [12]'s minimum-volume sphere is approximated by this); the centre
-maps through the hand alignment of :class:`~hhm_cli.baselines.HandAlignment`; the radius is
+maps through the hand alignment of
+:class:`~hhm_cli.evaluation.baselines.HandAlignment`; the radius is
 scaled so that the sphere of the slave's home (joint-mapped master home) tips matches the
 master's; each slave tip goes to the mapped sphere along its master tip's direction from the
 centre (rotated into the slave hand frame), and IK imposes it. Ref. [12] maps velocities
@@ -18,10 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hhm_cli.baselines import HandAlignment, impose_positions
-from hhm_cli.hands import PairSpec
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import HandKinematics
+from hhm_cli.evaluation.baselines import HandAlignment, impose_positions
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import HandKinematics
+from hhm_cli.model.pair_file import PairSpec
 
 
 def _sphere(tips: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -2,21 +2,22 @@
 teleoperation of dextrous robot hands", ICRA 1993 (paper ref. [6]).
 
 Every master fingertip position, expressed in the hand frame and scaled by hand size
-(:class:`~hhm_cli.baselines.HandAlignment`), is imposed on the corresponding slave finger by
-IK. Choices where the paper leaves them open: position only (no orientation), IK started from
-and gently pulled toward the joint-mapped configuration, hand frames anchored on the middle
-finger. Rohling & Hollerbach's optimisation of the mapping's scale is replaced by the fixed
-hand-size ratio, as the paper compares against the "standard" form.
+(:class:`~hhm_cli.evaluation.baselines.HandAlignment`), is imposed on the corresponding
+slave finger by IK. Choices where the paper leaves them open: position only (no
+orientation), IK started from and gently pulled toward the joint-mapped configuration,
+hand frames anchored on the middle finger. Rohling & Hollerbach's optimisation of the
+mapping's scale is replaced by the fixed hand-size ratio, as the paper compares against the
+"standard" form.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from hhm_cli.baselines import HandAlignment, impose_positions
-from hhm_cli.hands import PairSpec
-from hhm_cli.jointmap import JointMap
-from hhm_cli.kinematics import HandKinematics
+from hhm_cli.evaluation.baselines import HandAlignment, impose_positions
+from hhm_cli.model.jointmap import JointMap
+from hhm_cli.model.kinematics import HandKinematics
+from hhm_cli.model.pair_file import PairSpec
 
 
 class CartesianMapping:

@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import TextIO
 
 from hhm_cli.atomic import atomic_text
-from hhm_cli.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
-from hhm_cli.mapping import BatchResult, HybridMapper, MappingCounters
+from hhm_cli.io.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
+from hhm_cli.mapping.mapper import BatchResult, HybridMapper, MappingCounters
 
 
 @dataclass(frozen=True)
@@ -55,14 +55,14 @@ def load_mapper(
     """A mapper from an artifact, or from the (built or reused) default artifact of a pair."""
     if artifact is not None:
         return HybridMapper.from_files(artifact, pair_file)
-    from hhm_cli.build import ensure_artifact
+    from hhm_cli.build.builder import ensure_artifact
 
     result = ensure_artifact(pair_file, progress=progress)
     return HybridMapper(result.artifact, _pair(pair_file))
 
 
 def _pair(pair_file):
-    from hhm_cli.hands import DEFAULT_PAIR_FILE, load_pair
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
     return load_pair(pair_file or DEFAULT_PAIR_FILE)
 

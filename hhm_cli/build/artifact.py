@@ -32,9 +32,10 @@ import numpy as np
 
 from hhm_cli import __version__
 from hhm_cli.atomic import atomic_path
+from hhm_cli.build.hull import Hull, RbfTransition
 from hhm_cli.errors import ArtifactError, StaleArtifactError
-from hhm_cli.hands import BuildParams, PairSpec, file_sha256
-from hhm_cli.hull import Hull, RbfTransition
+from hhm_cli.model.hand_file import file_sha256
+from hhm_cli.model.pair_file import BuildParams, PairSpec
 
 FORMAT = "hhm-artifact"
 FORMAT_VERSION = 1
@@ -353,7 +354,7 @@ def read_artifact(path: str | Path, pair: PairSpec | None = None) -> Artifact:
                         rbf=rbf,
                     )
                 )
-            from hhm_cli.hands import ROLES
+            from hhm_cli.model.hand_file import ROLES
 
             pairs.sort(key=lambda p: ROLES.index(p.finger))
             artifact = Artifact(

@@ -17,7 +17,7 @@ import yaml
 
 from hhm_cli.errors import HhmError
 
-DATA = Path(__file__).resolve().parent / "data" / "tips_to_tips.yaml"
+DATA = Path(__file__).resolve().parents[1] / "data" / "tips_to_tips.yaml"
 MASTER_JOINTS: tuple[str, ...] = tuple(
     f"{f}_{i}" for f in ("thumb", "index", "middle", "ring", "little") for i in range(1, 5)
 )

@@ -10,8 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hhm_cli.hands import is_pair_file, load_hand, load_pair, shipped_files
-from hhm_cli.kinematics import build_hand, home_frame_axes, resolve_hand_joints
+from hhm_cli.model.hand_file import is_pair_file, load_hand, shipped_files
+from hhm_cli.model.kinematics import build_hand, home_frame_axes, resolve_hand_joints
+from hhm_cli.model.pair_file import load_pair
 
 
 @dataclass(frozen=True)

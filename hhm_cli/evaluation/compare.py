@@ -2,7 +2,8 @@
 direct joint [8], direct Cartesian [6] and virtual-object [12] mappings on a motion.
 
 Every frame belongs to a sub-motion (the finger the thumb moves toward). Both errors of
-:mod:`hhm_cli.metrics` are split into frames *inside* the sub-motion pair's master scaled hull
+:mod:`hhm_cli.evaluation.metrics` are split into frames *inside* the sub-motion pair's master
+scaled hull
 (``f > 0``, where the hybrid mapping differs from the joint mapping) and *outside* it, as
 Fig. 7 does, and summarised by median and quartiles. Figures (matplotlib, no display): the
 hybrid's slave fingertip positions and gains over time (Fig. 6), box plots per sub-motion
@@ -25,13 +26,13 @@ import numpy as np
 import yaml
 
 from hhm_cli.atomic import atomic_text, save_figure
-from hhm_cli.baselines.cartesian import CartesianMapping
-from hhm_cli.baselines.joint import JointMapping
-from hhm_cli.baselines.virtual_object import VirtualObjectMapping
-from hhm_cli.mapping import BatchResult, HybridMapper
-from hhm_cli.metrics import distance_error_mm, shape_error_rad, tip_distance_m
+from hhm_cli.evaluation.baselines.cartesian import CartesianMapping
+from hhm_cli.evaluation.baselines.joint import JointMapping
+from hhm_cli.evaluation.baselines.virtual_object import VirtualObjectMapping
+from hhm_cli.evaluation.metrics import distance_error_mm, shape_error_rad, tip_distance_m
+from hhm_cli.mapping.mapper import BatchResult, HybridMapper
 
-POSES = Path(__file__).resolve().parent / "data" / "poses.yaml"
+POSES = Path(__file__).resolve().parents[1] / "data" / "poses.yaml"
 METHOD_ORDER = ("joint", "cartesian", "virtual_object", "hybrid")
 LABELS = {
     "joint": "direct joint [8]",

@@ -2,7 +2,7 @@
 
 - {G}: a frame at a hull centroid whose y-z plane is parallel to the pair finger's frontal
   plane and x-z plane to its sagittal plane (axes from
-  :func:`hhm_cli.kinematics.home_frame_axes`); ``T_MG``, ``T_SG``.
+  :func:`hhm_cli.model.kinematics.home_frame_axes`); ``T_MG``, ``T_SG``.
 - b (eqs. 20-21): the scale that makes the master hull, placed at the slave centroid, span the
   slave hull's extent along the {G} x axis (the distance from the palm).
 - ``R_SM`` (eqs. 18-19): the rotation that compensates the different orientation of slave and
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hhm_cli.errors import BuildError
-from hhm_cli.kinematics import FingerChain
+from hhm_cli.model.kinematics import FingerChain
 
 
 def g_frame(axes_in_hand: np.ndarray, centroid_m: np.ndarray) -> np.ndarray:

@@ -24,8 +24,8 @@ One compiled kernel (numba) does the work for one problem or N: the iteration is
 small-matrix operations, which cost 1-3 us each in numpy but nanoseconds compiled, and the
 online mapper runs up to four solves per frame at control rate. The kernel's forward
 kinematics runs on the same axis-aligned step arrays as the batch FK of
-:mod:`hhm_cli.kinematics`, which is tested against Pinocchio; the tests check the kernel's pose
-and Jacobian against Pinocchio too.
+:mod:`hhm_cli.model.kinematics`, which is tested against Pinocchio; the tests check the kernel's
+pose and Jacobian against Pinocchio too.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from hhm_cli.kinematics import FingerChain
+from hhm_cli.model.kinematics import FingerChain
 
 DAMPING_FLOOR = 1e-9
 """``w_n`` of the robust damping (dimensionless; position residuals are divided by the reach)."""

@@ -1,0 +1,1 @@
+"""Evaluation against the paper: test motions, baseline mappings, metrics, comparisons."""

@@ -1,0 +1,1 @@
+"""The edges: joint CSVs, batch and stream mapping of files, the live Zenoh service."""

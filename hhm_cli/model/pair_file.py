@@ -1,0 +1,314 @@
+"""Master-slave pair files: YAML in, a validated :class:`PairSpec` out.
+
+A *pair file* names a master and a slave hand file, which slave finger follows which master
+finger, the joint mapping of eq. (24), the build parameters (granularity d and hull scale s,
+section III) and the online mapping's. Checking the joint map needs every joint name, and a
+model finger's joints come from its URDF/MJCF, so this module sits above
+:mod:`hhm_cli.model.kinematics` (hand files sit below it): data flows one way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hhm_cli.errors import BuildError
+from hhm_cli.model.hand_file import (
+    ANGLE_UNITS,
+    HANDS_DIR,
+    ROLES,
+    Hand,
+    KeyContext,
+    join_key,
+    load_hand,
+    read_yaml_file,
+)
+from hhm_cli.model.kinematics import resolve_hand_joints
+
+DEFAULT_PAIR_FILE = HANDS_DIR / "paradigmatic_ubhand.yaml"
+MAX_SCALE = 10.0
+"""Largest hull scale s of eq. (9): beyond it H_s covers the whole hand (the paper uses 1.2)."""
+
+
+@dataclass(frozen=True)
+class JointMapEntry:
+    """Eq. (24) for one slave joint: ``q_slave = scale * q_master[source] + offset``.
+
+    ``source`` None means the slave joint is held at ``offset_rad``.
+    """
+
+    slave_joint: str
+    source: str | None
+    scale: float
+    offset_rad: float
+
+
+@dataclass(frozen=True)
+class BuildParams:
+    """Offline build parameters (section III): granularity d, hull scale s, sampling step."""
+
+    granularity_m: float = 0.001
+    """d of eq. (4)."""
+    scale: float = 1.2
+    """s of eq. (9)."""
+    tip_step_m: float = 0.003
+    """Largest tip displacement of one joint step of the forward sampling (docs/build.md)."""
+    master_limit_margin_rad: float = 0.0
+    """Widening of every master joint range for the master workspaces only: real operators
+    (and the authors' own test motion) exceed a hand model's limits when they pinch."""
+
+    def as_dict(self) -> dict[str, float]:
+        return {
+            "granularity_m": self.granularity_m,
+            "scale": self.scale,
+            "tip_step_m": self.tip_step_m,
+            "master_limit_margin_rad": self.master_limit_margin_rad,
+        }
+
+
+@dataclass(frozen=True)
+class MappingParams:
+    """Online mapping and IK parameters (section II-B, footnote 2)."""
+
+    orientation_weight: float = 1e-4
+    """Weight of the orientation residual relative to the length-normalised position one."""
+    posture_weight: float = 1e-4
+    """Weight pulling the IK toward the joint-mapped configuration; keeps it unique."""
+    max_iterations: int = 60
+    tolerance_rad: float = 1e-10
+    transition: str = "radial"
+    """'radial' (continuous, default) or 'rbf' (the paper's RBF of eq. 10), docs/build.md."""
+    pull_into_slave_hull: bool = False
+    """Pull Cartesian targets outside the slave hull onto it (see frames.CartesianMap). Off
+    by default: it moves the thumb's and the finger's targets by different amounts, which
+    in a transition band distorts the pinch distance (docs/mapping.md)."""
+
+
+@dataclass(frozen=True)
+class PairSpec:
+    """A validated master-slave pair file: both hands, finger and joint correspondence."""
+
+    name: str
+    path: Path
+    master: Hand
+    slave: Hand
+    finger_map: Mapping[str, str]
+    """slave role -> master role."""
+    joint_map: tuple[JointMapEntry, ...]
+    """One entry per slave joint, in the slave joint order."""
+    build: BuildParams
+    mapping: MappingParams
+
+    @property
+    def source_files(self) -> tuple[Path, ...]:
+        return (self.path, *self.master.source_files, *self.slave.source_files)
+
+
+# --------------------------------------------------------------------------------------------
+# Pair files
+# --------------------------------------------------------------------------------------------
+
+
+def load_pair(path: str | Path, resolve_joints: bool = True) -> PairSpec:
+    """Load and validate a master-slave pair file and both hands it names.
+
+    Args:
+        path: The YAML pair file.
+        resolve_joints: Build the model fingers' joint lists (needs Pinocchio) so the joint map
+            can be checked against real joint names. Leave True except in tooling that only
+            lists files.
+
+    Returns:
+        The validated pair; the joint map has exactly one entry per slave joint.
+
+    Raises:
+        HandFileError: Naming file and key for any problem.
+    """
+    path = Path(path).resolve()
+    ctx = KeyContext(path)
+    doc = ctx.mapping(
+        read_yaml_file(path),
+        "",
+        required=("name", "master", "slave"),
+        optional=("description", "angle_unit", "fingers", "joint_map", "build", "mapping"),
+    )
+    name = ctx.string(doc["name"], "name")
+    ang = ANGLE_UNITS[ctx.choice(doc.get("angle_unit", "rad"), "angle_unit", tuple(ANGLE_UNITS))]
+    master = load_hand(path.parent / ctx.string(doc["master"], "master"))
+    slave = load_hand(path.parent / ctx.string(doc["slave"], "slave"))
+    if resolve_joints:  # the model fingers' joints, so the joint map is checked by name
+        master = resolve_hand_joints(master)
+        slave = resolve_hand_joints(slave)
+
+    finger_map = _finger_map(ctx, doc.get("fingers"), master, slave)
+    joint_map = _joint_map(ctx, doc.get("joint_map", {}), master, slave, finger_map, ang)
+    build = _build_params(ctx, doc.get("build", {}), ang)
+    mapping = _mapping_params(ctx, doc.get("mapping", {}))
+    return PairSpec(
+        name=name,
+        path=path,
+        master=master,
+        slave=slave,
+        finger_map=finger_map,
+        joint_map=joint_map,
+        build=build,
+        mapping=mapping,
+    )
+
+
+def _finger_map(ctx: KeyContext, raw: Any, master: Hand, slave: Hand) -> dict[str, str]:
+    if raw is None:
+        missing = [r for r in slave.roles if r not in master.roles]
+        if missing:
+            raise ctx.fail("fingers", f"master has no finger for slave roles {missing}; map them")
+        return {r: r for r in slave.roles}
+    spec = ctx.mapping(raw, "fingers", optional=ROLES)
+    out: dict[str, str] = {}
+    for s_role, m_role in spec.items():
+        key = f"fingers.{s_role}"
+        if s_role not in slave.roles:
+            raise ctx.fail(key, f"slave hand has no '{s_role}' (has: {', '.join(slave.roles)})")
+        if m_role not in master.roles:
+            raise ctx.fail(key, f"master hand has no '{m_role}' (has: {', '.join(master.roles)})")
+        out[s_role] = m_role
+    unmapped = [r for r in slave.roles if r not in out]
+    if unmapped:
+        raise ctx.fail(
+            f"fingers.{unmapped[0]}",
+            f"missing key: every slave finger follows a master finger "
+            f"(master fingers: {', '.join(master.roles)})",
+        )
+    if out.get("thumb") != "thumb":
+        raise ctx.fail("fingers.thumb", "the slave thumb must follow the master thumb")
+    return out
+
+
+def _joint_map(
+    ctx: KeyContext,
+    raw: Any,
+    master: Hand,
+    slave: Hand,
+    finger_map: Mapping[str, str],
+    ang: float,
+) -> tuple[JointMapEntry, ...]:
+    slave_names = [j.name for f in slave.fingers for j in f.joints]
+    master_names = [j.name for f in master.fingers for j in f.joints]
+    spec = ctx.mapping(raw, "joint_map", optional=tuple(raw) if isinstance(raw, dict) else ())
+    for k in spec:
+        if k not in slave_names:
+            raise ctx.fail(
+                f"joint_map.{k}",
+                f"not a slave joint (slave joints: {', '.join(slave_names)})",
+            )
+    entries: list[JointMapEntry] = []
+    for s_finger in slave.fingers:
+        m_role = finger_map.get(s_finger.role)
+        m_finger = master.finger(m_role) if m_role else None
+        for idx, joint in enumerate(s_finger.joints):
+            key = f"joint_map.{joint.name}"
+            if joint.name in spec:
+                js = ctx.mapping(spec[joint.name], key, optional=("source", "scale", "offset"))
+                source = js.get("source")
+                if source is not None:
+                    source = ctx.string(source, join_key(key, "source"))
+                    if source not in master_names:
+                        raise ctx.fail(
+                            join_key(key, "source"),
+                            f"'{source}' is not a master joint "
+                            f"(master joints: {', '.join(master_names)})",
+                        )
+                scale = ctx.number(js.get("scale", 1.0), join_key(key, "scale"))
+                offset = ctx.number(js.get("offset", 0.0), join_key(key, "offset")) * ang
+                entries.append(JointMapEntry(joint.name, source, scale, offset))
+            elif m_finger is not None and len(m_finger.joints) == len(s_finger.joints):
+                entries.append(JointMapEntry(joint.name, m_finger.joints[idx].name, 1.0, 0.0))
+            else:
+                raise ctx.fail(
+                    key,
+                    "missing key: slave and master fingers differ in joint count, so every "
+                    "slave joint needs an entry {source, scale, offset}",
+                )
+    return tuple(entries)
+
+
+def _build_params(ctx: KeyContext, raw: Any, ang: float) -> BuildParams:
+    spec = ctx.mapping(
+        raw,
+        "build",
+        optional=("granularity_mm", "scale", "tip_step_mm", "master_limit_margin"),
+    )
+    p = BuildParams()
+    g = ctx.number(spec.get("granularity_mm", p.granularity_m * 1000), "build.granularity_mm")
+    s = ctx.number(spec.get("scale", p.scale), "build.scale")
+    step = ctx.number(spec.get("tip_step_mm", p.tip_step_m * 1000), "build.tip_step_mm")
+    margin = ctx.number(spec.get("master_limit_margin", 0.0), "build.master_limit_margin") * ang
+    return validated_build_params(g / 1000.0, s, step / 1000.0, ctx.fail, margin)
+
+
+def validated_build_params(
+    granularity_m: float,
+    scale: float,
+    tip_step_m: float,
+    fail=None,
+    master_limit_margin_rad: float = 0.0,
+) -> BuildParams:
+    """Check build parameters (from a pair file or the command line).
+
+    Raises:
+        HandFileError: Via ``fail(key, problem)``; a plain ``HhmError`` subclass without it.
+    """
+
+    def _fail(key: str, problem: str) -> Exception:
+        return fail(key, problem) if fail is not None else BuildError(f"{key}: {problem}")
+
+    if not 0.05e-3 <= granularity_m <= 20e-3:
+        raise _fail(
+            "build.granularity_mm", f"must be within [0.05, 20] mm, got {granularity_m * 1e3:g}"
+        )
+    if not 1.0 < scale <= MAX_SCALE:
+        raise _fail(
+            "build.scale",
+            f"the hull scale s must be within (1, {MAX_SCALE:g}] (eq. 9), got {scale:g}",
+        )
+    if not 0.1e-3 <= tip_step_m <= 50e-3:
+        raise _fail("build.tip_step_mm", f"must be within [0.1, 50] mm, got {tip_step_m * 1e3:g}")
+    if not 0.0 <= master_limit_margin_rad <= math.pi / 4:
+        raise _fail(
+            "build.master_limit_margin",
+            f"must be within [0, 45] deg, got {math.degrees(master_limit_margin_rad):g} deg",
+        )
+    return BuildParams(
+        granularity_m=granularity_m,
+        scale=scale,
+        tip_step_m=tip_step_m,
+        master_limit_margin_rad=master_limit_margin_rad,
+    )
+
+
+def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
+    names = ("orientation_weight", "posture_weight", "max_iterations", "tolerance_rad")
+    spec = ctx.mapping(raw, "mapping", optional=(*names, "transition", "pull_into_slave_hull"))
+    d = MappingParams()
+    pull = spec.get("pull_into_slave_hull", d.pull_into_slave_hull)
+    if not isinstance(pull, bool):
+        raise ctx.fail("mapping.pull_into_slave_hull", f"expected true or false, got {pull!r}")
+    transition = ctx.choice(
+        spec.get("transition", d.transition), "mapping.transition", ("radial", "rbf")
+    )
+    values = {n: ctx.number(spec.get(n, getattr(d, n)), f"mapping.{n}") for n in names}
+    for n in ("orientation_weight", "posture_weight"):
+        if values[n] < 0:
+            raise ctx.fail(f"mapping.{n}", f"must be >= 0, got {values[n]:g}")
+    if values["max_iterations"] < 1 or values["max_iterations"] != int(values["max_iterations"]):
+        raise ctx.fail("mapping.max_iterations", "must be a whole number >= 1")
+    return MappingParams(
+        orientation_weight=values["orientation_weight"],
+        posture_weight=values["posture_weight"],
+        max_iterations=int(values["max_iterations"]),
+        tolerance_rad=values["tolerance_rad"],
+        transition=transition,
+        pull_into_slave_hull=pull,
+    )

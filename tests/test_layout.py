@@ -1,0 +1,79 @@
+"""The package's layout is its architecture: data flows one way (paper Fig. 3), so a module
+imports only from its own stage or earlier ones, and the command line only from the library."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "hhm_cli"
+STAGE = {
+    "errors": 0,
+    "atomic": 0,
+    "__init__": 0,
+    "model": 1,
+    "build": 2,
+    "mapping": 3,
+    "io": 4,
+    "evaluation": 4,
+    "view": 4,
+    "cli": 5,
+    "__main__": 6,
+}
+"""Foundation, hand descriptions and kinematics, the offline build, the online mapping, the
+edges (files, service, evaluation, pictures), the command line."""
+
+WITHIN_MODEL = {"hand_file": 0, "kinematics": 1, "ik": 2, "pair_file": 2, "jointmap": 3}
+"""Inside model/: hand files below the kinematics, pair files above it (they check joint
+names that model files only give through the kinematics). This is the order that broke the
+old hands <-> kinematics import circle."""
+
+
+def _imports(path: Path) -> list[str]:
+    """Every hhm_cli module a file imports, at the top or inside a function."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("hhm_cli"):
+            out.append(node.module)
+        elif isinstance(node, ast.Import):
+            out += [a.name for a in node.names if a.name.startswith("hhm_cli")]
+    return out
+
+
+def test_no_module_imports_a_later_stage():
+    files = list(PACKAGE.rglob("*.py"))
+    assert len(files) > 30
+    wrong = []
+    for path in files:
+        mine = path.relative_to(PACKAGE).parts[0].removesuffix(".py")
+        for module in _imports(path):
+            parts = module.split(".")
+            theirs = parts[1] if len(parts) > 1 else "__init__"
+            if STAGE[theirs] > STAGE[mine]:
+                wrong.append(f"{path.relative_to(PACKAGE)} imports {module}")
+    assert wrong == []
+
+
+def test_hand_files_sit_below_the_kinematics():
+    wrong = []
+    for path in (PACKAGE / "model").glob("*.py"):
+        mine = WITHIN_MODEL.get(path.stem)
+        if mine is None:
+            continue
+        for module in _imports(path):
+            parts = module.split(".")
+            if parts[1:2] == ["model"] and WITHIN_MODEL.get(parts[2], -1) > mine:
+                wrong.append(f"model/{path.name} imports {module}")
+    assert wrong == []
+
+
+def test_the_command_line_imports_only_errors_at_the_top():
+    """Heavy modules (numpy, pinocchio, numba, zenoh) load inside the commands that need them,
+    so `hhm --help` starts fast: cli.py's top-level imports are the standard library, typer
+    and the error root."""
+    tree = ast.parse((PACKAGE / "cli.py").read_text())
+    top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+    modules = [n.module if isinstance(n, ast.ImportFrom) else n.names[0].name for n in top]
+    project = [m for m in modules if m and m.startswith("hhm_cli")]
+    assert set(project) <= {"hhm_cli", "hhm_cli.errors"}
+    assert not {"numpy", "pinocchio", "numba", "zenoh", "scipy"} & set(modules)
