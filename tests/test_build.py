@@ -17,7 +17,6 @@ from hhm_cli.build.builder import build_artifact
 from hhm_cli.build.frames import (
     CartesianMap,
     cartesian_targets,
-    hull_in_g,
     tip_rotation_in_base,
 )
 from hhm_cli.build.hull import RadialTransition, grid_interior
@@ -144,12 +143,28 @@ def test_radial_transition_is_linear_along_rays_and_continuous(seed_build):
         assert np.abs(trans.value(pts + step) - trans.value(pts)).max() <= bound * (1 + 1e-9)
 
 
+def _extent_along(equations: np.ndarray, direction: np.ndarray, origin: np.ndarray) -> float:
+    """max |direction . (p - origin)| over the hull {p : A p + c <= 0}, by linear programming
+    on its faces: another algorithm than the implementation's walk over the vertices."""
+    from scipy.optimize import linprog
+
+    a, c = equations[:, :3], -equations[:, 3]
+    best = 0.0
+    for sign in (1.0, -1.0):
+        res = linprog(-sign * direction, A_ub=a, b_ub=c, bounds=[(None, None)] * 3)
+        assert res.status == 0
+        best = max(best, abs(direction @ (res.x - origin)))
+    return best
+
+
 def test_scale_b_satisfies_eq_21(seed_build):
-    """Eq. (21): max |x| over b * MH* (in {G}) equals max |x| over SH*."""
+    """Eq. (21): max |x| over b * MH* (in {G}) equals max |x| over SH*, with each extent found
+    by a linear program over the hull's faces (not its vertices)."""
     for pair in seed_build.artifact.pairs:
-        m = hull_in_g(pair.master.hull.vertices_m, pair.master.transform_g_in_hand)
-        s = hull_in_g(pair.slave.hull.vertices_m, pair.slave.transform_g_in_hand)
-        assert np.abs(pair.b * m[:, 0]).max() == pytest.approx(np.abs(s[:, 0]).max(), rel=1e-12)
+        m, s = pair.master, pair.slave
+        m_x = _extent_along(m.hull.equations, m.transform_g_in_hand[:3, 0], m.centroid_m)
+        s_x = _extent_along(s.hull.equations, s.transform_g_in_hand[:3, 0], s.centroid_m)
+        assert pair.b * m_x == pytest.approx(s_x, rel=1e-7)
 
 
 def test_g_frames_are_rigid_and_at_the_centroids(seed_build):

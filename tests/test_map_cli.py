@@ -144,7 +144,8 @@ def test_motion_generator_reproduces_the_reference(tmp_path):
     assert out.read_text().splitlines()[0] == REFERENCE_MOTION.read_text().splitlines()[0]
     big = tips_to_tips(8000)
     assert big.q.shape == (8000, 20) and big.contact_rows == (1000, 3000, 4999, 6999)
-    np.testing.assert_allclose(big.q[0], ref[0]) and np.testing.assert_allclose(big.q[-1], ref[-1])
+    np.testing.assert_allclose(big.q[0], ref[0])
+    np.testing.assert_allclose(big.q[-1], ref[-1])
     result = runner.invoke(app, ["motion", "tips-to-tips", "--samples", "3"])
     assert result.exit_code == 2 and "at least 9" in result.stderr
 

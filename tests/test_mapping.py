@@ -95,11 +95,17 @@ def test_stream_and_batch_agree(seed_mapper, seed_batch, reference_motion):
     assert np.abs(stream - seed_batch.q_slave).max() <= 1e-6
 
 
-def test_thumb_follows_the_pair_with_the_largest_gain(seed_mapper, seed_batch):
+def test_thumb_follows_the_pair_with_the_largest_gain(seed_batch):
+    """Where one pair alone has k > 0, the thumb follows it; at each contact of the authors'
+    motion it follows the finger the motion's key pose touches (known from the motion, not
+    from the gains); where every k is 0 it follows none."""
     k = seed_batch.k
-    active = k.max(axis=1) > 0
-    np.testing.assert_array_equal(seed_batch.thumb_pair[active], np.argmax(k[active], axis=1))
-    assert (seed_batch.thumb_pair[~active] == -1).all()
+    alone = (k > 0).sum(axis=1) == 1
+    assert alone.sum() > 50
+    np.testing.assert_array_equal(seed_batch.thumb_pair[alone], np.argwhere(k[alone] > 0)[:, 1])
+    for row, finger in CONTACTS:
+        assert seed_batch.pairs[seed_batch.thumb_pair[row]] == finger
+    assert (seed_batch.thumb_pair[k.max(axis=1) == 0] == -1).all()
 
 
 def test_thumb_tie_goes_to_the_lower_finger(seed_build, seed_pair, reference_motion):
@@ -121,9 +127,15 @@ def test_thumb_tie_goes_to_the_lower_finger(seed_build, seed_pair, reference_mot
 
 
 def test_gain_is_the_sigmoid_of_the_pair_transition(seed_batch):
-    """Eqs. (11), (17): k = (1 - cos(pi f_TF)) / 2 with f_TF in [0, 1]."""
+    """Eqs. (11), (17): f_TF in [0, 1] and k = (1 - cos(pi f_TF)) / 2, checked through the
+    identity (1 - cos x) / 2 = sin^2(x / 2) and at hand-computed points."""
     assert seed_batch.f.min() >= 0.0 and seed_batch.f.max() <= 1.0
-    np.testing.assert_allclose(seed_batch.k, sigmoid_gain(seed_batch.f), atol=1e-15)
+    np.testing.assert_allclose(seed_batch.k, np.sin(np.pi * seed_batch.f / 2) ** 2, atol=1e-15)
+    np.testing.assert_allclose(
+        sigmoid_gain(np.array([0.0, 1 / 3, 0.5, 2 / 3, 1.0])),
+        [0.0, 0.25, 0.5, 0.75, 1.0],
+        atol=1e-15,
+    )
 
 
 def test_master_outside_limits_is_mapped_and_reported(seed_mapper, reference_motion):
@@ -249,3 +261,45 @@ def test_ik_never_raises_its_cost_and_converges_beyond_an_extended_finger(seed_m
     np.testing.assert_allclose(long.cost, short.cost, rtol=1e-4)
     one_step = solve(chain, targets, start, rot, start, max_iterations=1, **kw).cost
     assert (short.cost <= one_step + 1e-15).all()
+
+
+def _slerp(rot_a, rot_b, t):
+    from hhm_cli.mapping.blend import _slerp_one
+
+    out = np.empty((3, 3))
+    _slerp_one(np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b), t, out)
+    return out
+
+
+def test_slerp_near_and_at_pi_keeps_the_axis():
+    """The issue's case: slerp(I, Rot((0,1,1), pi), 1) must be that rotation, not another
+    axis; halfway it is a quarter turn about +-(0,1,1). Compared with SciPy's rotations."""
+    from scipy.spatial.transform import Rotation
+
+    axis = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
+    for angle in (np.pi, np.pi - 1e-7, np.pi - 1e-3, 0.95 * np.pi):
+        target = Rotation.from_rotvec(angle * axis).as_matrix()
+        np.testing.assert_allclose(_slerp(np.eye(3), target, 1.0), target, atol=1e-9)
+        half = Rotation.from_matrix(_slerp(np.eye(3), target, 0.5)).as_rotvec()
+        assert abs(abs(half @ axis) - angle / 2) < 1e-7 and np.linalg.norm(half) == pytest.approx(
+            angle / 2, abs=1e-7
+        )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(lambda v: np.linalg.norm(v) > 0.1),
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(lambda v: np.linalg.norm(v) > 0.1),
+    st.floats(0.0, np.pi * (1 - 1e-6)),
+    st.floats(0.0, 1.0),
+)
+def test_slerp_matches_scipy(start_axis, axis, angle, t):
+    """Against SciPy's Slerp (quaternions: another algorithm) for any start and any relative
+    rotation short of pi, where the geodesic is unique."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    rot_a = Rotation.from_rotvec(np.array(start_axis) / np.linalg.norm(start_axis) * 1.3)
+    rel = Rotation.from_rotvec(np.array(axis) / np.linalg.norm(axis) * angle)
+    rot_b = rot_a * rel
+    expected = Slerp([0.0, 1.0], Rotation.concatenate([rot_a, rot_b]))([t]).as_matrix()[0]
+    np.testing.assert_allclose(_slerp(rot_a.as_matrix(), rot_b.as_matrix(), t), expected, atol=1e-7)

@@ -271,29 +271,41 @@ def _blend_kernel_parallel(chain, rows_in, params, outs):
 
 @numba.njit(cache=True, nogil=True)
 def _slerp_one(rot_a, rot_b, t, out):
-    """``R_a exp(t log(R_a^T R_b))``, with the axis-angle log and exp in closed form."""
+    """``R_a exp(t log(R_a^T R_b))``, with the axis-angle log and exp in closed form.
+
+    The axis comes from the skew part of ``R = R_a^T R_b`` except near pi, where that part
+    vanishes: there ``(R + I) / 2 = u u^T``, so the axis is read from the column of its
+    largest diagonal entry (never a near-zero pivot), and its sign follows the skew part
+    where that still has one (both signs are the same rotation at exactly pi)."""
     rel = np.empty((3, 3))
     step = np.empty((3, 3))
     _mul3(rot_a, rot_b, True, rel)
-    cos_angle = min(1.0, max(-1.0, 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)))
-    angle = np.arccos(cos_angle)
     ax = rel[2, 1] - rel[1, 2]
     ay = rel[0, 2] - rel[2, 0]
     az = rel[1, 0] - rel[0, 1]
-    norm = np.sqrt(ax * ax + ay * ay + az * az)
-    if norm < 1e-9:
-        if angle < 1e-6:  # identity: nothing to interpolate
-            ax, ay, az, norm = 0.0, 0.0, 1.0, 1.0
-            angle = 0.0
-        else:  # angle near pi: axis from the diagonal of R + I
-            ax = np.sqrt(max(0.0, 0.5 * (rel[0, 0] + 1.0)))
-            ay = np.sqrt(max(0.0, 0.5 * (rel[1, 1] + 1.0)))
-            az = np.sqrt(max(0.0, 0.5 * (rel[2, 2] + 1.0)))
-            if rel[0, 1] < 0.0:
-                ay = -ay
-            if rel[0, 2] < 0.0:
-                az = -az
-            norm = np.sqrt(ax * ax + ay * ay + az * az)
+    norm = np.sqrt(ax * ax + ay * ay + az * az)  # 2 sin(angle)
+    cos_angle = 0.5 * (rel[0, 0] + rel[1, 1] + rel[2, 2] - 1.0)
+    angle = np.arctan2(0.5 * norm, cos_angle)  # accurate at both ends, unlike arccos
+    if cos_angle >= -0.9 and norm < 1e-300:  # the identity: nothing to interpolate
+        ax, ay, az, norm = 0.0, 0.0, 1.0, 1.0
+        angle = 0.0
+    elif cos_angle < -0.9:  # within about 26 deg of pi: the symmetric part is well conditioned
+        cos_angle = max(-1.0, cos_angle)
+        k = 0
+        for i in range(1, 3):
+            if rel[i, i] > rel[k, k]:
+                k = i
+        # symmetric part: cos(a) I + (1 - cos(a)) u u^T
+        col = np.empty(3)
+        pivot = np.sqrt(max(1e-300, (rel[k, k] - cos_angle) / (1.0 - cos_angle)))
+        for i in range(3):
+            col[i] = (rel[i, k] + rel[k, i]) / (2.0 * (1.0 - cos_angle) * pivot)
+        col[k] = pivot
+        if col[0] * ax + col[1] * ay + col[2] * az < 0.0:
+            for i in range(3):
+                col[i] = -col[i]
+        ax, ay, az = col[0], col[1], col[2]
+        norm = np.sqrt(ax * ax + ay * ay + az * az)
     ux, uy, uz = ax / norm, ay / norm, az / norm
     theta = t * angle
     c = np.cos(theta)
