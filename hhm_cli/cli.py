@@ -410,6 +410,127 @@ def motion_tips(
         write_joint_csv(output, motion.joint_names, motion.q)
 
 
+def _master_hand(master: Path | None):
+    """The master hand's kinematics: a hand file, or the seed pair's master."""
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand, resolve_hand_joints
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
+
+    if master is None:
+        return build_hand(load_pair(DEFAULT_PAIR_FILE).master)
+    return build_hand(resolve_hand_joints(load_hand(master)))
+
+
+def _write_motion(motion, output: Path | None) -> None:
+    from hhm_cli.io.csvio import write_joint_csv, write_rows
+
+    if output is None:
+        write_rows(sys.stdout, motion.joint_names, motion.q)
+    else:
+        write_joint_csv(output, motion.joint_names, motion.q)
+
+
+@motion_app.command("pinches")
+def motion_pinches(
+    count: Annotated[int, typer.Option("--count", help="Pinch motions, one after another.")] = 1,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the first motion (then +1).")] = 0,
+    finger: Annotated[
+        str | None, typer.Option("--finger", help="Pinch this finger (default: drawn).")
+    ] = None,
+    frames: Annotated[int, typer.Option("--frames", help="Rows per motion (odd).")] = 401,
+    master: Annotated[
+        Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
+    ] = None,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
+    ] = None,
+) -> None:
+    """Rest -> a random reachable pinch -> rest, per seed; contact rows on stderr."""
+    import numpy as np
+
+    from hhm_cli.evaluation.motion import concatenate, pinch_motion
+
+    if count < 1:
+        _fail(HhmError(f"--count must be at least 1, got {count}"))
+    hand = _run(lambda: _master_hand(master))
+    motions = [
+        _run(lambda s=s: pinch_motion(hand, np.random.default_rng(s), finger, frames))
+        for s in range(seed, seed + count)
+    ]
+    motion = concatenate(motions)
+    _run(lambda: _write_motion(motion, output))
+    for n, row in enumerate(motion.contact_rows):
+        typer.echo(f"hhm: seed {seed + n}: thumb-{motion.pair[row]} contact at row {row}", err=True)
+
+
+@motion_app.command("random")
+def motion_random(
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the path.")] = 0,
+    keys: Annotated[int, typer.Option("--keys", help="Random key configurations.")] = 8,
+    frames_per_key: Annotated[
+        int, typer.Option("--frames-per-key", help="Rows between keys.")
+    ] = 100,
+    master: Annotated[
+        Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
+    ] = None,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
+    ] = None,
+) -> None:
+    """A smooth random path through the master workspace, within the limits."""
+    import numpy as np
+
+    from hhm_cli.evaluation.motion import random_motion
+
+    if keys < 1 or frames_per_key < 1:
+        _fail(
+            HhmError(
+                f"--keys and --frames-per-key must be at least 1, got {keys}, {frames_per_key}"
+            )
+        )
+    hand = _run(lambda: _master_hand(master))
+    motion = random_motion(hand, np.random.default_rng(seed), keys, frames_per_key)
+    _run(lambda: _write_motion(motion, output))
+
+
+evaluate_app = typer.Typer(help="Measure the mapping on generated motions.", no_args_is_help=True)
+app.add_typer(evaluate_app, name="evaluate")
+
+
+@evaluate_app.command("pinches")
+def evaluate_pinches_cmd(
+    count: Annotated[int, typer.Option("--count", help="Generated pinch motions.")] = 20,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the first (then +1).")] = 0,
+    finger: Annotated[str | None, typer.Option("--finger", help="Only this finger.")] = None,
+    pair: Annotated[Path | None, typer.Option("--pair", help="Pair file.")] = None,
+    artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact.")] = None,
+) -> None:
+    """Per generated pinch: slave gap at contact, step ratios, largest k step; then the worst."""
+    from hhm_cli.evaluation.pinches import evaluate_pinches
+    from hhm_cli.io.batch import load_mapper
+
+    progress, update = _progress()
+    with progress:
+        mapper = _run(lambda: load_mapper(artifact, pair, update))
+    seeds = list(range(seed, seed + count))
+    outcomes = _run(lambda: evaluate_pinches(mapper, seeds, finger))
+    roles = list(mapper.slave.slices)
+    typer.echo(
+        f"{'seed':>6s} {'finger':8s} {'gap mm':>8s} "
+        + " ".join(f"{r:>7s}" for r in roles)
+        + f" {'max dk':>7s}"
+    )
+    for o in outcomes:
+        ratios = " ".join(f"{o.step_ratio[r]:7.2f}" for r in roles)
+        typer.echo(f"{o.seed:6d} {o.finger:8s} {o.gap_mm:8.3f} {ratios} {o.max_gain_step:7.3f}")
+    gaps = [o.gap_mm for o in outcomes]
+    typer.echo(
+        f"worst: gap {max(gaps):.3f} mm (median {sorted(gaps)[len(gaps) // 2]:.3f}), "
+        f"step ratio {max(o.worst_step_ratio for o in outcomes):.2f}x, "
+        f"k step {max(o.max_gain_step for o in outcomes):.3f}"
+    )
+
+
 @app.command("serve")
 def serve_cmd(
     artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact to serve.")] = None,

@@ -1,4 +1,6 @@
-"""Master test motions. ``tips_to_tips``: the paper's Fig. 6 motion (sec. III).
+"""Master test motions. ``tips_to_tips``: the paper's Fig. 6 motion (sec. III); generated
+motions (``pinch_motion``, ``random_motion``) for judging the mapping on motions nobody tuned
+it on: each is drawn from a seeded generator, so a seed names a motion.
 
 From the rest pose the thumb tip goes to the index, middle, ring and little tips in turn and
 back, linearly in joint space between the key poses of ``data/tips_to_tips.yaml`` (from
@@ -9,13 +11,18 @@ set of the paper's Fig. 7.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
 
 from hhm_cli.errors import HhmError
+
+if TYPE_CHECKING:  # the generators take a hand; tips-to-tips alone needs no kinematics
+    from hhm_cli.model.kinematics import HandKinematics
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "tips_to_tips.yaml"
 MASTER_JOINTS: tuple[str, ...] = tuple(
@@ -61,3 +68,119 @@ def tips_to_tips(samples: int = 801) -> Motion:
     pair = tuple(pairs[min(s // 2, len(pairs) - 1)] for s in seg)
     contact_rows = tuple(int(np.argmin(np.abs(t - (2 * i + 1)))) for i in range(len(pairs)))
     return Motion(MASTER_JOINTS, q, pair, contact_rows)
+
+
+# --------------------------------------------------------------------------------------------
+# Generated motions (for evaluation on motions nobody tuned on)
+# --------------------------------------------------------------------------------------------
+
+CONTACT_TOL_M = 1e-5
+"""A generated pinch has the master thumb and finger tips within this (0.01 mm)."""
+
+
+def rest_pose(hand: HandKinematics) -> np.ndarray:
+    """The tips-to-tips rest (thumb_1 = -90 deg for the paradigmatic hand, every other joint 0),
+    each joint clamped into its limits; a hand without those joint names rests at q = 0."""
+    doc = yaml.safe_load(DATA.read_text(encoding="utf-8"))
+    q = np.zeros(len(hand.joint_names))
+    for name, value in doc["rest"].items():
+        if name in hand.joint_names:
+            q[hand.joint_names.index(name)] = value
+    return np.clip(q, hand.lower_rad, hand.upper_rad)
+
+
+def _thumb_onto(
+    hand: HandKinematics, target_m: np.ndarray, rng: np.random.Generator, starts: int = 8
+) -> np.ndarray | None:
+    """A thumb configuration within the limits whose tip is on ``target_m`` (bounded least
+    squares from random starts), or None if none comes within :data:`CONTACT_TOL_M`."""
+    from scipy.optimize import least_squares
+
+    thumb = hand.finger("thumb")
+    lo, hi = thumb.lower_rad, thumb.upper_rad
+    for _ in range(starts):
+        q0 = rng.uniform(lo, hi)
+        res = least_squares(
+            lambda q: thumb.tip_positions(q[None])[0] - target_m,
+            q0,
+            bounds=(lo, hi),
+            xtol=1e-14,
+            ftol=1e-14,
+            gtol=1e-14,
+        )
+        if np.linalg.norm(res.fun) <= CONTACT_TOL_M:
+            return np.clip(res.x, lo, hi)
+    return None
+
+
+def _ease(n: int) -> np.ndarray:
+    """n samples of a smooth 0 -> 1 profile with zero slope at both ends."""
+    return 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, n))
+
+
+def pinch_motion(
+    hand: HandKinematics,
+    rng: np.random.Generator,
+    finger: str | None = None,
+    frames: int = 401,
+    tries: int = 200,
+) -> Motion:
+    """Rest -> a random reachable pinch -> rest, smoothly in joint space (``frames`` rows,
+    the contact in the middle row).
+
+    The finger's configuration is drawn uniformly within its limits; the thumb's is then
+    found by bounded least squares with its tip on the finger's tip. A drawn finger pose the
+    thumb cannot reach is drawn again.
+
+    Raises:
+        HhmError: No reachable pinch in ``tries`` draws, or too few frames.
+    """
+    if frames < 3 or frames % 2 == 0:
+        raise HhmError(
+            f"--frames must be odd and at least 3 (the contact is the middle row), got {frames}"
+        )
+    roles = [r for r in hand.hand.roles if r != "thumb"]
+    if finger is not None and finger not in roles:
+        raise HhmError(f"unknown finger '{finger}' (valid: {', '.join(roles)})")
+    rest = rest_pose(hand)
+    for _ in range(tries):
+        role = finger or roles[int(rng.integers(len(roles)))]
+        chain = hand.finger(role)
+        q_f = rng.uniform(chain.lower_rad, chain.upper_rad)
+        tip = chain.tip_positions(q_f[None])[0]
+        q_t = _thumb_onto(hand, tip, rng)
+        if q_t is None:
+            continue
+        pose = rest.copy()
+        pose[hand.slices[role]] = q_f
+        pose[hand.slices["thumb"]] = q_t
+        half = frames // 2 + 1
+        there = rest + _ease(half)[:, None] * (pose - rest)
+        q = np.vstack([there, there[-2::-1]])
+        return Motion(hand.joint_names, q, (role,) * frames, (frames // 2,))
+    raise HhmError(f"no reachable pinch found in {tries} draws")
+
+
+def random_motion(
+    hand: HandKinematics, rng: np.random.Generator, keys: int = 8, frames_per_key: int = 100
+) -> Motion:
+    """A smooth random path through the workspace: from rest through ``keys`` configurations
+    drawn uniformly within the limits, eased between them (zero joint velocity at each key,
+    so the path is C1 and never leaves the limits)."""
+    rest = rest_pose(hand)
+    points = [rest, *rng.uniform(hand.lower_rad, hand.upper_rad, (keys, len(rest)))]
+    ease = _ease(frames_per_key + 1)[1:, None]
+    q = [rest[None]]
+    for a, b in itertools.pairwise(points):
+        q.append(a + ease * (b - a))
+    q = np.vstack(q)
+    return Motion(hand.joint_names, q, ("none",) * len(q), ())
+
+
+def concatenate(motions: list[Motion]) -> Motion:
+    """One motion of several in a row, their contact rows shifted accordingly."""
+    q = np.vstack([m.q for m in motions])
+    pair = tuple(p for m in motions for p in m.pair)
+    starts = np.cumsum([0] + [len(m.q) for m in motions[:-1]])
+    rows = tuple(int(s + r) for s, m in zip(starts, motions) for r in m.contact_rows)
+    return Motion(motions[0].joint_names, q, pair, rows)

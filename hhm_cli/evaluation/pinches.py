@@ -1,0 +1,89 @@
+"""How the mapping does on generated pinch motions: the bounds of docs/mapping.md measured.
+
+For each motion (rest -> a random reachable master pinch -> rest, :func:`pinch_motion`):
+
+- the slave thumb-finger tip distance at the contact row (Pinocchio FK of the output, not the
+  mapper's own kinematics path);
+- the largest slave joint step of any frame over the largest master joint step of that frame,
+  per slave finger (thumb included): the smoothness bound;
+- the largest change of any gain k between frames.
+
+The seeds say which motions were measured; docs/mapping.md says which seeds (if any) chose a
+parameter, so that a bound is judged on motions it was not tuned on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hhm_cli.evaluation.motion import Motion, pinch_motion
+from hhm_cli.mapping.mapper import HybridMapper
+
+STEP_FLOOR_RAD = 1e-9
+"""Frames whose master moves less than this are not counted in the step ratio."""
+
+
+@dataclass(frozen=True)
+class PinchOutcome:
+    """One generated pinch motion, mapped."""
+
+    seed: int
+    finger: str
+    """The master finger the thumb pinches (the slave pair follows the finger map)."""
+    gap_mm: float
+    """Slave thumb-finger tip distance at the contact row."""
+    step_ratio: dict[str, float]
+    """Per slave finger: largest (slave step / master step) over the frames."""
+    max_gain_step: float
+    """Largest |k(t+1) - k(t)| over frames and pairs."""
+
+    @property
+    def worst_step_ratio(self) -> float:
+        return max(self.step_ratio.values())
+
+
+def slave_finger_of(mapper: HybridMapper, master_finger: str) -> str | None:
+    """The slave finger that follows ``master_finger`` (None if no slave finger does)."""
+    for s_role, m_role in mapper.pair.finger_map.items():
+        if m_role == master_finger and s_role != "thumb":
+            return s_role
+    return None
+
+
+def evaluate_motion(mapper: HybridMapper, motion: Motion, seed: int) -> PinchOutcome:
+    """Map ``motion`` in one batch and measure it (see the module docstring)."""
+    result = mapper.map_batch(motion.q)
+    row = motion.contact_rows[0]
+    finger = motion.pair[row]
+    slave_finger = slave_finger_of(mapper, finger)
+    gap = float("nan")
+    if slave_finger is not None:
+        kin = mapper.slave
+        tips = {
+            role: kin.finger(role).tip_pose(result.q_slave[row, kin.slices[role]])[1]
+            for role in ("thumb", slave_finger)
+        }
+        gap = float(np.linalg.norm(tips["thumb"] - tips[slave_finger]) * 1e3)
+    master_step = np.abs(np.diff(motion.q, axis=0)).max(axis=1)
+    moving = master_step > STEP_FLOOR_RAD
+    slave_step = np.abs(np.diff(result.q_slave, axis=0))
+    ratio = {
+        role: float((slave_step[moving][:, cols].max(axis=1) / master_step[moving]).max())
+        for role, cols in mapper.slave.slices.items()
+    }
+    gain_step = float(np.abs(np.diff(result.k, axis=0)).max()) if result.k.size else 0.0
+    return PinchOutcome(seed, finger, gap, ratio, gain_step)
+
+
+def evaluate_pinches(
+    mapper: HybridMapper, seeds: list[int], finger: str | None = None, frames: int = 401
+) -> list[PinchOutcome]:
+    """One generated pinch motion per seed (``numpy.random.default_rng(seed)``), mapped and
+    measured."""
+    out = []
+    for seed in seeds:
+        motion = pinch_motion(mapper.master, np.random.default_rng(seed), finger, frames)
+        out.append(evaluate_motion(mapper, motion, seed))
+    return out

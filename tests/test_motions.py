@@ -1,0 +1,96 @@
+"""Generated master motions: pinches that touch (checked by Pinocchio's FK, not the generator's
+numpy FK), smooth random paths, all within the limits, reproducible by seed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import HANDS
+from typer.testing import CliRunner
+
+from hhm_cli.cli import app
+from hhm_cli.evaluation.motion import CONTACT_TOL_M, pinch_motion, random_motion, rest_pose
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def master():
+    from hhm_cli.model.kinematics import build_hand
+    from hhm_cli.model.pair_file import load_pair
+
+    return build_hand(load_pair(HANDS / "paradigmatic_ubhand.yaml").master)
+
+
+def _tip(hand, role, q_row):
+    return hand.finger(role).tip_pose(q_row[hand.slices[role]])[1]  # Pinocchio
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13, 14, 15, 16])
+def test_pinch_motions_touch_at_the_contact_row(master, seed):
+    motion = pinch_motion(master, np.random.default_rng(seed))
+    (row,) = motion.contact_rows
+    finger = motion.pair[row]
+    assert motion.q.shape == (401, 20) and row == 200
+    gap = np.linalg.norm(_tip(master, "thumb", motion.q[row]) - _tip(master, finger, motion.q[row]))
+    assert gap <= CONTACT_TOL_M
+    far = np.linalg.norm(_tip(master, "thumb", motion.q[0]) - _tip(master, finger, motion.q[0]))
+    assert far > 0.02  # at rest the tips are apart: the motion goes somewhere
+    assert (motion.q >= master.lower_rad - 1e-12).all()
+    assert (motion.q <= master.upper_rad + 1e-12).all()
+    np.testing.assert_array_equal(motion.q[0], rest_pose(master))
+    np.testing.assert_array_equal(motion.q, motion.q[::-1])  # there and back the same way
+    steps = np.abs(np.diff(motion.q, axis=0)).max(axis=1)
+    assert steps.max() < 0.05 and steps[0] < steps.max() / 50  # eased: slow at rest
+
+
+def test_pinches_are_reproducible_by_seed_and_differ_between_seeds(master):
+    a = pinch_motion(master, np.random.default_rng(3), "middle")
+    b = pinch_motion(master, np.random.default_rng(3), "middle")
+    c = pinch_motion(master, np.random.default_rng(4), "middle")
+    np.testing.assert_array_equal(a.q, b.q)
+    assert np.abs(a.q - c.q).max() > 0.05
+    assert set(a.pair) == {"middle"}
+
+
+def test_random_motion_is_smooth_and_within_limits(master):
+    motion = random_motion(master, np.random.default_rng(8), keys=5, frames_per_key=50)
+    assert motion.q.shape == (251, 20)
+    assert (motion.q >= master.lower_rad - 1e-12).all()
+    assert (motion.q <= master.upper_rad + 1e-12).all()
+    vel = np.diff(motion.q, axis=0)
+    assert np.abs(np.diff(vel, axis=0)).max() < 0.01  # no kinks: velocity changes gradually
+    spread = motion.q.max(axis=0) - motion.q.min(axis=0)
+    assert (spread[master.upper_rad > master.lower_rad] > 0).all()
+
+
+def test_motion_cli_pinches_and_bad_input(tmp_path):
+    out = tmp_path / "p.csv"
+    result = runner.invoke(
+        app, ["motion", "pinches", "--count", "2", "--seed", "5", "-o", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    q = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert q.shape == (802, 20)
+    assert "seed 5: thumb-" in result.stderr and "contact at row 601" in result.stderr
+    result = runner.invoke(app, ["motion", "pinches", "--finger", "thumb"])
+    assert result.exit_code == 2 and "valid: index, middle, ring, little" in result.stderr
+    result = runner.invoke(app, ["motion", "pinches", "--frames", "400"])
+    assert result.exit_code == 2 and "odd" in result.stderr
+
+
+def test_evaluate_pinches_measures_the_contact_gap_independently(seed_mapper):
+    """The evaluator's gap is the slave tips' distance at the contact row: recomputed here
+    from the mapped joints with the slave's Pinocchio model through a fresh chain build."""
+    from hhm_cli.evaluation.pinches import evaluate_pinches, slave_finger_of
+    from hhm_cli.model.kinematics import build_hand
+
+    (outcome,) = evaluate_pinches(seed_mapper, [1001])
+    motion = pinch_motion(seed_mapper.master, np.random.default_rng(1001))
+    q = seed_mapper.map_batch(motion.q).q_slave[motion.contact_rows[0]]
+    slave = build_hand(seed_mapper.pair.slave)
+    finger = slave_finger_of(seed_mapper, outcome.finger)
+    gap = np.linalg.norm(_tip(slave, "thumb", q) - _tip(slave, finger, q)) * 1e3
+    assert outcome.gap_mm == pytest.approx(gap, abs=1e-9)
+    assert set(outcome.step_ratio) == set(slave.slices)
+    assert 0.0 < outcome.max_gain_step <= 1.0
