@@ -34,6 +34,7 @@ from hhm_cli.model.ik import (
     _solve_range,
     as_rows,
     chain_arrays,
+    pick,
 )
 from hhm_cli.model.kinematics import FingerChain
 
@@ -95,7 +96,7 @@ def finger_blend(
         as_rows(q_start, n_rows, n),
     )
     params = (float(weights.orientation), float(weights.posture), int(max_iterations))
-    params += (float(tolerance_rad),)
+    params += (float(tolerance_rad), bool(weights.strict))
     kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
     kernel(chain_arrays(slave), rows_in, params, outs)
     q_out, q_cart, target, reached, failures = outs
@@ -153,7 +154,7 @@ def select_start(
         np.ascontiguousarray(target_m, dtype=float).reshape(3),
         np.ascontiguousarray(target_rotation, dtype=float).reshape(3, 3),
         np.ascontiguousarray(q_joint, dtype=float).reshape(-1),
-        (float(weights.orientation), float(weights.posture), int(iterations)),
+        (float(weights.orientation), float(weights.posture), int(iterations), weights.strict),
         out,
     )
     return out
@@ -161,7 +162,7 @@ def select_start(
 
 @numba.njit(cache=True, nogil=True)
 def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
-    w_o, w_r, iterations = params
+    w_o, w_r, iterations, strict = params
     best, second = -1, -1
     d_best, d_second = np.inf, np.inf
     for i in range(tips.shape[0]):
@@ -188,14 +189,11 @@ def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
         refs[s, :] = q_joint
     q = np.empty((3, n))
     cost = np.empty(3)
+    err = np.empty(3)
     goals = (targets, rotations, w_o > 0.0, refs, w_r > 0.0, starts, w_o, w_r, iterations)
-    outs = (q, np.empty(3), np.empty(3, dtype=np.int64), np.empty(3, dtype=np.bool_), cost)
-    _solve_range(0, 3, chain, (*goals, 1e-7, 0.0), outs)
-    pick = 0
-    for s in range(1, 3):
-        if cost[s] < cost[pick]:
-            pick = s
-    out[:] = q[pick]
+    outs = (q, err, np.empty(3, dtype=np.int64), np.empty(3, dtype=np.bool_), cost)
+    _solve_range(0, 3, chain, (*goals, 1e-7, 0.0, strict), outs)
+    out[:] = q[pick(err, cost, strict)]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -204,14 +202,14 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
 
     ``chain``: the slave finger as :func:`hhm_cli.model.ik.chain_arrays`; ``rows_in = (q_joint,
     rot_map, p_cart, gain, q_start)``;
-    ``params = (w_o, w_r, max_iterations, tolerance)``; ``outs = (q_out, q_cart, target,
+    ``params = (w_o, w_r, max_iterations, tolerance, strict)``; ``outs = (q_out, q_cart, target,
     reached, failures)``.
     """
     steps, tip_local, tip_rot = chain[0], chain[1], chain[2]
     q_joint, rot_map, p_cart, gain, q_start = rows_in
     q_joint, rot_map, p_cart = q_joint[k0:k1], rot_map[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
-    w_o, w_r, max_iterations, tolerance = params
+    w_o, w_r, max_iterations, tolerance, strict = params
     q_out, q_cart, target, reached, failures = outs
     q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
     reached, failures = reached[k0:k1], failures[k0:k1]
@@ -226,7 +224,7 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
     conv, cost = np.empty(rows, dtype=np.bool_), np.empty(rows)
     use_rot, use_ref = w_o > 0.0, w_r > 0.0
     # 2. q_C (eq. 14 for the Cartesian input alone), posture toward q_Q
-    tail = (w_o, w_r, max_iterations, tolerance, 0.0)
+    tail = (w_o, w_r, max_iterations, tolerance, 0.0, strict)
     goals = (p_cart, rot_map, use_rot, q_joint, use_ref, q_start, *tail)
     _solve_range(0, rows, chain, goals, (q_cart, err, its, conv, cost))
     # 3. the blend of eq. (16) where k < 1, started at q_ref, posture toward q_Q

@@ -42,7 +42,7 @@ from hhm_cli.build.frames import CartesianMap, orientation_map
 from hhm_cli.build.hull import RadialTransition, sigmoid_gain
 from hhm_cli.errors import ArtifactError, InputDataError
 from hhm_cli.mapping.blend import finger_blend, orientation_targets, select_start
-from hhm_cli.model.ik import IkWeights, solve
+from hhm_cli.model.ik import IkWeights, pick, solve
 from hhm_cli.model.jointmap import JointMap
 from hhm_cli.model.kinematics import FingerChain, HandKinematics, build_hand
 from hhm_cli.model.pair_file import PairSpec, load_pair
@@ -177,7 +177,9 @@ class HybridMapper:
         self.slave: HandKinematics = build_hand(pair.slave)
         self.joint_map = JointMap.from_pair(pair, self.master, self.slave)
         params = pair.mapping
-        self._weights = IkWeights(params.orientation_weight, params.posture_weight)
+        self._weights = IkWeights(
+            params.orientation_weight, params.posture_weight, params.priority == "strict"
+        )
         self._max_iter = params.max_iterations
         self._tol = params.tolerance_rad
         scale = artifact.params.scale
@@ -474,7 +476,9 @@ class HybridMapper:
             max_iterations=SELECT_ITERATIONS,
             tolerance_rad=1e-7,
         )
-        best = np.argmin(coarse.cost.reshape(n_starts, n_rows), axis=0)
+        err = coarse.position_error_m.reshape(n_starts, n_rows)
+        cost = coarse.cost.reshape(n_starts, n_rows)
+        best = np.array([pick(err[:, r], cost[:, r], self._weights.strict) for r in range(n_rows)])
         return coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
 
     def _map(self, q_m: np.ndarray) -> BatchResult:

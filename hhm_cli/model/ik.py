@@ -1,26 +1,37 @@
-"""Inverse kinematics of one finger: damped least squares with position priority.
+"""Inverse kinematics of one finger: Levenberg-Marquardt with strict position priority.
 
-This is the slave IK of eq. (14) and the reachability test of eq. (5). It is a
-Levenberg-Marquardt solver with Sugihara's robust damping (paper ref. [20]) on the stacked,
-weighted residual
+This is the slave IK of eq. (14) and the reachability test of eq. (5). The objectives are
 
-    r(q) = [ (p(q) - p*) / L ;  sqrt(w_o) vec(R(q) - R*) ;  sqrt(w_r) (q - q_ref) ]
+    r_p(q) = (p(q) - p*) / L                          (primary: the tip position)
+    c_2(q) = w_o |R(q) - R*|_F^2 / 2 + w_r |q - q_ref|^2 / 2   (secondary)
 
 where L is the finger's reach (so position errors are dimensionless), the orientation term is
-the Frobenius distance of the tip rotation to its target (exact Jacobian, smooth everywhere) and
-the posture term pulls gently toward a reference configuration (the joint-mapped one), which
-makes the solution unique where the finger is redundant for the task. Position priority
-(paper footnote 2) comes from the weights: with the mapper's ``w_o = 1e-4``
-(``MappingParams``) an orientation error of one radian costs as much as a position error of
-1 % of the reach, and the damping follows the *position* error only
-(``lambda = |r_p|^2 / 2 + w_n``), so it vanishes once the position is met. Where the
-orientation target cannot be met exactly, convergence in the remaining directions is linear
-(about 12 iterations to 1e-10 rad), which is why the kernel is compiled.
+the Frobenius distance of the tip rotation to its target (exact Jacobian, smooth everywhere)
+and the posture term pulls toward a reference configuration (the joint-mapped one), which
+makes the solution unique where the finger is redundant for the task.
+
+**Strict priority** (paper footnote 2, ``strict=True``): each iteration takes the damped
+Gauss-Newton step for the position, with Sugihara's robust damping (paper ref. [20],
+``lambda = |r_p|^2 / 2 + w_n``), and then the secondary objectives' step *in the null space of
+the position Jacobian* only, ``dq = dq_p + N z`` with ``N = I - J^T (J J^T)^-1 J``. So the
+secondary terms cannot pull the tip off a reachable target, whatever their weights: a
+reachable target is met to the solver's precision, and orientation and posture are optimised
+over what remains (the redundant directions). A step is kept if the merit
+``PRIORITY_WEIGHT |r_p|^2 / 2 + c_2`` does not rise.
+
+**Weighted** (``strict=False``): one damped Gauss-Newton step on the stacked, weighted
+residual ``[r_p; sqrt(w_o) vec(R - R*); sqrt(w_r) (q - q_ref)]``, the soft priority. Why both:
+where the target is out of reach, strict priority takes the least-squares point whatever it
+costs the posture, and on a planar finger two such points can lie symmetric about the finger
+plane (the abduction at one limit or the other, for micrometres of difference), so that the
+answer flips between frames; the weighted solve trades a little position for staying near the
+joint map. docs/mapping.md has the measurements and the pair file chooses
+(``mapping.priority``).
 
 Joint limits are always respected: every iterate is clamped into the box, and a joint at a
 bound whose step would push it outward is frozen for that step so the others take over.
 
-One compiled kernel (numba) does the work for one problem or N: the iteration is about 35
+One compiled kernel (numba) does the work for one problem or N: the iteration is a few dozen
 small-matrix operations, which cost 1-3 us each in numpy but nanoseconds compiled, and the
 online mapper runs up to four solves per frame at control rate. The kernel's forward
 kinematics runs on the same axis-aligned step arrays as the batch FK of
@@ -37,6 +48,19 @@ import numpy as np
 
 from hhm_cli.model.kinematics import FingerChain
 
+DEFAULT_ORIENTATION_WEIGHT = 1e-4
+"""The orientation weight everywhere (the solver's default and the pair files')."""
+DEFAULT_POSTURE_WEIGHT = 1e-4
+PRIORITY_WEIGHT = 1e8
+"""Weight of ``|r_p|^2 / 2`` in the strict solver's merit (step acceptance), times the
+largest secondary weight when that exceeds 1: a step that moves the tip 1 um further from a
+0.1 m-reach target (``|r_p| = 1e-5``) costs 5e-3 times that weight, more than the secondary
+terms can gain, so position decides first whatever the weights."""
+NULL_SPACE_EPS = 1e-10
+"""Regularisation of ``J J^T`` in the null-space projector, relative to its trace: far above
+the round-off in forming ``J J^T`` (1e-16 of the trace), so the factorisation never fails;
+directions whose singular value is below 1e-5 of the largest count as null (free for the
+secondary objectives)."""
 DAMPING_FLOOR = 1e-9
 """``w_n`` of the robust damping (dimensionless; position residuals are divided by the reach)."""
 PARALLEL_MIN = 256
@@ -48,10 +72,14 @@ PARALLEL_CHUNK = 64
 
 @dataclass(frozen=True)
 class IkWeights:
-    """Relative weights of the secondary objectives (position has weight 1)."""
+    """Weights of the secondary objectives, and whether position has strict priority."""
 
-    orientation: float = 1e-2
-    posture: float = 1e-4
+    orientation: float = DEFAULT_ORIENTATION_WEIGHT
+    posture: float = DEFAULT_POSTURE_WEIGHT
+    strict: bool = False
+    """True: secondary objectives only in the position's null space (see the module
+    docstring); False: one weighted least-squares objective (soft priority), the default here
+    as in pair files (``mapping.priority``)."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +95,8 @@ class IkResult:
     converged: np.ndarray
     """(N,) the last step was below the tolerance."""
     cost: np.ndarray
-    """(N,) the weighted objective ``|r|^2 / 2`` at the solution (compares solutions)."""
+    """(N,) strict: the secondary objective ``c_2`` alone (solutions are compared by position
+    first, :func:`pick`); weighted: the whole weighted objective ``|r|^2 / 2``."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -141,12 +170,12 @@ def _solve_range(k0, k1, chain, goals, outs):
 
     ``chain = (steps, tip_local, tip_rot_local, lo, hi, inv_reach)``, ``goals = (target_p,
     target_r, use_rot, q_ref, use_ref, q_start, w_o, w_r, max_iterations, tolerance,
-    box_half)`` and ``outs = (q_out, err_out, it_out, conv_out, cost_out)``: tuples, so that
-    each kernel passes them on in one line.
+    box_half, strict)`` and ``outs = (q_out, err_out, it_out, conv_out, cost_out)``: tuples,
+    so that each kernel passes them on in one line.
     """
     steps, tip_local, tip_rot_local, lo, hi, inv_reach = chain
     target_p, target_r, use_rot, q_ref, use_ref, q_start = goals[:6]
-    w_o, w_r, max_iterations, tolerance, box_half = goals[6:]
+    w_o, w_r, max_iterations, tolerance, box_half, strict = goals[6:]
     q_out, err_out, it_out, conv_out, cost_out = outs
     n = q_start.shape[1]
     rot = np.empty((3, 3))
@@ -155,81 +184,382 @@ def _solve_range(k0, k1, chain, goals, outs):
     jac_w = np.empty((3, n))
     hess = np.empty((n, n))
     grad = np.empty(n)
-    kept_hess = np.empty((n, n))
-    kept_grad = np.empty(n)
     r_p = np.empty(3)
     q = np.empty(n)
-    q_kept = np.empty(n)
-    chol = np.empty((n, n))
-    step = np.empty(n)
     scratch = np.empty((n + 7, 3))
     model_chain = (steps, tip_local, tip_rot_local, inv_reach)
     work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch)
+    kept = (
+        np.empty(n),  # q
+        np.empty((n, n)),  # hessian (weighted) or secondary hessian (strict)
+        np.empty(n),  # gradient, likewise
+        np.empty((3, n)),  # position Jacobian (strict)
+        np.empty(3),  # position residual (strict)
+    )
+    buffers = (
+        np.empty((n, n)),
+        np.empty(n),
+        np.empty((n, n)),
+        np.empty((n, n)),
+        np.empty(n),
+        np.empty((n, n)),
+        np.empty(n),
+    )
+    buffers3 = (np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((3, n)))
+    with_secondary = use_rot or use_ref
     for k in range(k0, k1):
         kr = k if use_rot else 0  # unused terms come as one dummy row
         kq = k if use_ref else 0
         goal = (target_p[k], target_r[kr], use_rot, q_ref[kq], use_ref, w_o, w_r, box_half)
         for j in range(n):
             q[j] = min(max(q_start[k, j], lo[j]), hi[j])
-        iterations = 0
-        converged = False
-        extra = 0.0  # Levenberg-Marquardt damping added after a rejected step
-        kept_cost = np.inf
-        kept_e_p = 0.0
-        for _ in range(max_iterations):
-            e_p, cost = _model(model_chain, goal, q, work)
-            if cost <= kept_cost:
-                # accepted (or the start): this is the point to step from
-                kept_cost, kept_e_p = cost, e_p
-                q_kept[:] = q
-                kept_hess[:, :] = hess
-                kept_grad[:] = grad
-                extra *= 0.1
-            else:
-                # the last step raised the cost (a clamp at a bound, or a step too long for
-                # the linear model): go back and damp harder, so the cost never rises and an
-                # active-set change cannot make the iteration cycle
-                q[:] = q_kept
-                extra = max(10.0 * extra, 1e-6)
-            for i in range(n):
-                grad[i] = kept_grad[i]
-                for j in range(n):
-                    hess[i, j] = kept_hess[i, j]
-                hess[i, i] += 0.5 * kept_e_p + DAMPING_FLOOR + extra
-            _spd_solve(hess, grad, chol, step)
-            blocked_any = False
-            for j in range(n):
-                if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
-                    blocked_any = True
-            if blocked_any:
-                for j in range(n):
-                    if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
-                        for m in range(n):
-                            hess[j, m] = 0.0
-                            hess[m, j] = 0.0
-                        hess[j, j] = 1.0
-                        grad[j] = 0.0
-                _spd_solve(hess, grad, chol, step)
-            moved = 0.0
-            for j in range(n):
-                new = min(max(q[j] + step[j], lo[j]), hi[j])
-                moved = max(moved, abs(new - q[j]))
-                q[j] = new
-            iterations += 1
-            if moved < tolerance:
-                converged = True
-                break
-        # the answer is the best point seen (the last step, when tiny, is not evaluated)
-        e_p, cost = _model(model_chain, goal, q, work)
-        if cost > kept_cost:
-            q[:] = q_kept
-            e_p, cost = _model(model_chain, goal, q, work)
+        if strict and with_secondary:
+            iterations, converged, e_p, cost = _iterate_strict(
+                model_chain,
+                goal,
+                lo,
+                hi,
+                q,
+                work,
+                kept,
+                buffers,
+                buffers3,
+                max_iterations,
+                tolerance,
+            )
+        else:
+            iterations, converged, e_p, cost = _iterate_weighted(
+                model_chain, goal, lo, hi, q, work, kept, buffers[0], max_iterations, tolerance
+            )
         for j in range(n):
             q_out[k, j] = q[j]
         err_out[k] = np.sqrt(e_p) / inv_reach
         it_out[k] = iterations
         conv_out[k] = converged
         cost_out[k] = cost
+
+
+@numba.njit(cache=True, nogil=True)
+def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, chol, max_iterations, tolerance):
+    """Soft priority: LM on the stacked weighted residual (the merit is ``|r|^2 / 2``).
+    Leaves the answer in ``q``; returns (iterations, converged, |r_p|^2, cost)."""
+    hess, grad = work[5], work[6]
+    q_kept, kept_hess, kept_grad = kept[0], kept[1], kept[2]
+    n = q.shape[0]
+    step = np.empty(n)
+    iterations = 0
+    converged = False
+    extra = 0.0  # Levenberg-Marquardt damping added after a rejected step
+    kept_cost = np.inf
+    kept_e_p = 0.0
+    for _ in range(max_iterations):
+        e_p, cost = _model(model_chain, goal, q, work)
+        if cost <= kept_cost:
+            # accepted (or the start): this is the point to step from
+            kept_cost, kept_e_p = cost, e_p
+            q_kept[:] = q
+            kept_hess[:, :] = hess
+            kept_grad[:] = grad
+            extra *= 0.1
+        else:
+            # the last step raised the cost (a clamp at a bound, or a step too long for the
+            # linear model): go back and damp harder, so the cost never rises and an
+            # active-set change cannot make the iteration cycle
+            q[:] = q_kept
+            extra = max(10.0 * extra, 1e-6)
+        for i in range(n):
+            grad[i] = kept_grad[i]
+            for j in range(n):
+                hess[i, j] = kept_hess[i, j]
+            hess[i, i] += 0.5 * kept_e_p + DAMPING_FLOOR + extra
+        _spd_solve(hess, grad, chol, step)
+        blocked_any = False
+        for j in range(n):
+            if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
+                blocked_any = True
+        if blocked_any:
+            for j in range(n):
+                if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
+                    for m in range(n):
+                        hess[j, m] = 0.0
+                        hess[m, j] = 0.0
+                    hess[j, j] = 1.0
+                    grad[j] = 0.0
+            _spd_solve(hess, grad, chol, step)
+        moved = 0.0
+        for j in range(n):
+            new = min(max(q[j] + step[j], lo[j]), hi[j])
+            moved = max(moved, abs(new - q[j]))
+            q[j] = new
+        iterations += 1
+        if moved < tolerance:
+            converged = True
+            break
+    # the answer is the best point seen (the last step, when tiny, is not evaluated)
+    e_p, cost = _model(model_chain, goal, q, work)
+    if cost > kept_cost:
+        q[:] = q_kept
+        e_p, cost = _model(model_chain, goal, q, work)
+    return iterations, converged, e_p, cost
+
+
+@numba.njit(cache=True, nogil=True)
+def _iterate_strict(
+    model_chain, goal, lo, hi, q, work, kept, buffers, buffers3, max_iterations, tolerance
+):
+    """Strict priority (module docstring). Each iteration tries the full step (position step
+    plus the secondary step in its null space), then the position step alone; the first whose
+    merit ``PRIORITY_WEIGHT |r_p|^2 / 2 + c_2`` does not rise is kept. A failed secondary step
+    damps the secondary step only, so it can never stall the position. Leaves the answer in
+    ``q``; returns (iterations, converged, |r_p|^2, c_2)."""
+    jac_p, r_p, hess, grad = work[2], work[4], work[5], work[6]
+    q_kept, kept_h2, kept_g2, kept_jac, kept_r = kept
+    chol, step, proj, h2n, rhs, system, z = buffers
+    m3, chol3, y3, col3, x3n = buffers3
+    n = q.shape[0]
+    priority = PRIORITY_WEIGHT * max(1.0, goal[5], goal[6])  # relative to the largest weight
+    free = np.ones(n, dtype=np.bool_)
+    free_s = np.ones(n, dtype=np.bool_)
+    dq_p = np.empty(n)
+    position_step = np.empty(n)
+    e_p, c2 = _model_parts(model_chain, goal, q, work)
+    kept_merit = priority * 0.5 * e_p + c2
+    kept_e_p = e_p
+    q_kept[:] = q
+    kept_h2[:, :] = hess
+    kept_g2[:] = grad
+    kept_jac[:, :] = jac_p
+    kept_r[:] = r_p
+    extra_p = 0.0  # Levenberg-Marquardt damping of the position step after a failure
+    extra_s = 0.0  # and of the secondary step
+    iterations = 0
+    converged = False
+    for _ in range(max_iterations):
+        iterations += 1
+        # limits first, then position, then the secondary objectives: a joint the position
+        # step pushes out of its range is frozen for the position step; a joint the whole
+        # step would push out is left out of the null-space step
+        for j in range(n):
+            free[j] = True
+        damping = 0.5 * kept_e_p + DAMPING_FLOOR + extra_p
+        for _attempt in range(2):
+            _primary_step(kept_jac, kept_r, free, damping, dq_p, m3, chol3, y3)
+            if not _freeze_outward(q_kept, lo, hi, dq_p, free):
+                break
+        for j in range(n):
+            free_s[j] = True  # the null space has its own active set: a joint the position
+            # step may not push out can still move inward along the null space
+        for _attempt in range(2):
+            _secondary_step(
+                kept_jac,
+                kept_h2,
+                kept_g2,
+                free_s,
+                dq_p,
+                DAMPING_FLOOR + extra_s,
+                step,
+                chol,
+                proj,
+                h2n,
+                rhs,
+                system,
+                z,
+                m3,
+                chol3,
+                y3,
+                col3,
+                x3n,
+            )
+            if not _freeze_outward(q_kept, lo, hi, step, free_s):
+                break
+        # the full step is shortened, not clamped, where it would leave the limits: a clamped
+        # null-space step would no longer be one; the joint that stops it lands on its bound
+        alpha = 1.0
+        for j in range(n):
+            if step[j] < 0.0 and q_kept[j] + step[j] < lo[j]:
+                alpha = min(alpha, (lo[j] - q_kept[j]) / step[j])
+            elif step[j] > 0.0 and q_kept[j] + step[j] > hi[j]:
+                alpha = min(alpha, (hi[j] - q_kept[j]) / step[j])
+        secondary_size = 0.0
+        for j in range(n):
+            secondary_size = max(secondary_size, abs(step[j] - dq_p[j]))
+            step[j] *= alpha
+        accepted = False
+        done = False
+        moved = 0.0
+        position_step[:] = dq_p
+        for candidate in range(2):
+            trial = step if candidate == 0 else position_step
+            finite = True
+            for j in range(n):
+                finite = finite and np.isfinite(trial[j])
+            if not finite:  # cannot happen for finite inputs; never let a NaN into q
+                continue
+            for j in range(n):
+                q[j] = min(max(q_kept[j] + trial[j], lo[j]), hi[j])
+            e_p, c2 = _model_parts(model_chain, goal, q, work)
+            if candidate == 0:
+                # second-order correction: a step along the null space leaves the tip off the
+                # target by the curvature of the solution set; one position step from the
+                # trial point puts it back before the merit is judged (without it the merit
+                # rejects good steps and the secondary terms crawl: the Maratos effect)
+                for j in range(n):
+                    free[j] = True
+                _primary_step(jac_p, r_p, free, DAMPING_FLOOR, dq_p, m3, chol3, y3)
+                for j in range(n):
+                    q[j] = min(max(q[j] + dq_p[j], lo[j]), hi[j])
+                e_p, c2 = _model_parts(model_chain, goal, q, work)
+            moved = 0.0
+            for j in range(n):
+                moved = max(moved, abs(q[j] - q_kept[j]))
+            merit = priority * 0.5 * e_p + c2
+            if merit <= kept_merit:
+                kept_merit, kept_e_p = merit, e_p
+                q_kept[:] = q
+                kept_h2[:, :] = hess
+                kept_g2[:] = grad
+                kept_jac[:, :] = jac_p
+                kept_r[:] = r_p
+                extra_p *= 0.1
+                if candidate == 0:
+                    extra_s *= 0.1
+                else:
+                    extra_s = max(10.0 * extra_s, 1e-6)
+                accepted = candidate == 0 or secondary_size < tolerance
+                done = moved < tolerance and accepted
+                accepted = True
+                break
+        if not accepted:
+            extra_p = max(10.0 * extra_p, 1e-6)
+            extra_s = max(10.0 * extra_s, 1e-6)
+            if extra_p > 1e12:  # no step helps: a stationary point of the merit
+                converged = True
+                break
+        elif done:  # a step this small, and none of the null space left untaken
+            converged = True
+            break
+    q[:] = q_kept
+    return iterations, converged, kept_e_p, kept_merit - priority * 0.5 * kept_e_p
+
+
+@numba.njit(cache=True, nogil=True)
+def _freeze_outward(q, lo, hi, step, free) -> bool:
+    """Clear ``free`` for joints at a bound that ``step`` pushes outward; True if any."""
+    changed = False
+    for j in range(q.shape[0]):
+        if free[j] and ((q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0)):
+            free[j] = False
+            changed = True
+    return changed
+
+
+@numba.njit(cache=True, nogil=True)
+def _gram(jac, free, out):
+    """``out = J S J^T`` (3x3) over the free joints."""
+    for a in range(3):
+        for b in range(3):
+            acc = 0.0
+            for j in range(jac.shape[1]):
+                if free[j]:
+                    acc += jac[a, j] * jac[b, j]
+            out[a, b] = acc
+
+
+@numba.njit(cache=True, nogil=True)
+def _primary_step(jac, r_p, free, damping, dq_p, m3, chol3, y3):
+    """``dq_p = -S J^T (J S J^T + lambda I)^-1 r_p``: the damped least-squares position step
+    over the free joints."""
+    _gram(jac, free, m3)
+    for a in range(3):
+        m3[a, a] += damping
+    _spd_solve(m3, r_p, chol3, y3)  # y3 = -(J S J^T + lambda)^-1 r_p
+    for j in range(dq_p.shape[0]):
+        acc = 0.0
+        if free[j]:
+            for a in range(3):
+                acc += jac[a, j] * y3[a]
+        dq_p[j] = acc
+
+
+@numba.njit(cache=True, nogil=True)
+def _secondary_step(
+    jac,
+    h2,
+    g2,
+    free,
+    dq_p,
+    mu,
+    step,
+    chol,
+    proj,
+    h2n,
+    rhs,
+    system,
+    z,
+    m3,
+    chol3,
+    y3,
+    col3,
+    x3n,
+):
+    """``step = dq_p + N z`` with ``N = S - S J^T (J S J^T + eps)^-1 J S`` the null space of
+    the position over the free joints S, and z minimising the secondary model
+    ``(dq_p + N z)^T H2 (dq_p + N z) / 2 + g2^T (dq_p + N z) + mu |z|^2 / 2``."""
+    n = step.shape[0]
+    _gram(jac, free, m3)
+    eps = NULL_SPACE_EPS * max(m3[0, 0] + m3[1, 1] + m3[2, 2], 1e-300)
+    for a in range(3):
+        m3[a, a] += eps
+    for j in range(n):
+        if free[j]:
+            for a in range(3):
+                col3[a] = jac[a, j]
+            _spd_solve(m3, col3, chol3, y3)  # y3 = -(J S J^T + eps)^-1 J e_j
+            for a in range(3):
+                x3n[a, j] = -y3[a]
+        else:
+            for a in range(3):
+                x3n[a, j] = 0.0
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            if free[i] and free[j]:
+                for a in range(3):
+                    acc -= jac[a, i] * x3n[a, j]
+                if i == j:
+                    acc += 1.0
+            proj[i, j] = acc
+    for i in range(n):  # g2 + H2 dq_p
+        acc = g2[i]
+        for j in range(n):
+            acc += h2[i, j] * dq_p[j]
+        rhs[i] = acc
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for m in range(n):
+                acc += h2[i, m] * proj[m, j]
+            h2n[i, j] = acc  # H2 N
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for m in range(n):
+                acc += proj[i, m] * h2n[m, j]
+            system[i, j] = acc  # N H2 N
+        system[i, i] += mu
+    for i in range(n):  # N (g2 + H2 dq_p), h2n's first column as scratch
+        acc = 0.0
+        for m in range(n):
+            acc += proj[i, m] * rhs[m]
+        h2n[i, 0] = acc
+    for i in range(n):
+        rhs[i] = h2n[i, 0]
+    _spd_solve(system, rhs, chol, z)  # z = -(N H2 N + mu)^-1 N (g2 + H2 dq_p)
+    for i in range(n):
+        acc = dq_p[i]
+        for m in range(n):
+            acc += proj[i, m] * z[m]
+        step[i] = acc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -277,10 +607,34 @@ def _spd_solve(a, b, chol, out):
 
 @numba.njit(cache=True, nogil=True)
 def _model(chain, goal, q, work):
-    """Residuals at q: fills the Gauss-Newton ``hess`` and ``grad`` (undamped) and returns
-    ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2`` of every term."""
+    """Residuals at q for the weighted solver: fills the Gauss-Newton ``hess`` and ``grad``
+    (undamped) of every term and returns ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2``."""
+    rot, jac_w, hess, grad = work[0], work[3], work[5], work[6]
+    e_p = _position_terms(chain, goal, q, work)
+    cost = 0.5 * e_p + _secondary_terms(goal, q, rot, jac_w, hess, grad)
+    return e_p, cost
+
+
+@numba.njit(cache=True, nogil=True)
+def _model_parts(chain, goal, q, work):
+    """Residuals at q for the strict solver: ``jac_p`` and ``r_p`` of the position, and in
+    ``hess`` and ``grad`` the secondary terms alone; returns ``(|r_p|^2, c_2)``."""
+    rot, jac_w, hess, grad = work[0], work[3], work[5], work[6]
+    e_p = _position_terms(chain, goal, q, work)
+    n = q.shape[0]
+    for i in range(n):
+        grad[i] = 0.0
+        for j in range(n):
+            hess[i, j] = 0.0
+    return e_p, _secondary_terms(goal, q, rot, jac_w, hess, grad)
+
+
+@numba.njit(cache=True, nogil=True)
+def _position_terms(chain, goal, q, work):
+    """Pose, Jacobians, the scaled position residual ``r_p`` and Jacobian (in ``work``), and
+    ``hess = J_p^T J_p``, ``grad = J_p^T r_p``; returns ``|r_p|^2``."""
     steps, tip_local, tip_rot_local, inv_reach = chain
-    target_p, target_r, use_rot, q_ref, use_ref, w_o, w_r, box_half = goal
+    target_p, box_half = goal[0], goal[7]
     rot, pos, jac_p, jac_w, r_p, hess, grad, scratch = work
     n = q.shape[0]
     _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
@@ -299,7 +653,6 @@ def _model(chain, goal, q, work):
     e_p = 0.0
     for a in range(3):
         e_p += r_p[a] * r_p[a]
-    cost = 0.5 * e_p
     for i in range(n):
         g = 0.0
         for a in range(3):
@@ -310,6 +663,23 @@ def _model(chain, goal, q, work):
             for a in range(3):
                 h += jac_p[a, i] * jac_p[a, j]
             hess[i, j] = h
+    return e_p
+
+
+@numba.njit(cache=True, nogil=True)
+def _secondary_terms(goal, q, rot, jac_w, hess, grad):
+    """Add the orientation and posture terms' Gauss-Newton parts to ``hess`` and ``grad``;
+    returns their cost ``c_2``."""
+    target_r, use_rot, q_ref, use_ref, w_o, w_r = (
+        goal[1],
+        goal[2],
+        goal[3],
+        goal[4],
+        goal[5],
+        goal[6],
+    )
+    n = q.shape[0]
+    cost = 0.0
     if use_rot:
         # d vec(R)/dq_j = vec(S(w_j) R). In closed form, with N = R* R^T:
         #   <S(w_i) R, S(w_j) R>_F = 2 w_i . w_j
@@ -340,7 +710,35 @@ def _model(chain, goal, q, work):
             hess[i, i] += w_r
             grad[i] += w_r * d
         cost += 0.5 * w_r * acc
-    return e_p, cost
+    return cost
+
+
+SELECT_TOL_M = 1e-4
+"""Solutions whose tip errors are within this of the best are equal in position, and their
+secondary objective decides (the posture toward the joint map): so the branch the mapping
+follows does not flip between frames where two branches miss an unreachable target by nearly
+the same distance."""
+
+
+@numba.njit(cache=True, nogil=True)
+def pick(err_m, cost, strict):
+    """Index of the best of several solutions of one problem: strict, the lowest ``cost``
+    among those within :data:`SELECT_TOL_M` of the smallest tip error (ties: the first);
+    weighted, the lowest ``cost``."""
+    best = 0
+    if strict:
+        lowest = err_m[0]
+        for s in range(1, err_m.shape[0]):
+            lowest = min(lowest, err_m[s])
+        best = -1
+        for s in range(err_m.shape[0]):
+            if err_m[s] <= lowest + SELECT_TOL_M and (best < 0 or cost[s] < cost[best]):
+                best = s
+        return best
+    for s in range(1, cost.shape[0]):
+        if cost[s] < cost[best]:
+            best = s
+    return best
 
 
 def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -437,6 +835,6 @@ def solve(
     box = float(box_half_m) if box_half_m is not None else 0.0
     goals = (target_p, target_r, use_rot, q_ref, use_ref, q0)
     goals += (float(weights.orientation), float(weights.posture), int(max_iterations))
-    goals += (float(tolerance_rad), box)
+    goals += (float(tolerance_rad), box, bool(weights.strict))
     kernel(chain_arrays(chain), goals, (q_out, err, its, conv, cost))
     return IkResult(q=q_out, position_error_m=err, iterations=its, converged=conv, cost=cost)

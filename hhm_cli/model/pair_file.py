@@ -26,6 +26,7 @@ from hhm_cli.model.hand_file import (
     load_hand,
     read_yaml_file,
 )
+from hhm_cli.model.ik import DEFAULT_ORIENTATION_WEIGHT, DEFAULT_POSTURE_WEIGHT
 from hhm_cli.model.kinematics import resolve_hand_joints
 
 DEFAULT_PAIR_FILE = HANDS_DIR / "paradigmatic_ubhand.yaml"
@@ -73,10 +74,14 @@ class BuildParams:
 class MappingParams:
     """Online mapping and IK parameters (section II-B, footnote 2)."""
 
-    orientation_weight: float = 1e-4
+    orientation_weight: float = DEFAULT_ORIENTATION_WEIGHT
     """Weight of the orientation residual relative to the length-normalised position one."""
-    posture_weight: float = 1e-4
+    posture_weight: float = DEFAULT_POSTURE_WEIGHT
     """Weight pulling the IK toward the joint-mapped configuration; keeps it unique."""
+    priority: str = "weighted"
+    """'weighted' (soft position priority, the default) or 'strict' (orientation and posture
+    only in the position's null space, :mod:`hhm_cli.model.ik`); docs/mapping.md says why
+    the default is still weighted."""
     max_iterations: int = 60
     tolerance_rad: float = 1e-10
     transition: str = "radial"
@@ -290,8 +295,13 @@ def validated_build_params(
 
 def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
     names = ("orientation_weight", "posture_weight", "max_iterations", "tolerance_rad")
-    spec = ctx.mapping(raw, "mapping", optional=(*names, "transition", "pull_into_slave_hull"))
+    spec = ctx.mapping(
+        raw, "mapping", optional=(*names, "transition", "pull_into_slave_hull", "priority")
+    )
     d = MappingParams()
+    priority = ctx.choice(
+        spec.get("priority", d.priority), "mapping.priority", ("weighted", "strict")
+    )
     pull = spec.get("pull_into_slave_hull", d.pull_into_slave_hull)
     if not isinstance(pull, bool):
         raise ctx.fail("mapping.pull_into_slave_hull", f"expected true or false, got {pull!r}")
@@ -311,4 +321,5 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         tolerance_rad=values["tolerance_rad"],
         transition=transition,
         pull_into_slave_hull=pull,
+        priority=priority,
     )
