@@ -244,6 +244,7 @@ def inspect_cmd(
 
     from hhm_cli.build.artifact import read_artifact
     from hhm_cli.build.builder import summarise
+    from hhm_cli.mapping.mapper import inspect_orientation
 
     artifact = _run(lambda: read_artifact(artifact_path))
     rows = summarise(artifact)
@@ -283,6 +284,18 @@ def inspect_cmd(
         typer.echo(f"left out: thumb-{finger}: {why}")
     for note in artifact.notes:
         typer.echo(f"note: {note}")
+    mismatch, why = _run(lambda: inspect_orientation(artifact_path))
+    if mismatch is None:
+        typer.echo(f"orientation mismatch not computed: {why}")
+        return
+    typer.echo(
+        f"orientation input vs the joint map's own tip orientation (eqs. 18-19), over "
+        f"{mismatch.samples} random master poses, median / max deg:"
+    )
+    for role, med in mismatch.median_rad.items():
+        typer.echo(
+            f"  {role:8s} {math.degrees(med):7.2f} / {math.degrees(mismatch.max_rad[role]):7.2f}"
+        )
 
 
 @app.command("export")

@@ -65,6 +65,7 @@ def finger_blend(
     weights: IkWeights,
     max_iterations: int,
     tolerance_rad: float,
+    switch: bool = False,
 ) -> FingerBlend:
     """Steps 2-4 above for N rows (all arrays row-aligned; gain in (0, 1]).
 
@@ -79,6 +80,8 @@ def finger_blend(
         weights: Orientation and posture weights of eq. (14).
         max_iterations: Iteration cap per solve.
         tolerance_rad: A solve stops when its largest joint step is below this.
+        switch: Eqs. (18)-(19) literally: the orientation input is ``R_map`` for every k > 0
+            (default: slerped from ``R_Q`` to ``R_map`` by k, continuous at the band's edge).
     """
     n_rows, n = q_joint.shape
     outs = (
@@ -96,7 +99,7 @@ def finger_blend(
         as_rows(q_start, n_rows, n),
     )
     params = (float(weights.orientation), float(weights.posture), int(max_iterations))
-    params += (float(tolerance_rad), bool(weights.strict))
+    params += (float(tolerance_rad), bool(weights.strict), bool(switch))
     kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
     kernel(chain_arrays(slave), rows_in, params, outs)
     q_out, q_cart, target, reached, failures = outs
@@ -202,14 +205,14 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
 
     ``chain``: the slave finger as :func:`hhm_cli.model.ik.chain_arrays`; ``rows_in = (q_joint,
     rot_map, p_cart, gain, q_start)``;
-    ``params = (w_o, w_r, max_iterations, tolerance, strict)``; ``outs = (q_out, q_cart, target,
-    reached, failures)``.
+    ``params = (w_o, w_r, max_iterations, tolerance, strict, switch)``; ``outs = (q_out,
+    q_cart, target, reached, failures)``.
     """
     steps, tip_local, tip_rot = chain[0], chain[1], chain[2]
     q_joint, rot_map, p_cart, gain, q_start = rows_in
     q_joint, rot_map, p_cart = q_joint[k0:k1], rot_map[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
-    w_o, w_r, max_iterations, tolerance, strict = params
+    w_o, w_r, max_iterations, tolerance, strict, switch = params
     q_out, q_cart, target, reached, failures = outs
     q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
     reached, failures = reached[k0:k1], failures[k0:k1]
@@ -240,7 +243,10 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
         _pose_jacobian(steps, tip_local, tip_rot, q_joint[k], rot, pos, jac_p, jac_w, scratch)
         for a in range(3):
             target[k, a] = (1.0 - g) * pos[a] + g * p_cart[k, a]
-        _slerp_one(rot, rot_map[k], g, rot_in[k])
+        if switch:
+            rot_in[k, :, :] = rot_map[k]
+        else:
+            _slerp_one(rot, rot_map[k], g, rot_in[k])
         for j in range(n):
             q_ref[k, j] = (1.0 - g) * q_joint[k, j] + g * q_cart[k, j]
         _solve_range(k, k + 1, chain, blend_goals, (q_out, err, its, conv, cost))

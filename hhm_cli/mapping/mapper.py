@@ -182,6 +182,7 @@ class HybridMapper:
         )
         self._max_iter = params.max_iterations
         self._tol = params.tolerance_rad
+        self._switch = params.orientation == "switch"
         scale = artifact.params.scale
         self._pairs: list[_PairRuntime] = []
         for p in artifact.pairs:
@@ -237,7 +238,16 @@ class HybridMapper:
             # a stream frame's kernels: R_map, the blend of one row, the multi-start
             rot_map = orientation_targets(fr.master, fr.orientation, fr.master.lower_rad[None])
             finger_blend(
-                fr.slave, q, rot_map, pos[None], np.array([0.5]), q, self._weights, 2, self._tol
+                fr.slave,
+                q,
+                rot_map,
+                pos[None],
+                np.array([0.5]),
+                q,
+                self._weights,
+                2,
+                self._tol,
+                self._switch,
             )
             select_start(
                 fr.slave, fr.codebook_tree.data, fr.codebook_q, pos, rot, q, self._weights, 2
@@ -390,6 +400,7 @@ class HybridMapper:
             self._weights,
             self._max_iter,
             self._tol,
+            self._switch,
         )
         self.counters.ik_not_converged += solved.not_converged
         if stream:
@@ -551,3 +562,55 @@ class HybridMapper:
             pairs=self.pair_fingers,
             fingers=self._finger_roles,
         )
+
+
+@dataclass(frozen=True)
+class OrientationMismatch:
+    """How far the orientation input of eqs. (18)-(19) is from what the joint map itself
+    gives, per slave finger, over random master configurations (rad): zero for a finger the
+    joint map copies exactly (same shape, whatever its files' frame conventions)."""
+
+    median_rad: dict[str, float]
+    max_rad: dict[str, float]
+    samples: int
+
+
+def orientation_mismatch(
+    mapper: HybridMapper, samples: int = 1000, seed: int = 0
+) -> OrientationMismatch:
+    """For master configurations drawn uniformly within the limits (seeded): the angle
+    between ``R_map`` (the mapped master tip rotation) and the slave's own tip rotation at the
+    joint-mapped configuration, per slave finger."""
+    rng = np.random.default_rng(seed)
+    q_m = rng.uniform(
+        mapper.master.lower_rad, mapper.master.upper_rad, (samples, len(mapper.master.lower_rad))
+    )
+    q_s = mapper.joint_map.apply_clamped(q_m)
+    median, worst = {}, {}
+    for fr in mapper._fingers:
+        target = orientation_targets(fr.master, fr.orientation, q_m[:, fr.master_cols])
+        own = fr.slave.tip_poses(q_s[:, fr.slave_cols]).rotation
+        rel = np.einsum("nji,njk->nik", target, own)
+        cos = np.clip(0.5 * (np.trace(rel, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+        angle = np.arccos(cos)
+        median[fr.role] = float(np.median(angle))
+        worst[fr.role] = float(angle.max())
+    return OrientationMismatch(median, worst, samples)
+
+
+def inspect_orientation(
+    artifact_path: str | Path, samples: int = 1000
+) -> tuple[OrientationMismatch | None, str]:
+    """:func:`orientation_mismatch` of an artifact with the pair file it was built from, or
+    None and why not (the recorded pair file is gone or has changed since the build)."""
+    from hhm_cli.errors import StaleArtifactError
+
+    artifact = read_artifact(artifact_path)
+    recorded = [i.path for i in artifact.inputs if i.role == "pair"]
+    if not recorded or not Path(recorded[0]).is_file():
+        return None, f"the pair file it was built from ({', '.join(recorded) or 'none'}) is gone"
+    try:
+        mapper = HybridMapper.from_files(artifact_path)
+    except StaleArtifactError as exc:
+        return None, str(exc)
+    return orientation_mismatch(mapper, samples), ""

@@ -613,7 +613,61 @@ def build_finger(hand: Hand, index: int) -> FingerChain:
                 f"finger '{finger.role}' {what} {value:.3g} m from its first joint or the hand "
                 f"frame, more than any hand ({MAX_LENGTH_M:g} m); check the model's units",
             )
-    return chain
+    return with_consistent_tip_frame(chain, finger.planes)
+
+
+def consistent_tip_axes(chain: FingerChain, planes=None) -> np.ndarray:
+    """(3, 3) columns x, y, z, in the hand frame at home, of the finger's tip frame as hhm
+    defines it for every finger of every hand (paper sec. III: tip frames "defined in the same
+    way" on master and slave):
+
+    - y along the last joint's axis, signed so that turning about +y closes the finger (moves
+      the distal link toward the {G} x axis, the closing direction of :func:`home_frame_axes`);
+    - z along the distal link (last joint to tip), made orthogonal to y;
+    - x = y × z, hence toward the palm side.
+
+    Why: the orientation mapping of eqs. (18)-(19) compares tip rotations across hands. A DH
+    table and a URDF put their tip frames however their authors chose (the paradigmatic tips
+    flex about tip -y, the UB Hand's about +z), so the same finger motion gave targets that
+    disagreed with the slave's own orientation by a median 155 deg. Defined from the
+    kinematics, two fingers of the same shape have the same tip frame, whatever the files say.
+    """
+    home = np.clip(np.zeros(chain.n_joints), chain.lower_rad, chain.upper_rad)
+    data = chain.model.createData()
+    pin.framesForwardKinematics(chain.model, data, home)
+    hand_rot, hand_t = chain.transform_model_in_hand[:3, :3], chain.transform_model_in_hand[:3, 3]
+    last = data.oMi[chain.n_joints]
+    axis = hand_rot @ (last.rotation @ chain.joint_axes[-1])
+    origin = hand_rot @ last.translation + hand_t
+    tip = hand_rot @ data.oMf[chain.tip_frame_id].translation + hand_t
+    y = axis / np.linalg.norm(axis)
+    distal = tip - origin
+    closing = home_frame_axes(chain, planes)[:, 0]
+    if np.cross(y, distal) @ closing < 0.0:
+        y = -y
+    z = distal - (distal @ y) * y
+    length = np.linalg.norm(z)
+    if length < 1e-6:
+        raise KinematicsError(
+            f"finger '{chain.role}': the tip lies on the last joint's axis "
+            f"({length * 1e3:.2g} mm from it), so no tip frame can be defined from the finger"
+        )
+    z /= length
+    return np.column_stack([np.cross(y, z), y, z])
+
+
+def with_consistent_tip_frame(chain: FingerChain, planes=None) -> FingerChain:
+    """``chain`` with its tip frame turned (about its own origin: positions do not change) to
+    :func:`consistent_tip_axes` at home; every tip rotation hhm computes is then that frame's."""
+    rot_now, _ = chain.tip_pose(np.clip(np.zeros(chain.n_joints), chain.lower_rad, chain.upper_rad))
+    align = rot_now.T @ consistent_tip_axes(chain, planes)
+    placement = chain.tip_placement.copy()
+    placement[:3, :3] = placement[:3, :3] @ align
+    model = chain.model.copy()
+    frame = model.frames[chain.tip_frame_id]
+    frame.placement = _se3(placement)
+    model.frames[chain.tip_frame_id] = frame
+    return dataclasses.replace(chain, model=model, tip_placement=placement)
 
 
 @dataclass(frozen=True, eq=False)

@@ -78,6 +78,10 @@ class MappingParams:
     """Weight of the orientation residual relative to the length-normalised position one."""
     posture_weight: float = DEFAULT_POSTURE_WEIGHT
     """Weight pulling the IK toward the joint-mapped configuration; keeps it unique."""
+    orientation: str = "slerp"
+    """Orientation input in the transition band: 'slerp' (from the joint map's tip rotation to
+    the mapped one by k, the default) or 'switch' (eqs. 18-19 literally: the mapped rotation as
+    soon as k > 0)."""
     priority: str = "weighted"
     """'weighted' (soft position priority, the default) or 'strict' (orientation and posture
     only in the position's null space, :mod:`hhm_cli.model.ik`); docs/mapping.md says why
@@ -296,7 +300,12 @@ def validated_build_params(
 def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
     names = ("orientation_weight", "posture_weight", "max_iterations", "tolerance_rad")
     spec = ctx.mapping(
-        raw, "mapping", optional=(*names, "transition", "pull_into_slave_hull", "priority")
+        raw,
+        "mapping",
+        optional=(*names, "transition", "pull_into_slave_hull", "priority", "orientation"),
+    )
+    orientation = ctx.choice(
+        spec.get("orientation", "slerp"), "mapping.orientation", ("slerp", "switch")
     )
     d = MappingParams()
     priority = ctx.choice(
@@ -322,4 +331,5 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         transition=transition,
         pull_into_slave_hull=pull,
         priority=priority,
+        orientation=orientation,
     )
