@@ -152,3 +152,25 @@ def test_inspect_reports_the_orientation_mismatch_per_finger(seed_build, seed_ma
         angles = Rotation.from_matrix(np.transpose(target, (0, 2, 1)) @ np.array(own)).magnitude()
         assert mismatch.median_rad[fr.role] == pytest.approx(np.median(angles), abs=1e-7)
         assert f"  {fr.role:8s}" in result.stdout
+
+
+def test_literal_switch_differs_only_inside_the_band(seed_build, seed_pair, reference_motion):
+    """Eqs. (18)-(19) literally (mapping.orientation: switch) and the slerp agree where k is 0
+    (no IK) and where k is 1 (slerp by 1 is the mapped rotation), and differ in between."""
+    from dataclasses import replace
+
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    def mapped(mode):
+        mapping = replace(seed_pair.mapping, orientation=mode, orientation_weight=1e-2)
+        return HybridMapper(seed_build.artifact, replace(seed_pair, mapping=mapping)).map_batch(
+            reference_motion
+        )
+
+    slerp, switch = mapped("slerp"), mapped("switch")
+    k = slerp.k.max(axis=1)
+    diff = np.abs(slerp.q_slave - switch.q_slave).max(axis=1)
+    assert (diff[k == 0] == 0).all()
+    assert diff[k == 1].max() <= 1e-6
+    band = (k > 0.05) & (k < 0.95)
+    assert band.sum() > 20 and np.median(diff[band]) > 1e-3
