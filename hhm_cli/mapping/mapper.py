@@ -42,7 +42,7 @@ from hhm_cli.build.frames import CartesianMap, orientation_map
 from hhm_cli.build.hull import RadialTransition, sigmoid_gain
 from hhm_cli.errors import ArtifactError, InputDataError
 from hhm_cli.mapping.blend import finger_blend, orientation_targets, select_start
-from hhm_cli.model.ik import IkWeights, pick, solve
+from hhm_cli.model.ik import IkWeights, pick_rows, solve
 from hhm_cli.model.jointmap import JointMap
 from hhm_cli.model.kinematics import FingerChain, HandKinematics, build_hand
 from hhm_cli.model.pair_file import PairSpec, load_pair
@@ -489,7 +489,7 @@ class HybridMapper:
         )
         err = coarse.position_error_m.reshape(n_starts, n_rows)
         cost = coarse.cost.reshape(n_starts, n_rows)
-        best = np.array([pick(err[:, r], cost[:, r], self._weights.strict) for r in range(n_rows)])
+        best = pick_rows(err, cost, self._weights.strict)
         return coarse.q.reshape(n_starts, n_rows, -1)[best, np.arange(n_rows)]
 
     def _map(self, q_m: np.ndarray) -> BatchResult:

@@ -189,24 +189,27 @@ def _solve_range(k0, k1, chain, goals, outs):
     scratch = np.empty((n + 7, 3))
     model_chain = (steps, tip_local, tip_rot_local, inv_reach)
     work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch)
+    with_secondary = use_rot or use_ref
+    # the strict solver's extra working memory, only when it runs: a stream frame calls this
+    # for one problem at a time, so every allocation here is paid per solve
+    m = n if strict and with_secondary else 0
     kept = (
         np.empty(n),  # q
         np.empty((n, n)),  # hessian (weighted) or secondary hessian (strict)
         np.empty(n),  # gradient, likewise
-        np.empty((3, n)),  # position Jacobian (strict)
+        np.empty((3, m)),  # position Jacobian (strict)
         np.empty(3),  # position residual (strict)
     )
     buffers = (
-        np.empty((n, n)),
-        np.empty(n),
-        np.empty((n, n)),
-        np.empty((n, n)),
-        np.empty(n),
-        np.empty((n, n)),
-        np.empty(n),
+        np.empty((n, n)),  # Cholesky factor (both)
+        np.empty(n),  # step (both)
+        np.empty((m, m)),
+        np.empty((m, m)),
+        np.empty(m),
+        np.empty((m, m)),
+        np.empty(m),
     )
-    buffers3 = (np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((3, n)))
-    with_secondary = use_rot or use_ref
+    buffers3 = (np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((3, m)))
     for k in range(k0, k1):
         kr = k if use_rot else 0  # unused terms come as one dummy row
         kq = k if use_ref else 0
@@ -229,7 +232,7 @@ def _solve_range(k0, k1, chain, goals, outs):
             )
         else:
             iterations, converged, e_p, cost = _iterate_weighted(
-                model_chain, goal, lo, hi, q, work, kept, buffers[0], max_iterations, tolerance
+                model_chain, goal, lo, hi, q, work, kept, buffers[:2], max_iterations, tolerance
             )
         for j in range(n):
             q_out[k, j] = q[j]
@@ -239,14 +242,14 @@ def _solve_range(k0, k1, chain, goals, outs):
         cost_out[k] = cost
 
 
-@numba.njit(cache=True, nogil=True)
-def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, chol, max_iterations, tolerance):
+@numba.njit(cache=True, nogil=True, inline="always")
+def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iterations, tolerance):
     """Soft priority: LM on the stacked weighted residual (the merit is ``|r|^2 / 2``).
     Leaves the answer in ``q``; returns (iterations, converged, |r_p|^2, cost)."""
     hess, grad = work[5], work[6]
     q_kept, kept_hess, kept_grad = kept[0], kept[1], kept[2]
+    chol, step = memory
     n = q.shape[0]
-    step = np.empty(n)
     iterations = 0
     converged = False
     extra = 0.0  # Levenberg-Marquardt damping added after a rejected step
@@ -605,7 +608,7 @@ def _spd_solve(a, b, chol, out):
         out[i] = acc / chol[i, i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _model(chain, goal, q, work):
     """Residuals at q for the weighted solver: fills the Gauss-Newton ``hess`` and ``grad``
     (undamped) of every term and returns ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2``."""
@@ -615,7 +618,7 @@ def _model(chain, goal, q, work):
     return e_p, cost
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _model_parts(chain, goal, q, work):
     """Residuals at q for the strict solver: ``jac_p`` and ``r_p`` of the position, and in
     ``hess`` and ``grad`` the secondary terms alone; returns ``(|r_p|^2, c_2)``."""
@@ -629,7 +632,7 @@ def _model_parts(chain, goal, q, work):
     return e_p, _secondary_terms(goal, q, rot, jac_w, hess, grad)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _position_terms(chain, goal, q, work):
     """Pose, Jacobians, the scaled position residual ``r_p`` and Jacobian (in ``work``), and
     ``hess = J_p^T J_p``, ``grad = J_p^T r_p``; returns ``|r_p|^2``."""
@@ -666,7 +669,7 @@ def _position_terms(chain, goal, q, work):
     return e_p
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _secondary_terms(goal, q, rot, jac_w, hess, grad):
     """Add the orientation and posture terms' Gauss-Newton parts to ``hess`` and ``grad``;
     returns their cost ``c_2``."""
@@ -739,6 +742,16 @@ def pick(err_m, cost, strict):
         if cost[s] < cost[best]:
             best = s
     return best
+
+
+def pick_rows(err_m: np.ndarray, cost: np.ndarray, strict: bool) -> np.ndarray:
+    """:func:`pick` for many problems at once: (S, N) errors and costs of S solutions of N
+    problems -> (N,) the index of each problem's best (vectorised: the batch path's
+    multi-start has one choice per frame)."""
+    if not strict:
+        return np.argmin(cost, axis=0)
+    near = err_m <= err_m.min(axis=0) + SELECT_TOL_M
+    return np.argmin(np.where(near, cost, np.inf), axis=0)
 
 
 def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
