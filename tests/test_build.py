@@ -19,7 +19,7 @@ from hhm_cli.build.frames import (
     cartesian_targets,
     tip_rotation_in_base,
 )
-from hhm_cli.build.hull import RadialTransition, grid_interior
+from hhm_cli.build.hull import RadialTransition, RbfTransition, grid_interior
 from hhm_cli.cli import app
 from hhm_cli.errors import ArtifactError, StaleArtifactError
 from hhm_cli.model.jointmap import JointMap
@@ -384,3 +384,26 @@ def test_ensure_artifact_default_path_is_named_from_pair_and_hash(seed_pair):
     assert path.name.startswith("paradigmatic_ubhand-") and path.suffix == ".h5"
     other = default_artifact_path(seed_pair, BuildParams(0.001, 1.3, 0.003))
     assert other != path
+
+
+def test_rbf_meets_its_conditions_on_the_whole_surfaces(seed_build):
+    """Conditions (i)-(ii) after eq. (10): f = 1 on all of dH and 0 on all of dH_s, checked at
+    fresh area-uniform surface points (another seed than the nodes'); with the vertices alone
+    as nodes it is far off (what the surface nodes are for)."""
+    from hhm_cli.build.hull import surface_points
+
+    for pair in seed_build.artifact.pairs:
+        rng = np.random.default_rng(99)
+        inner = surface_points(pair.rbf.inner, 3000, rng)
+        outer = surface_points(pair.rbf.outer, 3000, rng)
+        np.testing.assert_allclose(pair.rbf.rbf(inner), 1.0, atol=0.05)
+        np.testing.assert_allclose(pair.rbf.rbf(outer), 0.0, atol=0.05)
+        # points really on the surfaces: on a facet plane, inside every other
+        assert (
+            np.abs(pair.rbf.inner.equations[:, :3] @ inner.T + pair.rbf.inner.equations[:, 3:])
+            .min(axis=0)
+            .max()
+            < 1e-12
+        )
+        vertices_only = RbfTransition.fit(pair.master.hull, pair.master.scaled, 0)
+        assert np.abs(vertices_only.rbf(outer)).max() > 0.2

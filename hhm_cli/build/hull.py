@@ -155,6 +155,25 @@ def scaled_hull(hull: Hull, centroid_m: np.ndarray, scale: float) -> Hull:
     return Hull(vertices_m=vertices, faces=hull.faces.copy(), equations=eq)
 
 
+SURFACE_NODES = 1000
+"""Area-uniform surface points per hull surface added to the RBF's vertex nodes."""
+
+
+def surface_points(hull: Hull, count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, 3) points uniform by area on the hull's surface: a facet drawn with probability
+    proportional to its area, then a point uniform in it (barycentric, folded)."""
+    if count <= 0:
+        return np.zeros((0, 3))
+    tri = hull.vertices_m[hull.faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    face = rng.choice(len(tri), size=count, p=area / area.sum())
+    u, v = rng.random(count), rng.random(count)
+    fold = u + v > 1.0
+    u[fold], v[fold] = 1.0 - u[fold], 1.0 - v[fold]
+    a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
+    return a + u[:, None] * (b - a) + v[:, None] * (c - a)
+
+
 @dataclass(frozen=True)
 class RbfTransition:
     """The transition ``f`` of eq. (10) for one thumb-finger pair of the master hand.
@@ -164,9 +183,9 @@ class RbfTransition:
     """
 
     nodes_m: np.ndarray
-    """(M, 3) the vertices of H_s then of H."""
+    """(M, 3) the vertices and surface points of H_s, then those of H."""
     node_values: np.ndarray
-    """(M,) 0 for H_s vertices, 1 for H vertices."""
+    """(M,) 0 for H_s nodes, 1 for H nodes."""
     weights: np.ndarray
     """(M,) RBF weights w_i."""
     poly: np.ndarray
@@ -175,10 +194,18 @@ class RbfTransition:
     outer: Hull
 
     @classmethod
-    def fit(cls, inner: Hull, outer: Hull) -> RbfTransition:
-        """Solve the RBF interpolation system ``[[Phi, P], [P^T, 0]] [w; c] = [f; 0]``."""
-        nodes = np.vstack([outer.vertices_m, inner.vertices_m])
-        values = np.concatenate([np.zeros(len(outer.vertices_m)), np.ones(len(inner.vertices_m))])
+    def fit(cls, inner: Hull, outer: Hull, surface_nodes: int = SURFACE_NODES) -> RbfTransition:
+        """Solve the RBF interpolation system ``[[Phi, P], [P^T, 0]] [w; c] = [f; 0]``.
+
+        The nodes are the vertices of H_s (value 0) and H (value 1) and, per surface,
+        ``surface_nodes`` points drawn uniformly by area (seeded): conditions (i)-(ii) after
+        eq. (10) ask for f = 0 on all of the outer surface and 1 on all of the inner one, which
+        vertices alone leave unmet between them (docs/build.md)."""
+        rng = np.random.default_rng(0)
+        outer_nodes = np.vstack([outer.vertices_m, surface_points(outer, surface_nodes, rng)])
+        inner_nodes = np.vstack([inner.vertices_m, surface_points(inner, surface_nodes, rng)])
+        nodes = np.vstack([outer_nodes, inner_nodes])
+        values = np.concatenate([np.zeros(len(outer_nodes)), np.ones(len(inner_nodes))])
         m = len(nodes)
         phi = np.linalg.norm(nodes[:, None, :] - nodes[None, :, :], axis=-1)
         p = np.column_stack([np.ones(m), nodes])

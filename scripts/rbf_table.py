@@ -1,0 +1,42 @@
+"""Regenerate docs/build.md's RBF table: the paper's linear-RBF transition (eq. 10) of the
+seed pair as built, evaluated at fresh area-uniform points of both surfaces (seed 99, not the
+nodes' seed), with the vertices alone as nodes and with the surface nodes the build adds.
+
+    python scripts/rbf_table.py
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hhm_cli.build.builder import ensure_artifact
+from hhm_cli.build.hull import SURFACE_NODES, RbfTransition, surface_points
+from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE
+
+
+def main() -> None:
+    artifact = ensure_artifact(DEFAULT_PAIR_FILE).artifact
+    print(f"s = {artifact.params.scale:g}, d = {artifact.params.granularity_m * 1e3:g} mm")
+    print(
+        "| pair | nodes | f on ∂H (should be 1) | f on ∂H_s (should be 0) "
+        "| ∂H_s points with clipped f > 0.1 |\n|---|---|---|---|---|"
+    )
+    for pair in artifact.pairs:
+        for label, count in (("vertices", 0), (f"vertices + {SURFACE_NODES} per surface", None)):
+            rbf = (
+                pair.rbf
+                if count is None
+                else RbfTransition.fit(pair.master.hull, pair.master.scaled, 0)
+            )
+            rng = np.random.default_rng(99)
+            inner = rbf.rbf(surface_points(rbf.inner, 5000, rng))
+            outer = rbf.rbf(surface_points(rbf.outer, 5000, rng))
+            share = 100 * (np.clip(outer, 0, 1) > 0.1).mean()
+            print(
+                f"| thumb-{pair.finger} | {label} ({len(rbf.nodes_m)}) | {inner.min():.3f} – "
+                f"{inner.max():.3f} | {outer.min():.3f} – {outer.max():.3f} | {share:.1f} % |"
+            )
+
+
+if __name__ == "__main__":
+    main()
