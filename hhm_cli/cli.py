@@ -16,7 +16,7 @@ from typing import Annotated, TypeVar
 import typer
 
 from hhm_cli import __version__
-from hhm_cli.errors import HhmError
+from hhm_cli.errors import HhmError, one_line
 
 app = typer.Typer(
     name="hhm",
@@ -38,13 +38,12 @@ def _run(fn: Callable[[], T]) -> T:
     try:
         return fn()
     except HhmError as exc:
-        typer.echo(f"hhm: error: {exc}", err=True)
-        raise typer.Exit(2) from None
+        _fail(exc)
 
 
 def _fail(exc: HhmError) -> None:
-    typer.echo(f"hhm: error: {exc}", err=True)
-    raise typer.Exit(2)
+    typer.echo(f"hhm: error: {one_line(str(exc))}", err=True)
+    raise typer.Exit(2) from None
 
 
 def _version(value: bool) -> None:

@@ -10,7 +10,19 @@ from __future__ import annotations
 
 
 class HhmError(Exception):
-    """Root of every error hhm raises on purpose."""
+    """Root of every error hhm raises on purpose. Its message is one line: control characters
+    in it (from quoted input) are escaped."""
+
+    def __init__(self, *args: object) -> None:
+        super().__init__(*(one_line(a) if isinstance(a, str) else a for a in args))
+
+
+def one_line(text: str) -> str:
+    """``text`` with line breaks and other control characters escaped, so that a message
+    quoting user input (a YAML key with a newline, a CSV cell) stays the one line promised."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class HandFileError(HhmError):

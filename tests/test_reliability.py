@@ -399,3 +399,14 @@ def test_plot_draws_the_hands_or_says_why_not(seed_build, tmp_path):
     result = runner.invoke(app, ["plot", str(moved), "-o", str(tmp_path / "b.png")])
     assert result.exit_code == 0 and "hands not drawn: pair file" in result.stderr
     assert (tmp_path / "b.png").is_file()
+
+
+def test_errors_quoting_input_with_line_breaks_stay_one_line(seed_build, tmp_path, write_yaml):
+    """Found by the fuzz tests: a quoted CSV cell or a YAML key holding a newline was echoed
+    into the message, which then spanned two lines."""
+    csv_file = tmp_path / "cell.csv"
+    names = HEADER.split(",")
+    csv_file.write_text(HEADER + "\n" + ",".join(['"0\n1"'] + ["0"] * (len(names) - 1)) + "\n")
+    _one_line_exit_2(runner.invoke(app, _map_args(seed_build, str(csv_file))), "\\n")
+    path = write_yaml("k.yaml", {"name": "x", "length_unit": "m", "fingers": [], "bad\nkey": 1})
+    _one_line_exit_2(runner.invoke(app, ["hand", "show", str(path)]), "bad\\nkey")
