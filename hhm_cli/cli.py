@@ -422,15 +422,12 @@ def motion_tips(
         write_joint_csv(output, motion.joint_names, motion.q)
 
 
-def _master_hand(master: Path | None):
-    """The master hand's kinematics: a hand file, or the seed pair's master."""
-    from hhm_cli.model.hand_file import load_hand
-    from hhm_cli.model.kinematics import build_hand, resolve_hand_joints
-    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
-
-    if master is None:
-        return build_hand(load_pair(DEFAULT_PAIR_FILE).master)
-    return build_hand(resolve_hand_joints(load_hand(master)))
+MasterHandOption = Annotated[
+    Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
+]
+CsvOutputOption = Annotated[
+    Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
+]
 
 
 def _write_motion(motion, output: Path | None) -> None:
@@ -450,21 +447,17 @@ def motion_pinches(
         str | None, typer.Option("--finger", help="Pinch this finger (default: drawn).")
     ] = None,
     frames: Annotated[int, typer.Option("--frames", help="Rows per motion (odd).")] = 401,
-    master: Annotated[
-        Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
-    ] = None,
-    output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
-    ] = None,
+    master: MasterHandOption = None,
+    output: CsvOutputOption = None,
 ) -> None:
     """Rest -> a random reachable pinch -> rest, per seed; contact rows on stderr."""
     import numpy as np
 
-    from hhm_cli.evaluation.motion import concatenate, pinch_motion
+    from hhm_cli.evaluation.motion import concatenate, master_kinematics, pinch_motion
 
     if count < 1:
         _fail(HhmError(f"--count must be at least 1, got {count}"))
-    hand = _run(lambda: _master_hand(master))
+    hand = _run(lambda: master_kinematics(master))
     motions = [
         _run(lambda s=s: pinch_motion(hand, np.random.default_rng(s), finger, frames))
         for s in range(seed, seed + count)
@@ -482,17 +475,13 @@ def motion_random(
     frames_per_key: Annotated[
         int, typer.Option("--frames-per-key", help="Rows between keys.")
     ] = 100,
-    master: Annotated[
-        Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
-    ] = None,
-    output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
-    ] = None,
+    master: MasterHandOption = None,
+    output: CsvOutputOption = None,
 ) -> None:
     """A smooth random path through the master workspace, within the limits."""
     import numpy as np
 
-    from hhm_cli.evaluation.motion import random_motion
+    from hhm_cli.evaluation.motion import master_kinematics, random_motion
 
     if keys < 1 or frames_per_key < 1:
         _fail(
@@ -500,7 +489,7 @@ def motion_random(
                 f"--keys and --frames-per-key must be at least 1, got {keys}, {frames_per_key}"
             )
         )
-    hand = _run(lambda: _master_hand(master))
+    hand = _run(lambda: master_kinematics(master))
     motion = random_motion(hand, np.random.default_rng(seed), keys, frames_per_key)
     _run(lambda: _write_motion(motion, output))
 

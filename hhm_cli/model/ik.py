@@ -317,8 +317,8 @@ def _iterate_strict(
     ``q``; returns (iterations, converged, |r_p|^2, c_2)."""
     jac_p, r_p, hess, grad = work[2], work[4], work[5], work[6]
     q_kept, kept_h2, kept_g2, kept_jac, kept_r = kept
-    chol, step, proj, h2n, rhs, system, z = buffers
-    m3, chol3, y3, col3, x3n = buffers3
+    step = buffers[1]
+    m3, chol3, y3 = buffers3[0], buffers3[1], buffers3[2]
     n = q.shape[0]
     priority = PRIORITY_WEIGHT * max(1.0, goal[5], goal[6])  # relative to the largest weight
     free = np.ones(n, dtype=np.bool_)
@@ -361,17 +361,8 @@ def _iterate_strict(
                 dq_p,
                 DAMPING_FLOOR + extra_s,
                 step,
-                chol,
-                proj,
-                h2n,
-                rhs,
-                system,
-                z,
-                m3,
-                chol3,
-                y3,
-                col3,
-                x3n,
+                buffers,
+                buffers3,
             )
             if not _freeze_outward(q_kept, lo, hi, step, free_s):
                 break
@@ -485,29 +476,12 @@ def _primary_step(jac, r_p, free, damping, dq_p, m3, chol3, y3):
 
 
 @numba.njit(cache=True, nogil=True)
-def _secondary_step(
-    jac,
-    h2,
-    g2,
-    free,
-    dq_p,
-    mu,
-    step,
-    chol,
-    proj,
-    h2n,
-    rhs,
-    system,
-    z,
-    m3,
-    chol3,
-    y3,
-    col3,
-    x3n,
-):
+def _secondary_step(jac, h2, g2, free, dq_p, mu, step, buffers, buffers3):
     """``step = dq_p + N z`` with ``N = S - S J^T (J S J^T + eps)^-1 J S`` the null space of
     the position over the free joints S, and z minimising the secondary model
     ``(dq_p + N z)^T H2 (dq_p + N z) / 2 + g2^T (dq_p + N z) + mu |z|^2 / 2``."""
+    chol, _, proj, h2n, rhs, system, z = buffers
+    m3, chol3, y3, col3, x3n = buffers3
     n = step.shape[0]
     _gram(jac, free, m3)
     eps = NULL_SPACE_EPS * max(m3[0, 0] + m3[1, 1] + m3[2, 2], 1e-300)
