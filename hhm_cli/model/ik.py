@@ -242,7 +242,7 @@ def _solve_range(k0, k1, chain, goals, outs):
         cost_out[k] = cost
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iterations, tolerance):
     """Soft priority: LM on the stacked weighted residual (the merit is ``|r|^2 / 2``).
     Leaves the answer in ``q``; returns (iterations, converged, |r_p|^2, cost)."""
@@ -582,6 +582,10 @@ def _spd_solve(a, b, chol, out):
         out[i] = acc / chol[i, i]
 
 
+# inline="always" on the weighted model and its two parts, and on nothing larger: inlined,
+# the weighted path runs as fast as before the strict solver arrived (interleaved runs,
+# map_batch one thread: parity within the noise); inlining the iterations too cost 45 s more
+# of first-run compilation for no measurable gain.
 @numba.njit(cache=True, nogil=True, inline="always")
 def _model(chain, goal, q, work):
     """Residuals at q for the weighted solver: fills the Gauss-Newton ``hess`` and ``grad``
@@ -592,7 +596,7 @@ def _model(chain, goal, q, work):
     return e_p, cost
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _model_parts(chain, goal, q, work):
     """Residuals at q for the strict solver: ``jac_p`` and ``r_p`` of the position, and in
     ``hess`` and ``grad`` the secondary terms alone; returns ``(|r_p|^2, c_2)``."""
