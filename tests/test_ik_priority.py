@@ -107,3 +107,19 @@ def test_strict_is_chosen_in_the_pair_file(write_yaml):
         HandFileError, match=r"mapping\.priority: .hard. is not one of: weighted, strict"
     ):
         load_pair(write_yaml("q.yaml", doc))
+
+
+def test_the_batch_and_the_compiled_pick_agree():
+    """The multi-start winner: the compiled rule (stream) and the vectorised one (batch) are
+    one rule, checked on random errors and costs, ties and near-ties included."""
+    from hhm_cli.model.ik import SELECT_TOL_M, pick, pick_rows
+
+    rng = np.random.default_rng(12)
+    err = np.abs(rng.normal(scale=2 * SELECT_TOL_M, size=(3, 500)))
+    err[:, :50] = 0.0  # exact ties in position
+    cost = rng.random((3, 500))
+    cost[:, 50:80] = 0.5  # ties in cost: the first wins in both
+    for strict in (True, False):
+        rows = pick_rows(err, cost, strict)
+        one = [pick(err[:, r].copy(), cost[:, r].copy(), strict) for r in range(500)]
+        np.testing.assert_array_equal(rows, one)

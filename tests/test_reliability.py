@@ -410,3 +410,55 @@ def test_errors_quoting_input_with_line_breaks_stay_one_line(seed_build, tmp_pat
     _one_line_exit_2(runner.invoke(app, _map_args(seed_build, str(csv_file))), "\\n")
     path = write_yaml("k.yaml", {"name": "x", "length_unit": "m", "fingers": [], "bad\nkey": 1})
     _one_line_exit_2(runner.invoke(app, ["hand", "show", str(path)]), "bad\\nkey")
+
+
+def test_output_onto_an_existing_folder_is_one_line(seed_build, tmp_path):
+    folder = tmp_path / "already_a_folder"
+    folder.mkdir()
+    result = runner.invoke(app, _map_args(seed_build, str(REFERENCE_MOTION), "-o", str(folder)))
+    _one_line_exit_2(result, "already_a_folder", "is a folder, expected a file name")
+
+
+def test_inspect_says_why_it_skips_the_orientation_report(seed_build, tmp_path):
+    """The pair file an artifact was built from is gone: the summary is still printed, and
+    the orientation report is replaced by the reason."""
+    moved = tmp_path / "moved.h5"
+    shutil.copy(seed_build.path, moved)
+    with h5py.File(moved, "r+") as f:
+        for ds in f["inputs"].values():
+            if ds.attrs["role"] == "pair":
+                ds.attrs["path"] = str(tmp_path / "gone.yaml")
+    result = runner.invoke(app, ["inspect", str(moved)])
+    assert result.exit_code == 0, result.output
+    assert "orientation mismatch not computed: the pair file it was built from" in result.stdout
+    assert "gone.yaml) is gone" in result.stdout
+
+
+def test_motion_commands_take_another_master_hand(tmp_path, paradigmatic_doc, write_yaml):
+    """--master: the same generator on another hand file (here the paradigmatic hand with a
+    longer index), whose joint names head the CSV; a bad hand file is one line."""
+    paradigmatic_doc["fingers"][1]["dh"]["joints"][1][1] = 45
+    hand = write_yaml("long_index.yaml", paradigmatic_doc)
+    out = tmp_path / "r.csv"
+    result = runner.invoke(
+        app,
+        [
+            "motion",
+            "random",
+            "--master",
+            str(hand),
+            "--keys",
+            "2",
+            "--frames-per-key",
+            "5",
+            "-o",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert out.read_text().splitlines()[0] == HEADER and len(out.read_text().splitlines()) == 12
+    _one_line_exit_2(
+        runner.invoke(app, ["motion", "pinches", "--master", str(tmp_path / "none.yaml")]),
+        "none.yaml",
+        "file not found",
+    )
