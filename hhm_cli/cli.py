@@ -92,6 +92,13 @@ def hand_show(
                 f"  {j.name:14s} [{math.degrees(j.lower_rad):8.2f}, "
                 f"{math.degrees(j.upper_rad):8.2f}] deg"
             )
+        for c in f.couplings:
+            typer.echo(
+                f"  {c.follower:14s} = {c.multiplier:+.6g} * {c.driver} "
+                f"{math.degrees(c.offset_rad):+.4f} deg  (coupled; own limits "
+                f"[{math.degrees(c.follower_lower_rad):.2f}, "
+                f"{math.degrees(c.follower_upper_rad):.2f}] deg)"
+            )
         typer.echo(f"  {{G}} axes in the hand frame ({f.planes_from}):")
         for label, axis in zip("xyz", f.g_axes_in_hand):
             typer.echo(f"    {label}: ({', '.join(f'{v:+.4f}' for v in axis)})")
@@ -359,6 +366,14 @@ def map_cmd(
     skip_bad_rows: Annotated[
         bool, typer.Option("--skip-bad-rows", help="Report and skip bad rows instead of stopping.")
     ] = False,
+    actuated_only: Annotated[
+        bool,
+        typer.Option(
+            "--actuated-only",
+            help="Output the slave's independent joints only (default: every joint, the "
+            "followers of coupled joints computed from their drivers).",
+        ),
+    ] = False,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -380,19 +395,36 @@ def map_cmd(
         if to_file:
             report = _run(
                 lambda: map_stream_to_file(
-                    mapper, source, Path(output), with_gains, skip_bad_rows, on_bad_row=on_bad
+                    mapper,
+                    source,
+                    Path(output),
+                    with_gains,
+                    skip_bad_rows,
+                    on_bad_row=on_bad,
+                    actuated_only=actuated_only,
                 )
             )
         else:
             report = _run(
                 lambda: map_stream(
-                    mapper, source, sys.stdout, with_gains, skip_bad_rows, on_bad_row=on_bad
+                    mapper,
+                    source,
+                    sys.stdout,
+                    with_gains,
+                    skip_bad_rows,
+                    on_bad_row=on_bad,
+                    actuated_only=actuated_only,
                 )
             )
     else:
         report = _run(
             lambda: map_file(
-                mapper, file, output if to_file else sys.stdout, with_gains, skip_bad_rows
+                mapper,
+                file,
+                output if to_file else sys.stdout,
+                with_gains,
+                skip_bad_rows,
+                actuated_only,
             )
         )
         for row in report.skipped:
@@ -569,6 +601,13 @@ def serve_cmd(
             "as stale (0: keep only the newest). Default 2 ms.",
         ),
     ] = None,
+    actuated_only: Annotated[
+        bool,
+        typer.Option(
+            "--actuated-only",
+            help="Publish the slave's independent joints only (default: every joint).",
+        ),
+    ] = False,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints in, slave joints out."""
     import signal
@@ -593,6 +632,7 @@ def serve_cmd(
             multicast=multicast,
             realtime_priority=realtime_priority,
             max_lag_s=DEFAULT_MAX_LAG_S if max_lag_ms is None else max_lag_ms * 1e-3,
+            actuated_only=actuated_only,
         )
     )
     stop = threading.Event()

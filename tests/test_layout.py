@@ -23,7 +23,14 @@ STAGE = {
 """Foundation, hand descriptions and kinematics, the offline build, the online mapping, the
 edges (files, service, evaluation, pictures), the command line."""
 
-WITHIN_MODEL = {"hand_file": 0, "kinematics": 1, "ik": 2, "pair_file": 2, "jointmap": 3}
+WITHIN_MODEL = {
+    "hand_file": 0,
+    "coupling": 1,
+    "kinematics": 1,
+    "ik": 2,
+    "pair_file": 2,
+    "jointmap": 3,
+}
 """Inside model/: hand files below the kinematics, pair files above it (they check joint
 names that model files only give through the kinematics). This is the order that broke the
 old hands <-> kinematics import circle."""

@@ -94,11 +94,16 @@ class VoxelGrid:
 
 
 def lever_arms_m(chain: FingerChain) -> np.ndarray:
-    """(n,) upper bound of the distance from joint i's axis to the tip (sum of the link
-    translations after joint i)."""
+    """(n,) upper bound of how far the tip moves per radian of independent joint i: the sum
+    of the link translations after each model joint it drives, times that joint's coupling
+    multiplier (for an uncoupled chain: the distance bound from joint i's axis to the tip)."""
     lengths = [float(np.linalg.norm(p[:3, 3])) for p in chain.joint_placements[1:]]
     lengths.append(float(np.linalg.norm(chain.tip_placement[:3, 3])))
-    return np.array([sum(lengths[i:]) for i in range(chain.n_joints)])
+    model_arms = np.array([sum(lengths[i:]) for i in range(chain.n_model_joints)])
+    c = chain.couple
+    arms = np.zeros(chain.n_joints)
+    np.add.at(arms, c.source, np.abs(c.multiplier) * model_arms)
+    return arms
 
 
 def joint_grid_axes(chain: FingerChain, tip_step_m: float) -> list[np.ndarray]:
@@ -137,7 +142,10 @@ def finger_voxels(
     axes = joint_grid_axes(chain, tip_step_m)
     occupied = np.zeros(grid.size, dtype=bool)
     # One chunk per value of the first joint: the product of the others (~1e5 samples).
-    rest = np.stack(np.meshgrid(*axes[1:], indexing="ij"), axis=-1).reshape(-1, len(axes) - 1)
+    if len(axes) > 1:
+        rest = np.stack(np.meshgrid(*axes[1:], indexing="ij"), axis=-1).reshape(-1, len(axes) - 1)
+    else:  # a one-joint (or one-driver) finger: its workspace is a curve
+        rest = np.empty((1, 0))
     q = np.empty((rest.shape[0], len(axes)))
     q[:, 1:] = rest
     for n, q0 in enumerate(axes[0]):

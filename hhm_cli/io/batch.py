@@ -67,8 +67,8 @@ def _pair(pair_file):
     return load_pair(pair_file or DEFAULT_PAIR_FILE)
 
 
-def output_header(mapper: HybridMapper, with_gains: bool) -> list[str]:
-    header = list(mapper.slave_joint_names)
+def output_header(mapper: HybridMapper, with_gains: bool, actuated_only: bool = False) -> list[str]:
+    header = list(mapper.output_joint_names(actuated_only))
     if with_gains:
         header += [f"k_{p}" for p in mapper.pair_fingers] + ["thumb_pair"]
     return header
@@ -98,14 +98,15 @@ def map_file(
     output: str | Path | TextIO,
     with_gains: bool = False,
     skip_bad_rows: bool = False,
+    actuated_only: bool = False,
 ) -> MapReport:
     """Map a whole CSV file in one batch; write a file atomically, or to a text stream."""
     bad: list[BadRow] | None = [] if skip_bad_rows else None
     q = read_joint_csv(input_path, mapper.master_joint_names, bad)
     before = copy.deepcopy(mapper.counters)
     result = mapper.map_batch(q)
-    rows = result.q_slave
-    header = output_header(mapper, with_gains)
+    rows = mapper.output_joints(result.q_slave, actuated_only)
+    header = output_header(mapper, with_gains, actuated_only)
     if with_gains:
         lines = [
             format_row(rows[i]) + "," + _gain_cells(mapper, result, i) for i in range(len(rows))
@@ -132,11 +133,14 @@ def map_stream_to_file(
     skip_bad_rows: bool = False,
     source_name: str = "<stdin>",
     on_bad_row: Callable[[BadRow], None] | None = None,
+    actuated_only: bool = False,
 ) -> MapReport:
     """:func:`map_stream` into a file that appears only when the stream has ended well; an
     error or a signal (``SIGTERM``, ``SIGINT``) leaves no partial file."""
     with atomic_text(path) as sink:
-        return map_stream(mapper, source, sink, with_gains, skip_bad_rows, source_name, on_bad_row)
+        return map_stream(
+            mapper, source, sink, with_gains, skip_bad_rows, source_name, on_bad_row, actuated_only
+        )
 
 
 def map_stream(
@@ -147,17 +151,18 @@ def map_stream(
     skip_bad_rows: bool = False,
     source_name: str = "<stdin>",
     on_bad_row: Callable[[BadRow], None] | None = None,
+    actuated_only: bool = False,
 ) -> MapReport:
     """Map a CSV stream row by row, flushing each output row (for live pipelines)."""
     reader = JointCsvReader(source, source_name, mapper.master_joint_names)
-    sink.write(",".join(output_header(mapper, with_gains)) + "\n")
+    sink.write(",".join(output_header(mapper, with_gains, actuated_only)) + "\n")
     sink.flush()
     bad: list[BadRow] = []
     before = copy.deepcopy(mapper.counters)
     mapper.reset()
     for row in reader.rows(bad if skip_bad_rows else None, on_bad_row):
         frame = mapper.map(row.values)
-        line_out = format_row(frame.q_slave)
+        line_out = format_row(mapper.output_joints(frame.q_slave, actuated_only))
         if with_gains:
             k = ",".join(f"{frame.k[p]:.12g}" for p in mapper.pair_fingers)
             line_out += f",{k},{frame.thumb_pair or 'none'}"

@@ -171,6 +171,7 @@ class MappingService:
         realtime_priority: int | None = None,
         freeze_gc: bool = True,
         max_lag_s: float = DEFAULT_MAX_LAG_S,
+        actuated_only: bool = False,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
 
@@ -182,6 +183,8 @@ class MappingService:
                 priority (:mod:`hhm_cli.io.realtime` says why); None leaves scheduling alone.
             freeze_gc: Freeze the heap once started, so that a full garbage collection
                 (37 ms here) cannot stall the stream.
+            actuated_only: Publish the slave's independent joints only, not the followers
+                of its couplings too.
         """
         if output_encoding not in ENCODINGS:
             raise TransportError(
@@ -192,6 +195,8 @@ class MappingService:
         if not 0.0 <= max_lag_s <= 1.0:
             raise TransportError(f"max lag {max_lag_s * 1e3:g} ms is out of range (valid: 0-1000)")
         self.max_lag_s = max_lag_s
+        self.actuated_only = actuated_only
+        self.output_names = mapper.output_joint_names(actuated_only)
         self.realtime_priority = realtime_priority
         self.freeze_gc = freeze_gc
         self.mapper = mapper
@@ -225,9 +230,7 @@ class MappingService:
         type store on first use (about 0.1 s), which would otherwise stall the first frames
         into stale drops. The output encoding must work; an input encoding that cannot
         (rosbags missing) is said once here and rejected per message later."""
-        sample = JointMessage(
-            0, 0, np.zeros(len(self.mapper.slave_joint_names)), self.mapper.slave_joint_names
-        )
+        sample = JointMessage(0, 0, np.zeros(len(self.output_names)), self.output_names)
         decode(encode(sample, self.output_encoding), self.output_encoding)
         for form in ENCODINGS:
             try:
@@ -365,7 +368,7 @@ class MappingService:
             self.counters.dropped_stale += 1
 
     def _work(self) -> None:
-        names = self.mapper.slave_joint_names
+        names = self.output_names
         stream = 0
         while not self._stop.is_set():
             with self._lock:
@@ -380,7 +383,8 @@ class MappingService:
                 stream = frame_stream
             try:
                 frame = self.mapper.map(message.position)
-                out = JointMessage(message.seq, message.stamp_ns, frame.q_slave, names)
+                q_out = self.mapper.output_joints(frame.q_slave, self.actuated_only)
+                out = JointMessage(message.seq, message.stamp_ns, q_out, names)
                 self._publisher.put(encode(out, self.output_encoding))
             except Exception as exc:  # never fall over mid-stream: counted as what it is
                 self.counters.mapping_failed += 1
@@ -437,7 +441,8 @@ class MappingService:
             "artifact_input_sha256": artifact.input_sha256,
             "pair": artifact.pair_name,
             "master_joint_names": list(self.mapper.master_joint_names),
-            "slave_joint_names": list(self.mapper.slave_joint_names),
+            "slave_joint_names": list(self.output_names),
+            "slave_actuated_joint_names": list(self.mapper.slave_joint_names),
             "pairs": list(self.mapper.pair_fingers),
             "input_encodings": dict(ZENOH_ENCODING),
             "output_encoding": ZENOH_ENCODING[self.output_encoding],

@@ -114,21 +114,25 @@ def orientation_targets(
     q = as_rows(q_master, len(q_master), master.n_joints)
     out = np.empty((len(q), 3, 3))
     _orientation_kernel(
-        m_steps, m_tip_local, m_tip_rot, np.ascontiguousarray(orientation, dtype=float), q, out
+        (m_steps, master.kernel_coupling, m_tip_local, m_tip_rot),
+        np.ascontiguousarray(orientation, dtype=float),
+        q,
+        out,
     )
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _orientation_kernel(m_steps, m_tip_local, m_tip_rot, orientation, q_master, rot_map):
+def _orientation_kernel(master, orientation, q_master, rot_map):
+    m_steps, m_couple, m_tip_local, m_tip_rot = master
     m = q_master.shape[1]
     rot = np.empty((3, 3))
     pos = np.empty(3)
     jac_p, jac_w = np.empty((3, m)), np.empty((3, m))
-    scratch = np.empty((m + 7, 3))
+    scratch = np.empty((2 * m_steps.shape[0] + 7, 3))
     for k in range(q_master.shape[0]):
         _pose_jacobian(
-            m_steps, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p, jac_w, scratch
+            m_steps, m_couple, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p, jac_w, scratch
         )
         _mul3(orientation, rot, False, rot_map[k])
 
@@ -208,7 +212,7 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
     ``params = (w_o, w_r, max_iterations, tolerance, strict, switch)``; ``outs = (q_out,
     q_cart, target, reached, failures)``.
     """
-    steps, tip_local, tip_rot = chain[0], chain[1], chain[2]
+    steps, couple, tip_local, tip_rot = chain[0], chain[1], chain[2], chain[3]
     q_joint, rot_map, p_cart, gain, q_start = rows_in
     q_joint, rot_map, p_cart = q_joint[k0:k1], rot_map[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
@@ -220,7 +224,7 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
     rot = np.empty((3, 3))
     pos = np.empty(3)
     jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
-    scratch = np.empty((n + 7, 3))
+    scratch = np.empty((2 * steps.shape[0] + 7, 3))
     rot_in = np.empty((rows, 3, 3))
     q_ref = np.empty((rows, n))
     err, its = np.empty(rows), np.empty(rows, dtype=np.int64)
@@ -240,7 +244,9 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
             q_out[k, :] = q_cart[k, :]
             target[k, :] = p_cart[k, :]
             continue
-        _pose_jacobian(steps, tip_local, tip_rot, q_joint[k], rot, pos, jac_p, jac_w, scratch)
+        _pose_jacobian(
+            steps, couple, tip_local, tip_rot, q_joint[k], rot, pos, jac_p, jac_w, scratch
+        )
         for a in range(3):
             target[k, a] = (1.0 - g) * pos[a] + g * p_cart[k, a]
         if switch:
@@ -254,7 +260,7 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
             failures[k] += 1
     # 4. the tip reached
     for k in range(rows):
-        _pose_jacobian(steps, tip_local, tip_rot, q_out[k], rot, pos, jac_p, jac_w, scratch)
+        _pose_jacobian(steps, couple, tip_local, tip_rot, q_out[k], rot, pos, jac_p, jac_w, scratch)
         reached[k, :] = pos
 
 

@@ -279,7 +279,18 @@ class HybridMapper:
 
     @property
     def slave_joint_names(self) -> tuple[str, ...]:
+        """The slave's independent joints: what the mapping computes (eq. 24's targets)."""
         return self.slave.joint_names
+
+    def output_joint_names(self, actuated_only: bool = False) -> tuple[str, ...]:
+        """The joints an output carries: every slave joint, followers of couplings included
+        (what the robot's model has), or with ``actuated_only`` the drivers alone."""
+        return self.slave.joint_names if actuated_only else self.slave.model_joint_names
+
+    def output_joints(self, q_slave: np.ndarray, actuated_only: bool = False) -> np.ndarray:
+        """``q_slave`` rows in :meth:`output_joint_names` order (followers from their drivers,
+        exactly: :mod:`hhm_cli.model.coupling`)."""
+        return q_slave if actuated_only else self.slave.expand(q_slave)
 
     @functools.cached_property
     def pair_fingers(self) -> tuple[str, ...]:

@@ -23,10 +23,25 @@ class JointSummary:
 
 
 @dataclass(frozen=True)
+class CouplingSummary:
+    """``follower = multiplier * driver + offset_rad`` (after composing chains of mimics)."""
+
+    follower: str
+    driver: str
+    multiplier: float
+    offset_rad: float
+    follower_lower_rad: float
+    follower_upper_rad: float
+
+
+@dataclass(frozen=True)
 class FingerSummary:
     role: str
     source: str
     joints: tuple[JointSummary, ...]
+    """The independent joints (drivers), with their ranges shrunk to keep every follower
+    within its own limits."""
+    couplings: tuple[CouplingSummary, ...]
     tip_at_home_m: tuple[float, float, float]
     """Tip position in the hand frame at home (q = 0 clamped into the limits)."""
     g_axes_in_hand: tuple[tuple[float, float, float], ...]
@@ -61,12 +76,18 @@ def summarise_hand(path: str | Path) -> HandSummary:
                 role=spec.role,
                 source=f"{spec.chain.model_format}: {source.name}" if source else "dh",
                 joints=tuple(JointSummary(j.name, j.lower_rad, j.upper_rad) for j in chain.joints),
+                couplings=_couplings(chain),
                 tip_at_home_m=tuple(float(v) for v in tip),
                 g_axes_in_hand=tuple(tuple(float(v) for v in axes[:, i]) for i in range(3)),
                 planes_from="hand file" if spec.planes is not None else "kinematics at home",
             )
         )
     return HandSummary(hand.name, str(hand.path), hand.length_unit, tuple(fingers))
+
+
+def _couplings(chain) -> tuple[CouplingSummary, ...]:
+    limits = {j.name: (j.lower_rad, j.upper_rad) for j in chain.couple.joints}
+    return tuple(CouplingSummary(f, d, m, o, *limits[f]) for f, d, m, o in chain.couple.followers())
 
 
 @dataclass(frozen=True)

@@ -83,6 +83,9 @@ class ModelChain:
     tip_frame: str
     limit_overrides_rad: Mapping[str, tuple[float, float]]
     transform_root_in_hand: np.ndarray
+    coupling_overrides: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    """follower -> (driver, multiplier, offset in rad): the hand file's ``couplings``, which
+    replace or add to the model's mimic declarations (e.g. a mimic naming a missing joint)."""
 
 
 @dataclass(frozen=True)
@@ -196,6 +199,13 @@ class KeyContext:
         if not isinstance(value, str) or not value:
             raise self.fail(key, f"expected a non-empty string, got {_kind(value)}")
         return value
+
+    def name(self, value: Any, key: str) -> str:
+        """A joint or frame name: YAML reads ``12`` or ``1.0`` as numbers, so those are
+        refused with the fix (quote it) rather than turned into a string that may differ."""
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            raise self.fail(key, f"{value!r} is a number in YAML; quote the name: '{value}'")
+        return self.string(value, key)
 
     def vector(self, value: Any, key: str, length: int) -> np.ndarray:
         if not isinstance(value, list) or len(value) != length:
@@ -463,7 +473,7 @@ def _model_chain(ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: flo
         raw,
         key,
         required=("tip_frame",),
-        optional=("file", "package", "path", "base_frame", "limits"),
+        optional=("file", "package", "path", "base_frame", "limits", "couplings"),
     )
     model_path = resolve_model_file(ctx, spec, key)
     fmt = MODEL_SUFFIXES.get(model_path.suffix.lower())
@@ -484,6 +494,9 @@ def _model_chain(ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: flo
             vec = ctx.vector(pair, lkey, 2)
             lo, hi = _limits(ctx, float(vec[0]), float(vec[1]), lkey)
             overrides[str(jname)] = (lo * ang, hi * ang)
+    couplings = {}
+    if "couplings" in spec:
+        couplings = _couplings(ctx, spec["couplings"], join_key(key, "couplings"), ang)
     base_frame = None
     if "base_frame" in spec:
         base_frame = ctx.string(spec["base_frame"], join_key(key, "base_frame"))
@@ -494,7 +507,29 @@ def _model_chain(ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: flo
         tip_frame=ctx.string(spec["tip_frame"], join_key(key, "tip_frame")),
         limit_overrides_rad=overrides,
         transform_root_in_hand=root,
+        coupling_overrides=couplings,
     )
+
+
+def _couplings(
+    ctx: KeyContext, raw: Any, key: str, ang: float
+) -> dict[str, tuple[str, float, float]]:
+    """``couplings: {follower: {joint: driver, multiplier: 1, offset: 0}}`` (offset in the
+    file's angle unit)."""
+    lim = ctx.mapping(raw, key, optional=tuple(raw) if isinstance(raw, dict) else ())
+    out: dict[str, tuple[str, float, float]] = {}
+    for follower, entry in lim.items():
+        ekey = f"{key}.{follower}"
+        spec = ctx.mapping(entry, ekey, required=("joint",), optional=("multiplier", "offset"))
+        driver = ctx.name(spec["joint"], join_key(ekey, "joint"))
+        if isinstance(follower, (int, float)):
+            raise ctx.fail(ekey, f"{follower!r} is a number in YAML; quote the joint name")
+        mult = ctx.number(spec.get("multiplier", 1.0), join_key(ekey, "multiplier"))
+        if mult == 0.0:
+            raise ctx.fail(join_key(ekey, "multiplier"), "must be non-zero")
+        offset = ctx.number(spec.get("offset", 0.0), join_key(ekey, "offset")) * ang
+        out[str(follower)] = (driver, mult, offset)
+    return out
 
 
 # --------------------------------------------------------------------------------------------

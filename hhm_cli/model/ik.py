@@ -105,15 +105,22 @@ class IkResult:
 
 
 @numba.njit(cache=True, nogil=True)
-def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch):
-    """Tip pose and geometric Jacobian of ``T = A_1 Rz(q_1) ... A_n Rz(q_n) B`` (hand frame)
-    into the given output arrays. ``scratch`` is (n + 7, 3) working memory, passed in so
-    that the IK's inner loop allocates nothing."""
-    n = q.shape[0]
+def _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch):
+    """Tip pose and geometric Jacobian of ``T = A_1 Rz(a_1) ... A_n Rz(a_n) B`` (hand frame)
+    into the given output arrays, with the joint angles ``a_i = mult_i q[src_i] + off_i`` of
+    the coupling ``couple``, (n, 3) rows ``(src_i, mult_i, off_i)``
+    (:mod:`hhm_cli.model.coupling`; one float array, since numba's parallel kernels do not take
+    tuples that mix integer and float arrays): the Jacobian
+    is with respect to the m drivers ``q`` (chain rule, column ``src_i`` gathers
+    ``mult_i`` times joint i's column). ``scratch`` is (2 n + 7, 3) working memory, passed in
+    so that the IK's inner loop allocates nothing."""
+    n = steps.shape[0]
+    m = q.shape[0]
     origins = scratch[:n]
-    r = scratch[n : n + 3]
-    tmp = scratch[n + 3 : n + 6]
-    t = scratch[n + 6]
+    axes = scratch[n : 2 * n]
+    r = scratch[2 * n : 2 * n + 3]
+    tmp = scratch[2 * n + 3 : 2 * n + 6]
+    t = scratch[2 * n + 6]
     for a in range(3):
         t[a] = steps[0, a, 3]
         for b in range(3):
@@ -135,10 +142,11 @@ def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, s
                 for b in range(3):
                     r[a, b] = tmp[a, b]
         for a in range(3):
-            jac_w[a, i] = r[a, 2]
+            axes[i, a] = r[a, 2]
             origins[i, a] = t[a]
-        c_q = np.cos(q[i])
-        s_q = np.sin(q[i])
+        angle = couple[i, 1] * q[int(couple[i, 0])] + couple[i, 2]
+        c_q = np.cos(angle)
+        s_q = np.sin(angle)
         for a in range(3):
             x0 = r[a, 0]
             x1 = r[a, 1]
@@ -154,26 +162,35 @@ def _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, s
             for c in range(3):
                 acc += r[a, c] * tip_rot_local[c, b]
             rot[a, b] = acc
+    for j in range(m):
+        for a in range(3):
+            jac_p[a, j] = 0.0
+            jac_w[a, j] = 0.0
     for i in range(n):
         d0 = pos[0] - origins[i, 0]
         d1 = pos[1] - origins[i, 1]
         d2 = pos[2] - origins[i, 2]
-        w0, w1, w2 = jac_w[0, i], jac_w[1, i], jac_w[2, i]
-        jac_p[0, i] = w1 * d2 - w2 * d1
-        jac_p[1, i] = w2 * d0 - w0 * d2
-        jac_p[2, i] = w0 * d1 - w1 * d0
+        w0, w1, w2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        j = int(couple[i, 0])
+        f = couple[i, 1]
+        jac_w[0, j] += f * w0
+        jac_w[1, j] += f * w1
+        jac_w[2, j] += f * w2
+        jac_p[0, j] += f * (w1 * d2 - w2 * d1)
+        jac_p[1, j] += f * (w2 * d0 - w0 * d2)
+        jac_p[2, j] += f * (w0 * d1 - w1 * d0)
 
 
 @numba.njit(cache=True, nogil=True)
 def _solve_range(k0, k1, chain, goals, outs):
     """Solve problems k0 .. k1 - 1 (see :func:`solve`), with working memory of its own.
 
-    ``chain = (steps, tip_local, tip_rot_local, lo, hi, inv_reach)``, ``goals = (target_p,
+    ``chain = (steps, couple, tip_local, tip_rot_local, lo, hi, inv_reach)``, ``goals = (target_p,
     target_r, use_rot, q_ref, use_ref, q_start, w_o, w_r, max_iterations, tolerance,
     box_half, strict)`` and ``outs = (q_out, err_out, it_out, conv_out, cost_out)``: tuples,
     so that each kernel passes them on in one line.
     """
-    steps, tip_local, tip_rot_local, lo, hi, inv_reach = chain
+    steps, couple, tip_local, tip_rot_local, lo, hi, inv_reach = chain
     target_p, target_r, use_rot, q_ref, use_ref, q_start = goals[:6]
     w_o, w_r, max_iterations, tolerance, box_half, strict = goals[6:]
     q_out, err_out, it_out, conv_out, cost_out = outs
@@ -186,8 +203,8 @@ def _solve_range(k0, k1, chain, goals, outs):
     grad = np.empty(n)
     r_p = np.empty(3)
     q = np.empty(n)
-    scratch = np.empty((n + 7, 3))
-    model_chain = (steps, tip_local, tip_rot_local, inv_reach)
+    scratch = np.empty((2 * steps.shape[0] + 7, 3))
+    model_chain = (steps, couple, tip_local, tip_rot_local, inv_reach)
     work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch)
     with_secondary = use_rot or use_ref
     # the strict solver's extra working memory, only when it runs: a stream frame calls this
@@ -614,11 +631,11 @@ def _model_parts(chain, goal, q, work):
 def _position_terms(chain, goal, q, work):
     """Pose, Jacobians, the scaled position residual ``r_p`` and Jacobian (in ``work``), and
     ``hess = J_p^T J_p``, ``grad = J_p^T r_p``; returns ``|r_p|^2``."""
-    steps, tip_local, tip_rot_local, inv_reach = chain
+    steps, couple, tip_local, tip_rot_local, inv_reach = chain
     target_p, box_half = goal[0], goal[7]
     rot, pos, jac_p, jac_w, r_p, hess, grad, scratch = work
     n = q.shape[0]
-    _pose_jacobian(steps, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
+    _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
     for a in range(3):
         off = pos[a] - target_p[a]
         keep = 1.0
@@ -737,8 +754,14 @@ def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def chain_arrays(chain: FingerChain) -> tuple:
-    """The ``chain`` tuple of the compiled solver: step arrays, limits and 1 / reach."""
-    return (*chain.kernel_arrays, 1.0 / chain.reach_m())
+    """The ``chain`` tuple of the compiled solver: step arrays, coupling, limits, 1 / reach."""
+    steps, tip_local, tip_rot, lo, hi = chain.kernel_arrays
+    return (steps, chain.kernel_coupling, tip_local, tip_rot, lo, hi, 1.0 / chain.reach_m())
+
+
+def scratch_rows(chain: FingerChain) -> int:
+    """Rows of :func:`_pose_jacobian`'s working memory for this chain."""
+    return 2 * chain.n_model_joints + 7
 
 
 def as_rows(a, rows: int, cols: int) -> np.ndarray:
@@ -763,7 +786,10 @@ def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.nda
     rot, pos = np.empty((3, 3)), np.empty(3)
     jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
     q = np.asarray(q, dtype=float)
-    _pose_jacobian(steps, tip_local, tip_rot, q, rot, pos, jac_p, jac_w, np.empty((n + 7, 3)))
+    scratch = np.empty((scratch_rows(chain), 3))
+    _pose_jacobian(
+        steps, chain.kernel_coupling, tip_local, tip_rot, q, rot, pos, jac_p, jac_w, scratch
+    )
     return rot, pos, np.vstack([jac_p, jac_w])
 
 

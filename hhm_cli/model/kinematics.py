@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from hhm_cli.errors import HandFileError, KinematicsError
+from hhm_cli.model.coupling import Coupling, Mimic, identity, model_mimics, resolve
 from hhm_cli.model.hand_file import MAX_LENGTH_M, DhChain, Finger, Hand, Joint, ModelChain
 
 _AXIS_OF_TYPE = {
@@ -68,6 +69,11 @@ class FingerChain:
 
     Every pose is expressed in the hand frame: ``transform_model_in_hand`` maps the Pinocchio
     model's world frame to it.
+
+    ``joints``, ``n_joints`` and every ``q`` argument are the chain's *independent* joints (its
+    drivers, :mod:`hhm_cli.model.coupling`); the model, the placements and the axes have all
+    of its joints, and ``coupling`` maps one to the other before any forward kinematics.
+    Uncoupled chains have the identity coupling, and then the two are the same.
     """
 
     role: str
@@ -82,10 +88,31 @@ class FingerChain:
     """(n, 3) unit rotation axis of joint i in its own frame."""
     tip_placement: np.ndarray
     """(4, 4) tip frame in the last joint's frame."""
+    coupling: Coupling | None = None
+    """Drivers -> all joints; None: every joint independent."""
 
     @property
     def n_joints(self) -> int:
         return len(self.joints)
+
+    @property
+    def n_model_joints(self) -> int:
+        """Every joint of the chain, followers included."""
+        return len(self.joint_axes)
+
+    @functools.cached_property
+    def couple(self) -> Coupling:
+        """The coupling (identity when the chain has none)."""
+        return self.coupling if self.coupling is not None else identity(self.joints)
+
+    def expand(self, q: np.ndarray) -> np.ndarray:
+        """Driver angles (..., n_joints) -> every joint's angle (..., n_model_joints)."""
+        return self.couple.expand(q)
+
+    @functools.cached_property
+    def coupling_matrix(self) -> np.ndarray:
+        """(n_model_joints, n_joints) ``d q_model / d q``."""
+        return self.couple.matrix()
 
     @functools.cached_property
     def lower_rad(self) -> np.ndarray:
@@ -119,7 +146,7 @@ class FingerChain:
         Returns:
             (n, 3, 4) affine steps and the (3,) tip position in joint n's aligned frame.
         """
-        n = self.n_joints
+        n = self.n_model_joints
         q_align = np.array([_align_to_z(a) for a in self.joint_axes])
         steps = np.empty((n, 3, 4))
         for i in range(n):
@@ -139,7 +166,7 @@ class FingerChain:
     def tip_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip (rotation, position) in the hand frame for one configuration (Pinocchio)."""
         data = self._data
-        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        pin.framesForwardKinematics(self.model, data, self.expand(q))
         placement = data.oMf[self.tip_frame_id]
         rot, t = self._hand_rt
         return rot @ placement.rotation, rot @ placement.translation + t
@@ -148,7 +175,7 @@ class FingerChain:
         """(n + 1, 3) joint origins then the tip, hand frame, for one configuration (for
         stick-figure drawings)."""
         data = self._data
-        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        pin.framesForwardKinematics(self.model, data, self.expand(q))
         rot, t = self._hand_rt
         pts = [data.oMi[i].translation for i in range(1, self.model.njoints)]
         pts.append(data.oMf[self.tip_frame_id].translation)
@@ -166,10 +193,12 @@ class FingerChain:
         jac = pin.computeFrameJacobian(
             self.model,
             data,
-            np.asarray(q, dtype=float),
+            self.expand(q),
             self.tip_frame_id,
             pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
         )
+        if self.coupling is not None:
+            jac = jac @ self.coupling_matrix  # chain rule: columns of the drivers
         placement = data.oMf[self.tip_frame_id]
         rot, t = self._hand_rt
         n = jac.shape[1]
@@ -194,6 +223,8 @@ class FingerChain:
             raise KinematicsError(
                 f"finger '{self.role}' has {self.n_joints} joints, got {q.shape[1]} columns"
             )
+        if self.coupling is not None:
+            q = self.expand(q)
         steps, tip = self._aligned_steps
         if q.shape[0] <= SMALL_BATCH:  # few configurations: compiled loop, no array set-up
             out = np.empty((q.shape[0], 3))
@@ -203,7 +234,7 @@ class FingerChain:
         for start in range(0, q.shape[0], chunk):
             qc = q[start : start + chunk]
             x = y = z = None
-            for i in range(self.n_joints - 1, -1, -1):
+            for i in range(self.n_model_joints - 1, -1, -1):
                 c = np.cos(qc[:, i])
                 s = np.sin(qc[:, i])
                 if x is None:
@@ -233,8 +264,8 @@ class FingerChain:
         arrays: a joint is then two column combinations, a constant step nine scaled adds, and
         no stacked 3x3 matrix product (slow in numpy) is ever formed.
         """
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        n_cfg, n = q.shape[0], self.n_joints
+        q = self.expand(np.atleast_2d(np.asarray(q, dtype=float)))
+        n_cfg, n = q.shape[0], self.n_model_joints
         steps, tip_local = self._aligned_steps
         cols = [np.broadcast_to(steps[0, :, j], (n_cfg, 3)) for j in range(3)]
         pos = np.broadcast_to(steps[0, :, 3], (n_cfg, 3))
@@ -254,6 +285,8 @@ class FingerChain:
         if not with_jacobian:
             return JacobianBatch(tip_rot, tip_pos, np.empty(0), np.empty(0))
         linear = cross(axes, tip_pos[:, :, None] - origins, axis=1)
+        if self.coupling is not None:
+            linear, axes = linear @ self.coupling_matrix, axes @ self.coupling_matrix
         return JacobianBatch(tip_rot, tip_pos, linear, axes)
 
     @functools.cached_property
@@ -263,6 +296,14 @@ class FingerChain:
         return tuple(
             np.ascontiguousarray(a, dtype=float)
             for a in (steps, tip_local, self._tip_rotation_aligned, self.lower_rad, self.upper_rad)
+        )
+
+    @functools.cached_property
+    def kernel_coupling(self) -> np.ndarray:
+        """(n_model_joints, 3) rows (driver index, multiplier, offset) for compiled kernels."""
+        c = self.couple
+        return np.ascontiguousarray(
+            np.column_stack([c.source.astype(float), c.multiplier, c.offset_rad])
         )
 
     @functools.cached_property
@@ -529,6 +570,7 @@ def _build_model_chain(hand_path: Path, index: int, finger: Finger, chain: Model
             f"not a joint of this finger (joints: {', '.join(j.name for j in joints)})",
         )
 
+    coupling = _chain_coupling(hand_path, key, chain, joints, full)
     lock = [jid for jid in range(1, full.njoints) if jid not in path]
     q0 = pin.neutral(full)
     reduced = pin.buildReducedModel(full, lock, q0) if lock else full.copy()
@@ -543,7 +585,40 @@ def _build_model_chain(hand_path: Path, index: int, finger: Finger, chain: Model
         reduced.lowerPositionLimit[jm.idx_q] = joint.lower_rad
         reduced.upperPositionLimit[jm.idx_q] = joint.upper_rad
     tip_id = reduced.getFrameId(chain.tip_frame)
-    return _chain_from_model(finger.role, tuple(joints), reduced, tip_id, model_in_hand)
+    return _chain_from_model(finger.role, tuple(joints), reduced, tip_id, model_in_hand, coupling)
+
+
+@functools.lru_cache(maxsize=16)
+def _model_mimics(path: Path, fmt: str) -> dict[str, Mimic]:
+    return model_mimics(path, fmt)
+
+
+def _chain_coupling(
+    hand_path: Path, key: str, chain: ModelChain, joints: list[Joint], full: pin.Model
+) -> Coupling | None:
+    """The chain's coupling: the model's mimics, replaced or completed by the hand file's
+    ``couplings``; None when every joint is independent."""
+    declared = dict(_model_mimics(chain.model_path, chain.model_format))
+    model_joints = [full.names[i] for i in range(1, full.njoints)]
+    for follower, (driver, mult, offset) in chain.coupling_overrides.items():
+        where = f"{key}.couplings.{follower}"
+        if follower not in model_joints:
+            raise HandFileError(
+                hand_path,
+                where,
+                f"not a joint of {chain.model_path.name} (joints: {', '.join(model_joints)})",
+            )
+        if driver not in model_joints:
+            raise HandFileError(
+                hand_path,
+                f"{where}.joint",
+                f"'{driver}' is not a joint of "
+                f"{chain.model_path.name} (joints: {', '.join(model_joints)})",
+            )
+        declared[follower] = Mimic(follower, driver, mult, offset, f"hand file {where}")
+    label = f"{hand_path.name}: {key} ({chain.model_path.name})"
+    out = resolve(joints, declared, model_joints, label)
+    return None if out.is_identity else out
 
 
 def _chain_from_model(
@@ -552,8 +627,10 @@ def _chain_from_model(
     model: pin.Model,
     tip_id: int,
     model_in_hand: np.ndarray,
+    coupling: Coupling | None = None,
 ) -> FingerChain:
-    """Derive the numpy batch-FK arrays from a serial Pinocchio model."""
+    """Derive the numpy batch-FK arrays from a serial Pinocchio model (``joints``: all of its
+    joints; with a ``coupling``, the chain's independent joints are its drivers)."""
     n = model.njoints - 1
     if n != len(joints):
         raise KinematicsError(f"finger '{role}': model has {n} joints, expected {len(joints)}")
@@ -580,13 +657,14 @@ def _chain_from_model(
         raise KinematicsError(f"finger '{role}': tip frame is not attached to the last joint")
     return FingerChain(
         role=role,
-        joints=joints,
+        joints=coupling.drivers if coupling is not None else joints,
         model=model,
         tip_frame_id=tip_id,
         transform_model_in_hand=np.asarray(model_in_hand, dtype=float),
         joint_placements=placements,
         joint_axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
         tip_placement=frame.placement.homogeneous,
+        coupling=coupling,
     )
 
 
@@ -634,9 +712,9 @@ def consistent_tip_axes(chain: FingerChain, planes=None) -> np.ndarray:
     """
     home = np.clip(np.zeros(chain.n_joints), chain.lower_rad, chain.upper_rad)
     data = chain.model.createData()
-    pin.framesForwardKinematics(chain.model, data, home)
+    pin.framesForwardKinematics(chain.model, data, chain.expand(home))
     hand_rot, hand_t = chain.transform_model_in_hand[:3, :3], chain.transform_model_in_hand[:3, 3]
-    last = data.oMi[chain.n_joints]
+    last = data.oMi[chain.n_model_joints]
     axis = hand_rot @ (last.rotation @ chain.joint_axes[-1])
     origin = hand_rot @ last.translation + hand_t
     tip = hand_rot @ data.oMf[chain.tip_frame_id].translation + hand_t
@@ -680,6 +758,23 @@ class HandKinematics:
     @functools.cached_property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(n for f in self.fingers for n in f.joint_names)
+
+    @functools.cached_property
+    def model_joint_names(self) -> tuple[str, ...]:
+        """Every joint, followers of couplings included (what a robot's controller takes)."""
+        return tuple(j.name for f in self.fingers for j in f.couple.joints)
+
+    @property
+    def coupled(self) -> bool:
+        return any(f.coupling is not None for f in self.fingers)
+
+    def expand(self, q: np.ndarray) -> np.ndarray:
+        """(..., len(joint_names)) independent joints -> (..., len(model_joint_names)): the
+        followers computed from their drivers, exactly."""
+        q = np.asarray(q, dtype=float)
+        if not self.coupled:
+            return q
+        return np.concatenate([f.expand(q[..., self.slices[f.role]]) for f in self.fingers], -1)
 
     @functools.cached_property
     def lower_rad(self) -> np.ndarray:

@@ -1,0 +1,271 @@
+"""Coupled joints (URDF mimic, MJCF joint equality): forward kinematics, Jacobians, ranges,
+mapping output and bad models, each against an expectation computed another way."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hhm_cli.model.hand_file import load_hand
+from hhm_cli.model.ik import pose_jacobian
+from hhm_cli.model.kinematics import build_hand
+
+HANDS = Path(__file__).parent / "hands"
+URDF = HANDS / "coupled_hand.urdf"
+
+
+@pytest.fixture(scope="module")
+def urdf_hand():
+    return build_hand(load_hand(HANDS / "coupled_hand.yaml"))
+
+
+@pytest.fixture(scope="module")
+def mjcf_hand():
+    return build_hand(load_hand(HANDS / "coupled_planar.yaml"))
+
+
+def _random(chain, n, seed=1):
+    return np.random.default_rng(seed).uniform(
+        chain.lower_rad, chain.upper_rad, (n, chain.n_joints)
+    )
+
+
+def test_driver_ranges_shrink_to_keep_followers_in_limits(urdf_hand, mjcf_hand):
+    """Hand-computed from the model files: thumb_distal = 0.9 thumb_flex + 0.1 >= 0 gives
+    thumb_flex >= -1/9; index_dip = 0.7 index_mcp + 0.05 <= 1 gives index_mcp <= 0.95/0.7;
+    MJCF i2 = 0.1 + 0.5 i1 <= 0.6 gives i1 <= 1."""
+    thumb, index = urdf_hand.finger("thumb"), urdf_hand.finger("index")
+    assert thumb.joint_names == ("thumb_rot", "thumb_flex")
+    assert index.joint_names == ("index_abd", "index_mcp")
+    np.testing.assert_allclose(thumb.lower_rad, [-0.2, -0.1 / 0.9], atol=1e-15)
+    np.testing.assert_allclose(thumb.upper_rad, [1.6, 1.2], atol=1e-15)
+    np.testing.assert_allclose(index.upper_rad, [0.3, 0.95 / 0.7], atol=1e-15)
+    planar = mjcf_hand.finger("index")
+    assert planar.joint_names == ("i1",)
+    np.testing.assert_allclose([planar.lower_rad[0], planar.upper_rad[0]], [0.0, 1.0], atol=1e-15)
+    assert urdf_hand.model_joint_names == (
+        "thumb_rot", "thumb_flex", "thumb_distal", "index_abd", "index_mcp", "index_pip",
+        "index_dip",
+    )  # fmt: skip
+
+
+def test_followers_stay_within_their_own_limits(urdf_hand):
+    """Over the whole (shrunk) driver box, corners included, every follower is in range."""
+    lo = np.array([-0.2, -0.1 / 0.9, -0.3, 0.0])
+    hi = np.array([1.6, 1.2, 0.3, 0.95 / 0.7])
+    corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(4, -1).T
+    q = np.vstack([corners, np.random.default_rng(0).uniform(lo, hi, (500, 4))])
+    full = urdf_hand.expand(q)
+    model_lo = np.array([-0.2, -0.3, 0.0, -0.3, 0.0, 0.0, 0.0])
+    model_hi = np.array([1.6, 1.2, 1.3, 0.3, 1.6, 1.5, 1.0])
+    assert (full >= model_lo - 1e-12).all() and (full <= model_hi + 1e-12).all()
+
+
+def test_urdf_fk_matches_pinocchios_own_mimic_joints(urdf_hand, tmp_path):
+    """Pinocchio's mimic support (which cannot chain mimics) on the same hand with the chain
+    index_dip -> index_pip -> index_mcp composed by hand: dip = 0.7 mcp + 0.05."""
+    text = URDF.read_text().replace(
+        '<mimic joint="index_pip" multiplier="0.7" offset="0.05"/>',
+        '<mimic joint="index_mcp" multiplier="0.7" offset="0.05"/>',
+    )
+    flat = tmp_path / "flat.urdf"
+    flat.write_text(text)
+    model = pin.buildModelFromUrdf(str(flat), mimic=True)
+    data = model.createData()
+    for role, frame in (("thumb", "thumb_tip"), ("index", "index_tip")):
+        chain = urdf_hand.finger(role)
+        fid = model.getFrameId(frame)
+        for q in _random(chain, 50):
+            q_pin = pin.neutral(model)
+            for name, value in zip(chain.joint_names, q):
+                q_pin[model.joints[model.getJointId(name)].idx_q] = value
+            pin.framesForwardKinematics(model, data, q_pin)
+            _, pos = chain.tip_pose(q)
+            np.testing.assert_allclose(pos, data.oMf[fid].translation, atol=1e-12)
+            np.testing.assert_allclose(chain.tip_positions(q[None])[0], pos, atol=1e-12)
+
+
+def test_mjcf_fk_matches_the_planar_formula(mjcf_hand):
+    """Planar two-link finger about +y, hand-computed: tip = base + L1 (sin a, 0, cos a) +
+    L2 (sin(a + b), 0, cos(a + b)) with b = 0.1 + 0.5 a."""
+    chain = mjcf_hand.finger("index")
+    a = np.linspace(0.0, 1.0, 11)
+    b = 0.1 + 0.5 * a
+    expected = np.column_stack(
+        [
+            0.04 * np.sin(a) + 0.03 * np.sin(a + b),
+            np.full_like(a, 0.02),
+            0.08 + 0.04 * np.cos(a) + 0.03 * np.cos(a + b),
+        ]
+    )
+    np.testing.assert_allclose(chain.tip_positions(a[:, None]), expected, atol=1e-12)
+    np.testing.assert_allclose(chain.tip_poses(a[:, None]).position_m, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("role", ["thumb", "index"])
+def test_jacobians_are_the_chain_rule(urdf_hand, role):
+    """Pinocchio's, the numpy batch and the compiled kernel's Jacobian w.r.t. the drivers,
+    against central differences of the tip position and of the tip rotation."""
+    chain = urdf_hand.finger(role)
+    h = 1e-6
+    for q in _random(chain, 10, seed=3):
+        q = np.clip(q, chain.lower_rad + 2 * h, chain.upper_rad - 2 * h)
+        numeric = np.empty((6, chain.n_joints))
+        for j in range(chain.n_joints):
+            dq = np.zeros(chain.n_joints)
+            dq[j] = h
+            r_p, p_p = chain.tip_pose(q + dq)
+            r_m, p_m = chain.tip_pose(q - dq)
+            numeric[:3, j] = (p_p - p_m) / (2 * h)
+            w = (r_p - r_m) / (2 * h) @ chain.tip_pose(q)[0].T  # skew(omega)
+            numeric[3:, j] = [w[2, 1], w[0, 2], w[1, 0]]
+        batch = chain.tip_jacobians(q[None])
+        for jac in (
+            chain.tip_jacobian(q),
+            np.vstack([batch.linear[0], batch.angular[0]]),
+            pose_jacobian(chain, q)[2],
+        ):
+            np.testing.assert_allclose(jac, numeric, atol=1e-7)
+
+
+# ------------------------------------------------------------------------------ bad models
+
+
+def _hand_show(hand_yaml: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hhm_cli", "hand", "show", str(hand_yaml)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def _one_line_exit_2(proc: subprocess.CompletedProcess, *needles: str) -> None:
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    for needle in needles:
+        assert needle in proc.stderr, (needle, proc.stderr)
+
+
+def _variant(tmp_path: Path, urdf_text: str, finger_extra: str = "") -> Path:
+    (tmp_path / "hand.urdf").write_text(urdf_text)
+    hand = (HANDS / "coupled_hand.yaml").read_text().replace("coupled_hand.urdf", "hand.urdf")
+    hand = hand.replace("tip_frame: index_tip}", f"tip_frame: index_tip{finger_extra}}}")
+    path = tmp_path / "hand.yaml"
+    path.write_text(hand)
+    return path
+
+
+def test_a_mimic_of_a_missing_joint_is_one_line_and_the_hand_file_can_name_the_driver(tmp_path):
+    text = URDF.read_text().replace('mimic joint="index_mcp"', 'mimic joint="mcp"')
+    _one_line_exit_2(_hand_show(_variant(tmp_path, text)), "index_pip", "'mcp'", "couplings")
+    fixed = _variant(tmp_path, text, ", couplings: {index_pip: {joint: index_mcp}}")
+    proc = _hand_show(fixed)
+    assert proc.returncode == 0, proc.stderr
+    assert "index_pip      = +1 * index_mcp" in proc.stdout
+
+
+def test_a_coupling_loop_is_one_line(tmp_path):
+    text = URDF.read_text().replace(
+        '<axis xyz="0 1 0"/>\n    <limit lower="0" upper="1.6"',
+        '<axis xyz="0 1 0"/>\n    <mimic joint="index_dip"/>\n    <limit lower="0" upper="1.6"',
+    )
+    assert text != URDF.read_text()
+    _one_line_exit_2(_hand_show(_variant(tmp_path, text)), "loop", "index_mcp -> index_dip")
+
+
+def test_a_tip_link_not_in_the_model_is_one_line(tmp_path):
+    path = _variant(tmp_path, URDF.read_text())
+    path.write_text(path.read_text().replace("tip_frame: index_tip", "tip_frame: index_nail"))
+    _one_line_exit_2(_hand_show(path), "index_nail", "tip_frame")
+
+
+def test_a_numeric_joint_name_asks_for_quotes(tmp_path):
+    path = _variant(tmp_path, URDF.read_text(), ", couplings: {index_pip: {joint: 12}}")
+    _one_line_exit_2(_hand_show(path), "couplings.index_pip.joint", "quote")
+
+
+def test_limits_that_leave_a_driver_no_range_are_one_line(tmp_path):
+    text = URDF.read_text().replace(
+        '<mimic joint="index_pip" multiplier="0.7" offset="0.05"/>',
+        '<mimic joint="index_pip" multiplier="0.7" offset="1.5"/>',
+    )
+    _one_line_exit_2(_hand_show(_variant(tmp_path, text)), "index_mcp", "within its limits")
+
+
+def test_a_nonlinear_mjcf_equality_is_one_line(tmp_path):
+    text = (HANDS / "coupled_planar.xml").read_text().replace("0.1 0.5 0 0 0", "0.1 0.5 0.2 0 0")
+    (tmp_path / "planar.xml").write_text(text)
+    hand = (HANDS / "coupled_planar.yaml").read_text().replace("coupled_planar.xml", "planar.xml")
+    (tmp_path / "hand.yaml").write_text(hand)
+    _one_line_exit_2(_hand_show(tmp_path / "hand.yaml"), "polycoef", "not linear")
+
+
+# ------------------------------------------------------------------------------ mapping output
+
+MOTION = Path(__file__).parent / "data" / "tips_to_tips_master.csv"
+PAIR = HANDS / "paradigmatic_coupled.yaml"
+
+
+@pytest.fixture(scope="module")
+def coupled_artifact(tmp_path_factory):
+    out = tmp_path_factory.mktemp("coupled") / "coupled.h5"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hhm_cli", "build", str(PAIR), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def _map(artifact: Path, *extra: str, stdin: str | None = None) -> np.ndarray:
+    source = "-" if stdin is not None else str(MOTION)
+    args = ["map", source, "--artifact", str(artifact), "--pair", str(PAIR), *extra]
+    proc = subprocess.run(
+        [sys.executable, "-m", "hhm_cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        input=stdin,
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    return lines[0].split(","), np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+
+
+def test_mapped_output_carries_every_joint_and_keeps_the_couplings(coupled_artifact):
+    header, q = _map(coupled_artifact)
+    assert header == [
+        "thumb_rot", "thumb_flex", "thumb_distal", "index_abd", "index_mcp", "index_pip",
+        "index_dip",
+    ]  # fmt: skip
+    assert len(q) == 801 and np.isfinite(q).all()
+    col = {n: i for i, n in enumerate(header)}
+    # the relations as the URDF states them, not as hhm composes them
+    np.testing.assert_allclose(
+        q[:, col["thumb_distal"]], 0.9 * q[:, col["thumb_flex"]] + 0.1, atol=1e-9
+    )
+    np.testing.assert_allclose(q[:, col["index_pip"]], q[:, col["index_mcp"]], atol=1e-9)
+    np.testing.assert_allclose(
+        q[:, col["index_dip"]], 0.7 * q[:, col["index_pip"]] + 0.05, atol=1e-9
+    )
+    model_lo = np.array([-0.2, -0.3, 0.0, -0.3, 0.0, 0.0, 0.0])
+    model_hi = np.array([1.6, 1.2, 1.3, 0.3, 1.6, 1.5, 1.0])
+    assert (q >= model_lo - 1e-12).all() and (q <= model_hi + 1e-12).all()
+    header_a, q_a = _map(coupled_artifact, "--actuated-only")
+    assert header_a == ["thumb_rot", "thumb_flex", "index_abd", "index_mcp"]
+    np.testing.assert_allclose(q_a, q[:, [0, 1, 3, 4]], atol=0)
+
+
+def test_stream_and_batch_agree_on_a_coupled_slave(coupled_artifact):
+    _, batch = _map(coupled_artifact)
+    _, stream = _map(coupled_artifact, stdin=MOTION.read_text())
+    np.testing.assert_allclose(stream, batch, atol=1e-6)
+
