@@ -269,3 +269,75 @@ def test_stream_and_batch_agree_on_a_coupled_slave(coupled_artifact):
     _, stream = _map(coupled_artifact, stdin=MOTION.read_text())
     np.testing.assert_allclose(stream, batch, atol=1e-6)
 
+
+# ------------------------------------------------------------------------------ contact sets
+
+
+def test_closest_approach_equals_brute_force_and_reports_a_pair_that_cannot_meet(
+    mjcf_hand, tmp_path
+):
+    """The planar hand's fingers move in planes 20 mm apart: they cannot meet. The exact test's
+    minimum is checked against a brute-force search over dense joint grids."""
+    from scipy.spatial import cKDTree
+
+    from hhm_cli.build.closest_approach import closest_approach
+
+    thumb, index = mjcf_hand.finger("thumb"), mjcf_hand.finger("index")
+    found = closest_approach(thumb, index, within_m=2e-3)
+    grid_t = np.stack(
+        np.meshgrid(
+            *(np.linspace(lo, hi, 500) for lo, hi in zip(thumb.lower_rad, thumb.upper_rad))
+        ),
+        -1,
+    ).reshape(-1, 2)
+    grid_i = np.linspace(index.lower_rad[0], index.upper_rad[0], 5000)[:, None]
+    brute, _ = cKDTree(index.tip_positions(grid_i)).query(thumb.tip_positions(grid_t))
+    assert found.distance_m >= 0.020
+    assert found.distance_m <= brute.min() + 1e-9
+    assert brute.min() - found.distance_m < 5e-5  # the grids' resolution
+    assert len(found.contact_points_m) == 0
+    pair = tmp_path / "planar.yaml"
+    pair.write_text(
+        f"name: planar\nmaster: {HANDS.parent.parent / 'hands' / 'paradigmatic.yaml'}\n"
+        f"slave: {HANDS / 'coupled_planar.yaml'}\nfingers: {{thumb: thumb, index: index}}\n"
+        "joint_map: {t1: {source: thumb_2}, t2: {source: thumb_3}, i1: {source: index_2}}\n"
+        "build: {granularity_mm: 2.0}\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-m", "hhm_cli", "build", str(pair), "-o", str(tmp_path / "a.h5")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 2, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if "error" in ln]
+    assert len(errors) == 1 and "Traceback" not in proc.stderr
+    assert f"no closer than {found.distance_m * 1e3:.3f} mm" in errors[0]
+    assert not (tmp_path / "a.h5").exists()
+
+
+def test_contact_sets_that_voxels_miss_are_found_by_the_exact_test(coupled_artifact, tmp_path):
+    """With a 50 mm tip step the sampled workspaces share no voxel at all; the exact test and
+    the refinement it seeds must recover the contact hulls of the dense (3 mm) sampling."""
+    from hhm_cli.build.artifact import read_artifact
+
+    sparse_pair = tmp_path / "sparse.yaml"
+    text = PAIR.read_text().replace("../../hands/", f"{HANDS.parent.parent / 'hands'}/")
+    text = text.replace("coupled_hand.yaml", str(HANDS / "coupled_hand.yaml"))
+    sparse_pair.write_text(
+        text.replace("granularity_mm: 2.0", "granularity_mm: 2.0\n  tip_step_mm: 50")
+    )
+    out = tmp_path / "sparse.h5"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hhm_cli", "build", str(sparse_pair), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    sparse, dense = read_artifact(out), read_artifact(coupled_artifact)
+    assert any("share 0 voxels" in n for n in sparse.notes), sparse.notes
+    for side in ("master", "slave"):
+        v_sparse = getattr(sparse.pairs[0], side).hull.volume_m3
+        v_dense = getattr(dense.pairs[0], side).hull.volume_m3
+        assert abs(v_sparse / v_dense - 1) < 0.02, (side, v_sparse, v_dense)

@@ -29,6 +29,7 @@ from hhm_cli.build.artifact import (
     read_artifact,
     write_artifact,
 )
+from hhm_cli.build.closest_approach import closest_approach
 from hhm_cli.build.frames import g_frame, orientation_compensation, scale_b
 from hhm_cli.build.hull import RbfTransition, convex_hull, grid_interior, scaled_hull
 from hhm_cli.build.workspace import (
@@ -123,16 +124,58 @@ def _contact_hull(
             f"{refined.rounds} rounds with voxels still to test; the hull may be too small "
             f"(a coarser --granularity-mm needs fewer rounds)"
         )
-    if flat.size < 4:
-        return _Contact(
-            None, f"the thumb and {finger.chain.role} workspaces share {flat.size} voxels", note
-        )
     idx = grid.unflat(flat)
     points = grid.centers(idx)
     try:
         hull = convex_hull(points)
-    except BuildError as exc:
-        return _Contact(None, f"the shared voxels span no volume ({exc})", note)
+    except BuildError:
+        hull = None
+    if hull is None:
+        # The voxels missed (surfaces or curves crossing) or span no volume: ask the exact
+        # question, and build from the contact configurations it finds.
+        found = closest_approach(thumb.chain, finger.chain, grid.granularity_m)
+        pair = f"thumb-{finger.chain.role}"
+        if found.distance_m > grid.granularity_m:
+            return _Contact(
+                None,
+                f"the tips come no closer than {found.distance_m * 1e3:.3f} mm (> d = "
+                f"{grid.granularity_m * 1e3:g} mm; bounded least squares from "
+                f"{found.starts} starts; {flat.size} shared voxels)",
+                note,
+            )
+        # Seed eq. (5)'s refinement with the contact voxels the exact test found (each
+        # checked by the same box IK), so it grows P along the crossing as it does elsewhere.
+        shared = flat.size
+        seeds = np.unique(grid.flat(grid.indices(found.contact_points_m)))
+        seeds = seeds[thumb.reached(seeds)]
+        seeds = seeds[finger.reached(seeds)]
+        grown = refine_contact_voxels(thumb, finger)
+        flat = (
+            grown.flat
+            if grown.flat.size
+            else np.unique(grid.flat(grid.indices(found.contact_points_m)))
+        )
+        idx = grid.unflat(flat)
+        points = grid.centers(idx)
+        try:
+            hull = convex_hull(points)
+            how = "voxel centres"
+        except BuildError:  # a curve or a point: the hull of the voxels themselves
+            corners = np.array([(i, j, k) for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+            cubes = (points[:, None, :] + 0.5 * grid.granularity_m * corners).reshape(-1, 3)
+            hull = convex_hull(cubes)
+            how = "voxel cubes"
+        note = "; ".join(
+            n
+            for n in (
+                note,
+                f"{label} {pair}: the workspaces share {shared} voxels; the contact set is "
+                f"grown from {seeds.size} voxels of {len(found.contact_points_m)} contact "
+                f"configurations of the exact test (closest {found.distance_m * 1e3:.3g} mm) "
+                f"to {flat.size} voxels, hull of the {how}",
+            )
+            if n
+        )
     interior = grid_interior(hull, grid.origin_m, grid.granularity_m)
     centroid = interior.centroid_m
     side = SideHull(
