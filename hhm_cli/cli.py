@@ -104,6 +104,55 @@ def hand_show(
             typer.echo(f"    {label}: ({', '.join(f'{v:+.4f}' for v in axis)})")
 
 
+def _assignments(values: list[str] | None, option: str) -> dict[str, str]:
+    """``["a=b", ...]`` -> ``{a: b}``; a malformed one is a user mistake (one line, exit 2)."""
+    out: dict[str, str] = {}
+    for item in values or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key or not value:
+            raise HhmError(f"{option} {item}: expected NAME=VALUE")
+        out[key.strip()] = value.strip()
+    return out
+
+
+@hand_app.command("init")
+def hand_init(
+    model: Annotated[Path, typer.Argument(help="A URDF or MJCF model file.")],
+    tip: Annotated[
+        list[str],
+        typer.Option("--tip", help="ROLE=FRAME, one per finger (thumb required; repeatable)."),
+    ],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The hand file to write.")],
+    base: Annotated[
+        str | None,
+        typer.Option(
+            "--base",
+            help="Frame the chains start from (default: the deepest link above every tip).",
+        ),
+    ] = None,
+    driver: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--driver",
+            help="FOLLOWER=DRIVER for a mimic whose driver the model names wrongly (repeatable).",
+        ),
+    ] = None,
+    name: Annotated[str | None, typer.Option("--name", help="Hand name.")] = None,
+) -> None:
+    """Write a hand file from a URDF or MJCF: chains, couplings and derived facts as comments."""
+    from hhm_cli.atomic import check_writable
+    from hhm_cli.model.hand_init import init_hand
+
+    tips = _run(lambda: _assignments(tip, "--tip"))
+    drivers = _run(lambda: _assignments(driver, "--driver"))
+    _run(lambda: check_writable(output))
+    result = _run(lambda: init_hand(model, tips, output, base, drivers, name))
+    typer.echo(
+        f"wrote {result.path}: {len(result.fingers)} fingers from '{result.base_frame}', "
+        f"{result.couplings} coupled joints"
+    )
+
+
 @pair_app.command("show")
 def pair_show(
     file: Annotated[Path, typer.Argument(help="A pair file (YAML).")],

@@ -29,6 +29,7 @@ WITHIN_MODEL = {
     "kinematics": 1,
     "ik": 2,
     "pair_file": 2,
+    "hand_init": 2,
     "jointmap": 3,
 }
 """Inside model/: hand files below the kinematics, pair files above it (they check joint

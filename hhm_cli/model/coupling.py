@@ -24,6 +24,7 @@ fingers' IK problems depend on each other (the mapping solves them one finger at
 
 from __future__ import annotations
 
+import difflib
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -205,10 +206,13 @@ def resolve(
         while current in declared:
             mimic = declared[current]
             if mimic.driver not in known:
+                close = difflib.get_close_matches(mimic.driver, model_joints, n=3, cutoff=0.6)
+                hint = f"close: {', '.join(close)}" if close else "joints: " + ", ".join(names)
                 raise KinematicsError(
                     f"{label}: joint '{current}' mimics '{mimic.driver}' ({mimic.source}), "
-                    f"which is not a joint of the model (joints: {', '.join(model_joints)}); "
-                    f"name its driver in the hand file: couplings: {{{current}: {{joint: ...}}}}"
+                    f"which is not a joint of the model ({hint}); name its driver in the hand "
+                    f"file (couplings: {{{current}: {{joint: ...}}}}) or with hhm hand init "
+                    f"--driver {current}=..."
                 )
             if mimic.multiplier == 0.0:
                 raise KinematicsError(

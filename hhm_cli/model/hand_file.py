@@ -83,6 +83,9 @@ class ModelChain:
     tip_frame: str
     limit_overrides_rad: Mapping[str, tuple[float, float]]
     transform_root_in_hand: np.ndarray
+    tip_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The fingertip point in ``tip_frame`` coordinates (for models whose distal link has no
+    frame at the tip: the tip is then that far from the link frame's origin)."""
     coupling_overrides: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
     """follower -> (driver, multiplier, offset in rad): the hand file's ``couplings``, which
     replace or add to the model's mimic declarations (e.g. a mimic naming a missing joint)."""
@@ -383,7 +386,7 @@ def load_hand(path: str | Path) -> Hand:
         if "dh" in spec:
             chain, joints = _dh_chain(ctx, spec["dh"], join_key(key, "dh"), role, root, ls, ang)
         else:
-            chain = _model_chain(ctx, spec["model"], join_key(key, "model"), root, ang)
+            chain = _model_chain(ctx, spec["model"], join_key(key, "model"), root, ang, ls)
             joints = ()
             if chain.model_path not in sources:
                 sources.append(chain.model_path)
@@ -468,12 +471,14 @@ def _dh_chain(
     return chain, tuple(joints)
 
 
-def _model_chain(ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: float) -> ModelChain:
+def _model_chain(
+    ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: float, ls: float
+) -> ModelChain:
     spec = ctx.mapping(
         raw,
         key,
         required=("tip_frame",),
-        optional=("file", "package", "path", "base_frame", "limits", "couplings"),
+        optional=("file", "package", "path", "base_frame", "limits", "couplings", "tip_offset"),
     )
     model_path = resolve_model_file(ctx, spec, key)
     fmt = MODEL_SUFFIXES.get(model_path.suffix.lower())
@@ -497,6 +502,13 @@ def _model_chain(ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: flo
     couplings = {}
     if "couplings" in spec:
         couplings = _couplings(ctx, spec["couplings"], join_key(key, "couplings"), ang)
+    tip_offset = (0.0, 0.0, 0.0)
+    if "tip_offset" in spec:
+        vec = ctx.vector(spec["tip_offset"], join_key(key, "tip_offset"), 3)
+        tip_offset = tuple(
+            ctx.length(float(v), f"{join_key(key, 'tip_offset')}[{i}]", ls)
+            for i, v in enumerate(vec)
+        )
     base_frame = None
     if "base_frame" in spec:
         base_frame = ctx.string(spec["base_frame"], join_key(key, "base_frame"))
@@ -508,6 +520,7 @@ def _model_chain(ctx: KeyContext, raw: Any, key: str, root: np.ndarray, ang: flo
         limit_overrides_rad=overrides,
         transform_root_in_hand=root,
         coupling_overrides=couplings,
+        tip_offset_m=tip_offset,
     )
 
 

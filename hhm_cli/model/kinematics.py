@@ -29,7 +29,15 @@ import pinocchio as pin
 
 from hhm_cli.errors import HandFileError, KinematicsError
 from hhm_cli.model.coupling import Coupling, Mimic, identity, model_mimics, resolve
-from hhm_cli.model.hand_file import MAX_LENGTH_M, DhChain, Finger, Hand, Joint, ModelChain
+from hhm_cli.model.hand_file import (
+    MAX_LENGTH_M,
+    MODEL_SUFFIXES,
+    DhChain,
+    Finger,
+    Hand,
+    Joint,
+    ModelChain,
+)
 
 _AXIS_OF_TYPE = {
     "JointModelRX": (1.0, 0.0, 0.0),
@@ -490,6 +498,16 @@ def _parser_reason(lines: list[str]) -> str:
     return next((x.strip() for x in lines if x.strip() and not x.strip().startswith("at ")), "")
 
 
+def load_model_file(path: Path) -> pin.Model:
+    """The whole Pinocchio model of a URDF or MJCF file (cached; one line for a bad file)."""
+    fmt = MODEL_SUFFIXES.get(path.suffix.lower())
+    if fmt is None:
+        raise KinematicsError(
+            f"{path}: model file suffix '{path.suffix}' unknown ({', '.join(MODEL_SUFFIXES)})"
+        )
+    return _load_full_model(path.resolve(), fmt)
+
+
 @functools.lru_cache(maxsize=16)
 def _load_full_model(path: Path, fmt: str) -> pin.Model:
     lines: list[str] = []
@@ -585,6 +603,10 @@ def _build_model_chain(hand_path: Path, index: int, finger: Finger, chain: Model
         reduced.lowerPositionLimit[jm.idx_q] = joint.lower_rad
         reduced.upperPositionLimit[jm.idx_q] = joint.upper_rad
     tip_id = reduced.getFrameId(chain.tip_frame)
+    if any(chain.tip_offset_m):
+        frame = reduced.frames[tip_id]
+        frame.placement = frame.placement * pin.SE3(np.eye(3), np.array(chain.tip_offset_m))
+        reduced.frames[tip_id] = frame
     return _chain_from_model(finger.role, tuple(joints), reduced, tip_id, model_in_hand, coupling)
 
 
