@@ -322,7 +322,12 @@ def test_pair_whose_tips_cannot_meet_is_left_out(tmp_path):
     coarse = BuildParams(granularity_m=0.004, scale=1.2, tip_step_m=0.008)
     artifact = build_artifact(load_pair(tmp_path / "pair.yaml"), coarse)
     assert "little" not in artifact.pair_fingers
-    assert "master: the thumb and little workspaces share 0 voxels" in artifact.excluded["little"]
+    # the exact test's minimum, at least the bases' distance (551 mm) less both fingers'
+    # link lengths from the hand file (thumb 85 mm, little under 100 mm)
+    why = artifact.excluded["little"]
+    assert why.startswith("master: the tips come no closer than "), why
+    distance_mm = float(why.split("no closer than ")[1].split(" mm")[0])
+    assert distance_mm >= 551 - 85 - 100, why
     assert artifact.pair_fingers == ("index", "middle", "ring")
 
 

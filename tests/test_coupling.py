@@ -136,13 +136,18 @@ def test_jacobians_are_the_chain_rule(urdf_hand, role):
 # ------------------------------------------------------------------------------ bad models
 
 
-def _hand_show(hand_yaml: Path) -> subprocess.CompletedProcess:
+def _hhm(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "hhm_cli", "hand", "show", str(hand_yaml)],
+        [sys.executable, "-m", "hhm_cli", *args],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,
+        input=stdin,
     )
+
+
+def _hand_show(hand_yaml: Path) -> subprocess.CompletedProcess:
+    return _hhm("hand", "show", str(hand_yaml))
 
 
 def _one_line_exit_2(proc: subprocess.CompletedProcess, *needles: str) -> None:
@@ -215,12 +220,7 @@ PAIR = HANDS / "paradigmatic_coupled.yaml"
 @pytest.fixture(scope="module")
 def coupled_artifact(tmp_path_factory):
     out = tmp_path_factory.mktemp("coupled") / "coupled.h5"
-    proc = subprocess.run(
-        [sys.executable, "-m", "hhm_cli", "build", str(PAIR), "-o", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = _hhm("build", str(PAIR), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -228,13 +228,7 @@ def coupled_artifact(tmp_path_factory):
 def _map(artifact: Path, *extra: str, stdin: str | None = None) -> np.ndarray:
     source = "-" if stdin is not None else str(MOTION)
     args = ["map", source, "--artifact", str(artifact), "--pair", str(PAIR), *extra]
-    proc = subprocess.run(
-        [sys.executable, "-m", "hhm_cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        input=stdin,
-    )
+    proc = _hhm(*args, stdin=stdin)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     return lines[0].split(","), np.loadtxt(lines[1:], delimiter=",", ndmin=2)
@@ -303,12 +297,7 @@ def test_closest_approach_equals_brute_force_and_reports_a_pair_that_cannot_meet
         "joint_map: {t1: {source: thumb_2}, t2: {source: thumb_3}, i1: {source: index_2}}\n"
         "build: {granularity_mm: 2.0}\n"
     )
-    proc = subprocess.run(
-        [sys.executable, "-m", "hhm_cli", "build", str(pair), "-o", str(tmp_path / "a.h5")],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = _hhm("build", str(pair), "-o", str(tmp_path / "a.h5"))
     assert proc.returncode == 2, proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if "error" in ln]
     assert len(errors) == 1 and "Traceback" not in proc.stderr
@@ -328,12 +317,7 @@ def test_contact_sets_that_voxels_miss_are_found_by_the_exact_test(coupled_artif
         text.replace("granularity_mm: 2.0", "granularity_mm: 2.0\n  tip_step_mm: 50")
     )
     out = tmp_path / "sparse.h5"
-    proc = subprocess.run(
-        [sys.executable, "-m", "hhm_cli", "build", str(sparse_pair), "-o", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = _hhm("build", str(sparse_pair), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     sparse, dense = read_artifact(out), read_artifact(coupled_artifact)
     assert any("share 0 voxels" in n for n in sparse.notes), sparse.notes
