@@ -175,6 +175,13 @@ def test_a_mimic_of_a_missing_joint_is_one_line_and_the_hand_file_can_name_the_d
     assert "index_pip      = +1 * index_mcp" in proc.stdout
 
 
+def test_a_hand_file_coupling_of_an_unknown_joint_is_one_line(tmp_path):
+    path = _variant(tmp_path, URDF.read_text(), ", couplings: {index_nail: {joint: index_mcp}}")
+    _one_line_exit_2(_hand_show(path), "couplings.index_nail", "not a joint")
+    path = _variant(tmp_path, URDF.read_text(), ", couplings: {index_pip: {joint: index_mpc}}")
+    _one_line_exit_2(_hand_show(path), "couplings.index_pip.joint", "'index_mpc'")
+
+
 def test_a_coupling_loop_is_one_line(tmp_path):
     text = URDF.read_text().replace(
         '<axis xyz="0 1 0"/>\n    <limit lower="0" upper="1.6"',

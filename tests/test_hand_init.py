@@ -84,6 +84,8 @@ def test_init_errors_are_one_line(tmp_path):
         (["--tip", "index=index_tip"], ["thumb"]),
         (["--tip", "pinky=index_tip", "--tip", "thumb=thumb_tip"], ["pinky", "roles"]),
         (["--tip", "thumb"], ["NAME=VALUE"]),
+        (["--tip", "thumb=thumb_tip", "--driver", "index_abd=index_mcp"], ["declares no mimic"]),
+        (["--tip", "thumb=thumb_tip", "--driver", "index_pip=index_mpc"], ["not a joint"]),
     ]
     for tips, needles in cases:
         proc = _hhm("hand", "init", urdf, *tips, "-o", out)

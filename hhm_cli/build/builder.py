@@ -146,15 +146,11 @@ def _contact_hull(
         # Seed eq. (5)'s refinement with the contact voxels the exact test found (each
         # checked by the same box IK), so it grows P along the crossing as it does elsewhere.
         shared = flat.size
-        seeds = np.unique(grid.flat(grid.indices(found.contact_points_m)))
-        seeds = seeds[thumb.reached(seeds)]
+        found_voxels = np.unique(grid.flat(grid.indices(found.contact_points_m)))
+        seeds = found_voxels[thumb.reached(found_voxels)]
         seeds = seeds[finger.reached(seeds)]
         grown = refine_contact_voxels(thumb, finger)
-        flat = (
-            grown.flat
-            if grown.flat.size
-            else np.unique(grid.flat(grid.indices(found.contact_points_m)))
-        )
+        flat = grown.flat if grown.flat.size else found_voxels
         idx = grid.unflat(flat)
         points = grid.centers(idx)
         try:
