@@ -1,7 +1,10 @@
 # Paradigmatic hand (master) -> Allegro right hand (slave, 4 fingers: no little finger).
 # Needs the Allegro model: pip install 'hhm[allegro]' (example-robot-data).
-# Fingers map by joint order (abduction, then three flexions). The thumb map is a starting
-# point chosen from the motion of each joint at home (Allegro joint_12 opposes toward the palm
+# Fingers map by joint order (abduction, then three flexions), except that Allegro's
+# abduction turns the other way: +1 rad moves the tip to {G} -y on the master and +y on the
+# Allegro (hhm_cli/model/kinematics.py joint_tip_directions), so it follows with scale -1
+# (by order it mirrored the master's abduction, which pair files now refuse).
+# The thumb map is a starting point chosen from the motion of each joint at home (Allegro joint_12 opposes toward the palm
 # like master thumb_2; joint_14/15 flex like thumb_3/4); tune it for your glove.
 name: paradigmatic_allegro
 master: paradigmatic.yaml
@@ -9,6 +12,9 @@ slave: allegro_right.yaml
 angle_unit: deg
 fingers: {thumb: thumb, index: index, middle: middle, ring: ring}
 joint_map:
+  joint_0.0: {source: index_1, scale: -1}
+  joint_4.0: {source: middle_1, scale: -1}
+  joint_8.0: {source: ring_1, scale: -1}
   joint_12.0: {source: thumb_2, offset: 15.07}
   joint_13.0: {source: thumb_1, scale: -0.5, offset: -45}
   joint_14.0: {source: thumb_3}

@@ -27,7 +27,13 @@ from hhm_cli.model.hand_file import (
     read_yaml_file,
 )
 from hhm_cli.model.ik import DEFAULT_ORIENTATION_WEIGHT, DEFAULT_POSTURE_WEIGHT
-from hhm_cli.model.kinematics import resolve_hand_joints
+from hhm_cli.model.kinematics import build_hand, joint_tip_directions, resolve_hand_joints
+
+BY_ORDER_MIN_COSINE = 0.5
+"""The by-order default pairs slave joint i with master joint i only if they move their tips
+within 60 deg of the same direction in the fingers' {G} frames (cosine at least this);
+otherwise the pair file must say (issue 11: by order, one hand's abduction drove another's
+flexion, without a word)."""
 
 DEFAULT_PAIR_FILE = HANDS_DIR / "paradigmatic_ubhand.yaml"
 MAX_SCALE = 10.0
@@ -154,6 +160,8 @@ def load_pair(path: str | Path, resolve_joints: bool = True) -> PairSpec:
 
     finger_map = _finger_map(ctx, doc.get("fingers"), master, slave)
     joint_map = _joint_map(ctx, doc.get("joint_map", {}), master, slave, finger_map, ang)
+    if resolve_joints:
+        _check_by_order(ctx, doc.get("joint_map") or {}, master, slave, finger_map)
     build = _build_params(ctx, doc.get("build", {}), ang)
     mapping = _mapping_params(ctx, doc.get("mapping", {}))
     return PairSpec(
@@ -207,6 +215,8 @@ def _joint_map(
     master_names = [j.name for f in master.fingers for j in f.joints]
     spec = ctx.mapping(raw, "joint_map", optional=tuple(raw) if isinstance(raw, dict) else ())
     for k in spec:
+        if isinstance(k, (int, float)) and not isinstance(k, bool):
+            raise ctx.fail(f"joint_map.{k}", f"{k!r} is a number in YAML; quote the name: '{k}'")
         if k not in slave_names:
             raise ctx.fail(
                 f"joint_map.{k}",
@@ -222,7 +232,7 @@ def _joint_map(
                 js = ctx.mapping(spec[joint.name], key, optional=("source", "scale", "offset"))
                 source = js.get("source")
                 if source is not None:
-                    source = ctx.string(source, join_key(key, "source"))
+                    source = ctx.name(source, join_key(key, "source"))
                     if source not in master_names:
                         raise ctx.fail(
                             join_key(key, "source"),
@@ -241,6 +251,32 @@ def _joint_map(
                     "slave joint needs an entry {source, scale, offset}",
                 )
     return tuple(entries)
+
+
+def _check_by_order(
+    ctx: KeyContext, explicit: Mapping, master: Hand, slave: Hand, finger_map: Mapping[str, str]
+) -> None:
+    """Refuse a by-order default entry whose two joints move their tips differently."""
+    by_order = [f for f in slave.fingers if any(j.name not in explicit for j in f.joints)]
+    if not by_order:
+        return
+    m_kin, s_kin = build_hand(master), build_hand(slave)
+    for s_finger in by_order:
+        m_role = finger_map[s_finger.role]
+        s_dir = joint_tip_directions(s_kin.finger(s_finger.role), s_finger.planes)
+        m_dir = joint_tip_directions(m_kin.finger(m_role), master.finger(m_role).planes)
+        m_names = m_kin.finger(m_role).joint_names
+        for i, joint in enumerate(s_finger.joints):
+            cos = float(s_dir[i] @ m_dir[i])
+            if joint.name in explicit or cos >= BY_ORDER_MIN_COSINE:
+                continue
+            raise ctx.fail(
+                f"joint_map.{joint.name}",
+                f"missing key: by joint order it would follow '{m_names[i]}', but the two move "
+                f"their tips differently (slave ({', '.join(f'{v:+.2f}' for v in s_dir[i])}), "
+                f"master ({', '.join(f'{v:+.2f}' for v in m_dir[i])}) in {{G}} x, y, z; cosine "
+                f"{cos:+.2f} < {BY_ORDER_MIN_COSINE}); give an entry (hhm pair init fits one)",
+            )
 
 
 def _build_params(ctx: KeyContext, raw: Any, ang: float) -> BuildParams:
