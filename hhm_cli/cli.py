@@ -153,6 +153,36 @@ def hand_init(
     )
 
 
+@pair_app.command("init")
+def pair_init(
+    master: Annotated[Path, typer.Argument(help="The master hand file.")],
+    slave: Annotated[Path, typer.Argument(help="The slave hand file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The pair file to write.")],
+    finger: Annotated[
+        list[str] | None,
+        typer.Option("--finger", help="SLAVE_ROLE=MASTER_ROLE (default: same roles; repeatable)."),
+    ] = None,
+    name: Annotated[str | None, typer.Option("--name", help="Pair name.")] = None,
+) -> None:
+    """Write a pair file whose joint map (eq. 24) is fitted from both hands' kinematics."""
+    from hhm_cli.atomic import check_writable
+    from hhm_cli.mapping.thumb_fit import init_pair
+
+    fingers = _run(lambda: _assignments(finger, "--finger")) or None
+    _run(lambda: check_writable(output))
+    progress, update = _progress()
+    with progress:
+        fit, _ = _run(lambda: init_pair(master, slave, output, fingers, name, update))
+    for f in fit.fits:
+        typer.echo(
+            f"{f.role:7s} <- {f.master_role:7s} fit RMS {f.rms_mm:6.2f} mm, "
+            f"largest {f.max_mm:6.2f} mm"
+        )
+    for note in fit.notes:
+        typer.echo(note)
+    typer.echo(f"wrote {output}")
+
+
 @pair_app.command("show")
 def pair_show(
     file: Annotated[Path, typer.Argument(help="A pair file (YAML).")],

@@ -30,6 +30,7 @@ WITHIN_MODEL = {
     "ik": 2,
     "pair_file": 2,
     "hand_init": 2,
+    "pair_init": 2,
     "jointmap": 3,
 }
 """Inside model/: hand files below the kinematics, pair files above it (they check joint

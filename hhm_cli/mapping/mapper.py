@@ -292,6 +292,11 @@ class HybridMapper:
         exactly: :mod:`hhm_cli.model.coupling`)."""
         return q_slave if actuated_only else self.slave.expand(q_slave)
 
+    @property
+    def pair_runtimes(self) -> tuple[_PairRuntime, ...]:
+        """Per pair: its transition (eq. 10) and Cartesian map (eqs. 20-23)."""
+        return tuple(self._pairs)
+
     @functools.cached_property
     def pair_fingers(self) -> tuple[str, ...]:
         return tuple(p.finger for p in self._pairs)

@@ -1,0 +1,71 @@
+"""``hhm pair init``: joint maps chosen by how joints move the tips, checked against maps
+known by construction."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from hhm_cli.model.hand_file import load_hand
+from hhm_cli.model.kinematics import build_hand
+from hhm_cli.model.pair_file import load_pair
+from hhm_cli.model.pair_init import fit_files
+
+ROOT = Path(__file__).resolve().parent.parent
+HANDS = ROOT / "hands"
+TEST_HANDS = Path(__file__).parent / "hands"
+
+
+def _hhm(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hhm_cli", *args], capture_output=True, text=True, timeout=900
+    )
+
+
+def test_a_hand_fitted_to_itself_gets_the_identity_map():
+    """Master = slave: every joint must follow itself with scale 1 and offset 0, the thumb
+    included (its fit searches permutations, scales and offsets)."""
+    fit = fit_files(HANDS / "paradigmatic.yaml", HANDS / "paradigmatic.yaml")
+    for finger in fit.fits:
+        for j in finger.joints:
+            assert j.source == j.slave_joint, (finger.role, j)
+            assert abs(j.scale - 1.0) < 1e-3 and abs(j.offset_rad) < 1e-3, (finger.role, j)
+        assert finger.rms_mm < 0.5, finger
+
+
+def test_joints_are_paired_by_motion_not_by_name(tmp_path):
+    """The coupled test hand with the index joints' names swapped: the joint named
+    'index_mcp' is now the abduction, and it must follow the master abduction index_1."""
+    text = (TEST_HANDS / "coupled_hand.urdf").read_text()
+    text = text.replace('"index_abd"', '"TMP"').replace('"index_mcp"', '"index_abd"')
+    text = text.replace('"TMP"', '"index_mcp"')
+    (tmp_path / "swapped.urdf").write_text(text)
+    hand = (
+        (TEST_HANDS / "coupled_hand.yaml").read_text().replace("coupled_hand.urdf", "swapped.urdf")
+    )
+    (tmp_path / "swapped.yaml").write_text(hand)
+    fit = fit_files(HANDS / "paradigmatic.yaml", tmp_path / "swapped.yaml")
+    index = {j.slave_joint: j for j in next(f for f in fit.fits if f.role == "index").joints}
+    assert index["index_mcp"].source == "index_1"  # physically the abduction
+    assert index["index_abd"].source in ("index_2", "index_3", "index_4")  # a flexion
+
+
+def test_pair_init_writes_a_pair_that_loads_builds_and_maps(tmp_path):
+    out = tmp_path / "fitted.yaml"
+    proc = _hhm(
+        "pair", "init", str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml"),
+        "-o", str(out), "--finger", "thumb=thumb", "--finger", "index=index",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    pair = load_pair(out)
+    assert [e.slave_joint for e in pair.joint_map] == [
+        "thumb_rot", "thumb_flex", "index_abd", "index_mcp",
+    ]  # fmt: skip
+    entries = {e.slave_joint: e for e in pair.joint_map}
+    assert entries["index_abd"].source == "index_1"
+    assert entries["index_mcp"].source == "index_2"  # the one driver: the MCP, the largest lever
+    text = out.read_text()
+    assert "fit RMS" in text and ("refitted in the band" in text or "kept" in text)
+    kin = build_hand(load_hand(TEST_HANDS / "coupled_hand.yaml"))
+    assert kin.finger("index").n_joints == 2
