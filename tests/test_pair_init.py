@@ -3,6 +3,7 @@ known by construction."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,9 +18,14 @@ HANDS = ROOT / "hands"
 TEST_HANDS = Path(__file__).parent / "hands"
 
 
-def _hhm(*args: str) -> subprocess.CompletedProcess:
+def _hhm(*args: str, cache: Path) -> subprocess.CompletedProcess:
+    """The CLI with its build cache in ``cache`` (pair init builds), not the repository's."""
     return subprocess.run(
-        [sys.executable, "-m", "hhm_cli", *args], capture_output=True, text=True, timeout=900
+        [sys.executable, "-m", "hhm_cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env={**os.environ, "HHM_CACHE_DIR": str(cache)},
     )
 
 
@@ -55,7 +61,7 @@ def test_pair_init_writes_a_pair_that_loads_builds_and_maps(tmp_path):
     out = tmp_path / "fitted.yaml"
     proc = _hhm(
         "pair", "init", str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml"),
-        "-o", str(out), "--finger", "thumb=thumb", "--finger", "index=index",
+        "-o", str(out), "--finger", "thumb=thumb", "--finger", "index=index", cache=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     pair = load_pair(out)
