@@ -7,9 +7,9 @@ slave: ability_right.yaml
 angle_unit: deg
 fingers: {thumb: thumb, index: index, middle: middle, ring: ring, little: little}
 joint_map:
-  # thumb <- master thumb: fit RMS 9.93 mm, largest 21.98 mm (refitted in the band to the Cartesian targets, 3804 samples in H_s; before: 32.53 mm)
-  'Right_thumb_q1': {source: 'thumb_2', scale: -0.356255, offset: -47.8654}
-  'Right_thumb_q2': {source: 'thumb_1', scale: 0.035028, offset: 59.7658}
+  # thumb <- master thumb: fit RMS 9.87 mm, largest 21.70 mm (refitted in the band to the Cartesian targets, 3804 samples in H_s; before: 32.66 mm)
+  'Right_thumb_q1': {source: 'thumb_2', scale: -0.350382, offset: -48.7060}
+  'Right_thumb_q2': {source: 'thumb_1', scale: 0.0338872, offset: 59.1841}
   # index <- master index: fit RMS 29.57 mm, largest 65.27 mm (in each finger's {G} frame, lengths per reach)
   'Right_index_q1': {source: 'index_2', scale: 1, offset: 0.0000}
   # middle <- master middle: fit RMS 30.51 mm, largest 67.21 mm (in each finger's {G} frame, lengths per reach)

@@ -332,3 +332,15 @@ def test_contact_sets_that_voxels_miss_are_found_by_the_exact_test(coupled_artif
         v_sparse = getattr(sparse.pairs[0], side).hull.volume_m3
         v_dense = getattr(dense.pairs[0], side).hull.volume_m3
         assert abs(v_sparse / v_dense - 1) < 0.02, (side, v_sparse, v_dense)
+
+
+def test_generated_pinches_use_only_the_fingers_the_slave_pairs(coupled_artifact):
+    """The coupled hand has a thumb and an index: every generated pinch must be an index
+    pinch with a finite gap (a little-finger pinch had no slave finger and gave NaN)."""
+    from hhm_cli.evaluation.pinches import evaluate_pinches
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    mapper = HybridMapper.from_files(coupled_artifact, PAIR)
+    outcomes = evaluate_pinches(mapper, [0, 1, 2, 3], frames=101)
+    assert [o.finger for o in outcomes] == ["index"] * 4
+    assert all(np.isfinite(o.gap_mm) for o in outcomes)

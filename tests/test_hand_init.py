@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from hhm_cli.model.hand_file import load_hand
 from hhm_cli.model.kinematics import build_hand
@@ -94,3 +95,46 @@ def test_init_errors_are_one_line(tmp_path):
         for needle in needles:
             assert needle in proc.stderr, (needle, proc.stderr)
     assert not Path(out).exists()
+
+
+def test_a_tip_on_its_joint_is_taken_from_the_links_mesh(tmp_path):
+    """The distal link has no frame at the tip: the tip is its mesh's farthest point from the
+    joint. Mesh: a 10 x 10 x 30 mm box from the joint along z, so by hand the farthest points
+    are the far corners (+-5, +-5, 30) mm."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(0.01, 0.01, 0.03))
+    box.apply_translation((0.0, 0.0, 0.015))
+    box.export(tmp_path / "distal.stl")
+    text = (
+        (HANDS / "coupled_hand.urdf")
+        .read_text()
+        .replace(
+            '<link name="index_dist"/>',
+            '<link name="index_dist"><visual><geometry><mesh filename="distal.stl"/></geometry>'
+            "</visual></link>",
+        )
+    )
+    (tmp_path / "hand.urdf").write_text(text)
+    out = tmp_path / "hand.yaml"
+    proc = _hhm(
+        "hand", "init", str(tmp_path / "hand.urdf"), "--tip", "thumb=thumb_tip",
+        "--tip", "index=index_dist", "-o", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = yaml.safe_load(out.read_text())
+    offset = np.array(doc["fingers"][1]["model"]["tip_offset"])
+    np.testing.assert_allclose(np.abs(offset), [0.005, 0.005, 0.03], atol=1e-6)
+    assert "visual mesh farthest from the joint" in out.read_text()
+    assert "tip_offset" not in doc["fingers"][0]["model"]  # thumb_tip is a real tip frame
+
+
+def test_a_tip_on_its_joint_without_a_mesh_is_one_line(tmp_path):
+    out = tmp_path / "hand.yaml"
+    proc = _hhm(
+        "hand", "init", str(HANDS / "coupled_hand.urdf"), "--tip", "thumb=thumb_tip",
+        "--tip", "index=index_dist", "-o", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "index_dist" in proc.stderr and "mesh" in proc.stderr
+    assert not out.exists()

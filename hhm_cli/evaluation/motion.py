@@ -124,11 +124,13 @@ def pinch_motion(
     finger: str | None = None,
     frames: int = 401,
     tries: int = 200,
+    fingers: tuple[str, ...] | None = None,
 ) -> Motion:
     """Rest -> a random reachable pinch -> rest, smoothly in joint space (``frames`` rows,
     the contact in the middle row).
 
-    The finger's configuration is drawn uniformly within its limits; the thumb's is then
+    ``fingers`` limits the draw to those roles (default: every finger of the hand). The
+    finger's configuration is drawn uniformly within its limits; the thumb's is then
     found by bounded least squares with its tip on the finger's tip. A drawn finger pose the
     thumb cannot reach is drawn again.
 
@@ -139,7 +141,9 @@ def pinch_motion(
         raise HhmError(
             f"--frames must be odd and at least 3 (the contact is the middle row), got {frames}"
         )
-    roles = [r for r in hand.hand.roles if r != "thumb"]
+    roles = [r for r in hand.hand.roles if r != "thumb" and (fingers is None or r in fingers)]
+    if not roles:
+        raise HhmError("no finger to pinch with (the pair maps none besides the thumb)")
     if finger is not None and finger not in roles:
         raise HhmError(f"unknown finger '{finger}' (valid: {', '.join(roles)})")
     rest = rest_pose(hand)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.motion import Motion, pinch_motion
 from hhm_cli.mapping.mapper import HybridMapper
 
@@ -58,14 +59,14 @@ def evaluate_motion(mapper: HybridMapper, motion: Motion, seed: int) -> PinchOut
     row = motion.contact_rows[0]
     finger = motion.pair[row]
     slave_finger = slave_finger_of(mapper, finger)
-    gap = float("nan")
-    if slave_finger is not None:
-        kin = mapper.slave
-        tips = {
-            role: kin.finger(role).tip_pose(result.q_slave[row, kin.slices[role]])[1]
-            for role in ("thumb", slave_finger)
-        }
-        gap = float(np.linalg.norm(tips["thumb"] - tips[slave_finger]) * 1e3)
+    if slave_finger is None:
+        raise HhmError(f"no slave finger follows master '{finger}': no pinch gap to measure")
+    kin = mapper.slave
+    tips = {
+        role: kin.finger(role).tip_pose(result.q_slave[row, kin.slices[role]])[1]
+        for role in ("thumb", slave_finger)
+    }
+    gap = float(np.linalg.norm(tips["thumb"] - tips[slave_finger]) * 1e3)
     master_step = np.abs(np.diff(motion.q, axis=0)).max(axis=1)
     moving = master_step > STEP_FLOOR_RAD
     slave_step = np.abs(np.diff(result.q_slave, axis=0))
@@ -81,9 +82,13 @@ def evaluate_pinches(
     mapper: HybridMapper, seeds: list[int], finger: str | None = None, frames: int = 401
 ) -> list[PinchOutcome]:
     """One generated pinch motion per seed (``numpy.random.default_rng(seed)``), mapped and
-    measured."""
+    measured. Pinches are drawn only with the master fingers of the artifact's pairs: a
+    finger the slave lacks, or whose pair was left out (its tips cannot meet), has no pinch
+    to close."""
+    paired = tuple(p.master_finger for p in mapper.pair_runtimes)
     out = []
     for seed in seeds:
-        motion = pinch_motion(mapper.master, np.random.default_rng(seed), finger, frames)
+        rng = np.random.default_rng(seed)
+        motion = pinch_motion(mapper.master, rng, finger, frames, fingers=paired)
         out.append(evaluate_motion(mapper, motion, seed))
     return out

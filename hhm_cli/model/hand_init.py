@@ -66,13 +66,26 @@ def _joint_path(model, joint: int) -> list[int]:
 
 
 def _base_frame(model, tip_ids: Mapping[str, int]) -> str:
-    """The body frame on the deepest joint above every tip."""
+    """The link the fingers' first joints hang from (the palm), on the deepest joint above
+    every tip; with fixed joints several links share that joint (G1: the wrist and the palm),
+    so the link is read from the first joints' own frames."""
     paths = [_joint_path(model, model.frames[f].parentJoint) for f in tip_ids.values()]
-    common = 0
+    common, depth = 0, 0
     for level in zip(*paths):
         if len(set(level)) != 1:
             break
-        common = level[0]
+        common, depth = level[0], depth + 1
+    parents = set()
+    for path in paths:
+        if len(path) > depth:
+            name = model.names[path[depth]]
+            joint_frames = [
+                f for f in model.frames if f.name == name and f.type == pin.FrameType.JOINT
+            ]
+            if joint_frames:
+                parents.add(model.frames[joint_frames[0].parentFrame].name)
+    if len(parents) == 1:
+        return parents.pop()
     for frame in model.frames:
         if frame.parentJoint == common and frame.type == pin.FrameType.BODY:
             return frame.name
@@ -93,6 +106,47 @@ def _model_reference(model_path: Path, out_dir: Path) -> dict[str, str]:
                 inner = name.split(marker, 1)[1] if marker in name else name
                 return {"package": dist.metadata["Name"], "path": inner}
     return {"file": os.path.relpath(model_path, out_dir.resolve())}
+
+
+TIP_ON_JOINT_M = 1e-3
+"""A tip frame this close to its joint's origin is no fingertip (the model has no frame at
+the tip): the tip is then taken from the link's visual mesh."""
+
+
+def _tip_offset_from_mesh(model, model_path: Path, fmt: str, frame_id: int):
+    """The fingertip, in the tip frame, as the vertex of the frame's link mesh farthest from
+    the link's joint; None when the tip frame is not on its joint (it is the tip then).
+
+    Raises:
+        KinematicsError: The frame is on its joint and the link has no mesh that loads.
+    """
+    frame = model.frames[frame_id]
+    if np.linalg.norm(frame.placement.translation) >= TIP_ON_JOINT_M:
+        return None
+    import trimesh
+
+    dirs = [str(p) for p in model_path.resolve().parents]
+    try:
+        build = pin.buildGeomFromUrdf if fmt == "urdf" else pin.buildGeomFromMJCF
+        geometry = build(model, str(model_path), pin.GeometryType.VISUAL, package_dirs=dirs)
+    except (RuntimeError, ValueError) as exc:
+        geometry, reason = None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    points = []
+    for obj in geometry.geometryObjects if geometry is not None else ():
+        if obj.parentFrame != frame_id or not obj.meshPath or not Path(obj.meshPath).is_file():
+            continue
+        mesh = trimesh.load(obj.meshPath, force="mesh")
+        vertices = np.asarray(mesh.vertices) * np.asarray(obj.meshScale)
+        points.append(vertices @ obj.placement.rotation.T + obj.placement.translation)
+    if not points:
+        why = f" ({reason})" if geometry is None else ""
+        raise KinematicsError(
+            f"{model_path.name}: tip '{frame.name}' sits on its joint and its link has no visual "
+            f"mesh to take the fingertip from{why}; name a frame at the fingertip"
+        )
+    in_joint = np.vstack(points)  # the geometry placements are in the joint's frame
+    far = in_joint[np.argmax(np.linalg.norm(in_joint, axis=1))]
+    return frame.placement.inverse().act(far)
 
 
 def _tip_effects(chain: FingerChain, g_axes: np.ndarray) -> list[str]:
@@ -176,10 +230,15 @@ def init_hand(
             "offset": m.offset_rad,
         }
     ordered = [r for r in ROLES if r in tips]
+    mesh_tips: dict[str, str] = {}
     reference = _model_reference(model_path, output.parent)
     fingers = []
     for role in ordered:
         spec = {**reference, "base_frame": base_frame, "tip_frame": tips[role]}
+        offset = _tip_offset_from_mesh(model, model_path, fmt, tip_ids[role])
+        if offset is not None:
+            spec["tip_offset"] = [round(float(v), 6) for v in offset]
+            mesh_tips[role] = tips[role]
         chain_joints = {
             model.names[j] for j in _joint_path(model, model.frames[tip_ids[role]].parentJoint)
         }
@@ -196,14 +255,16 @@ def init_hand(
     except (HandFileError, KinematicsError) as exc:
         output.unlink(missing_ok=True)
         raise KinematicsError(f"{model_path.name}: {exc}") from None
-    text = _annotated(model_path, base_frame, kin, body)
+    text = _annotated(model_path, base_frame, kin, body, mesh_tips)
     with atomic_text(output) as fh:
         fh.write(text)
     n_couplings = sum(len(f.couple.followers()) for f in kin.fingers)
     return InitResult(output, base_frame, dict(tips), n_couplings)
 
 
-def _annotated(model_path: Path, base_frame: str, kin, body: str) -> str:
+def _annotated(
+    model_path: Path, base_frame: str, kin, body: str, mesh_tips: Mapping[str, str]
+) -> str:
     """The YAML body with the derived facts as comments: a header, then per finger."""
     head = [
         f"# Written by `hhm hand init` from {model_path.name}; lengths m, angles rad.",
@@ -219,6 +280,11 @@ def _annotated(model_path: Path, base_frame: str, kin, body: str) -> str:
             spec = kin.hand.finger(chain.role)
             g_axes = home_frame_axes(chain, spec.planes)
             out.append(f"# {chain.role}: {chain.n_joints} independent joints")
+            if chain.role in mesh_tips:
+                out.append(
+                    f"#   tip_offset: '{mesh_tips[chain.role]}' sits on its joint, so the tip "
+                    f"is the point of its visual mesh farthest from the joint"
+                )
             for j in chain.joints:
                 out.append(
                     f"#   {j.name} [{math.degrees(j.lower_rad):.2f}, "
