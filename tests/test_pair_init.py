@@ -75,3 +75,18 @@ def test_pair_init_writes_a_pair_that_loads_builds_and_maps(tmp_path):
     assert "fit RMS" in text and ("refitted in the band" in text or "kept" in text)
     kin = build_hand(load_hand(TEST_HANDS / "coupled_hand.yaml"))
     assert kin.finger("index").n_joints == 2
+
+
+def test_a_slave_joint_no_master_joint_matches_is_held():
+    """Shadow's little finger has a palm-arch joint (LFJ5) before the four the master has:
+    it follows nothing and is held; the abduction LFJ4 follows master little_1 (mirrored, as
+    for every Shadow finger), the flexions follow the flexions in order."""
+    fit = fit_files(HANDS / "paradigmatic.yaml", HANDS / "shadow_right.yaml")
+    little = {j.slave_joint: j for j in next(f for f in fit.fits if f.role == "little").joints}
+    assert little["LFJ5"].source is None and little["LFJ5"].scale == 0.0
+    assert little["LFJ5"].offset_rad == 0.0  # home: LFJ5's range starts at 0
+    assert [little[n].source for n in ("LFJ4", "LFJ3", "LFJ2", "LFJ1")] == [
+        "little_1", "little_2", "little_3", "little_4",
+    ]  # fmt: skip
+    ring = {j.slave_joint: j for j in next(f for f in fit.fits if f.role == "ring").joints}
+    assert little["LFJ4"].scale == ring["RFJ4"].scale

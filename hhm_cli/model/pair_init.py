@@ -52,6 +52,7 @@ from hhm_cli.model.kinematics import (
     home_frame_axes,
     joint_tip_directions,
 )
+from hhm_cli.model.pair_file import BY_ORDER_MIN_COSINE
 
 SAMPLES = 1500
 """Master configurations per finger in the fit."""
@@ -64,7 +65,8 @@ SCALE_BOUND = 4.0
 @dataclass(frozen=True)
 class FittedJoint:
     slave_joint: str
-    source: str
+    source: str | None
+    """None: held at ``offset_rad`` (no master joint moves the tip alike)."""
     scale: float
     offset_rad: float
 
@@ -192,6 +194,7 @@ def fit_map(problem: FitProblem, m_planes=None, s_planes=None) -> tuple[list, np
     m, s = problem.m, problem.s
     cos = joint_tip_directions(s, s_planes) @ joint_tip_directions(m, m_planes).T  # (n_s, n_m)
     sources = list(np.argmax(np.abs(cos), axis=1))
+    unmatched: list[int] = []
     if s.n_joints < m.n_joints:
         # fewer slave joints (a coupled finger's one driver): prefer the master joint that
         # moves the tip most along the slave joint's direction (the MCP, not a distal joint
@@ -201,9 +204,11 @@ def fit_map(problem: FitProblem, m_planes=None, s_planes=None) -> tuple[list, np
         score = np.abs(cos) * speed / speed.max()
         rows, cols = linear_sum_assignment(-score)
         sources = [int(cols[list(rows).index(j)]) for j in range(s.n_joints)]
-    elif s.n_joints == m.n_joints:  # one to one
+    else:  # one to one; extra slave joints (Shadow's palm arch) get no master joint
         rows, cols = linear_sum_assignment(-np.abs(cos))
-        sources = [int(cols[list(rows).index(j)]) for j in range(s.n_joints)]
+        matched = dict(zip(rows.tolist(), cols.tolist()))
+        unmatched = [j for j in range(s.n_joints) if j not in matched]
+        sources = [matched.get(j, sources[j]) for j in range(s.n_joints)]
 
     def start_for(src):
         start = []
@@ -220,7 +225,13 @@ def fit_map(problem: FitProblem, m_planes=None, s_planes=None) -> tuple[list, np
         return np.array(start)
 
     if not problem.weighted:  # a finger: sources and signs from the tip directions, angles copied
-        return sources, start_for(sources)
+        signs = start_for(sources)
+        # held at home (scale 0): a slave joint left over when the slave finger has more
+        # joints, or one that no master joint moves alike (the by-order check's threshold)
+        for j, i in enumerate(sources):
+            if (s.n_joints > m.n_joints and j in unmatched) or abs(cos[j, i]) < BY_ORDER_MIN_COSINE:
+                signs[j] = 0.0
+        return sources, signs
     params, cost = problem.solve(sources, start_for(sources))
     if s.n_joints <= m.n_joints:
         # the thumb: its joints do not line up one to one (the seed pair's reference map is
@@ -268,7 +279,7 @@ def fit_pair(
                 joints=tuple(
                     FittedJoint(
                         s_chain.joint_names[j],
-                        m_chain.joint_names[i],
+                        m_chain.joint_names[i] if scale[j] != 0.0 else None,
                         float(scale[j]),
                         float(offset[j]),
                     )
@@ -394,6 +405,12 @@ def write_pair(fit: PairFit, output: str | Path, name: str | None = None) -> Pat
             f"largest {finger.max_mm:.2f} mm ({finger.frame})"
         )
         for j in finger.joints:
+            if j.source is None:
+                lines.append(
+                    f"  '{j.slave_joint}': {{offset: {math.degrees(j.offset_rad):.4f}}}  "
+                    f"# held: no master joint moves the tip alike"
+                )
+                continue
             lines.append(
                 f"  '{j.slave_joint}': {{source: '{j.source}', scale: {j.scale:.6g}, "
                 f"offset: {math.degrees(j.offset_rad):.4f}}}"
