@@ -17,3 +17,9 @@ joint_map:
   # middle <- master middle: fit RMS 16.74 mm, largest 32.25 mm (in each finger's {G} frame, lengths per reach)
   'right_hand_middle_0_joint': {source: 'middle_2', scale: 1, offset: 0.0000}
   'right_hand_middle_1_joint': {source: 'middle_3', scale: 1, offset: 0.0000}
+# Added by hand after `hhm pair init` (docs/mapping.md, "Fitted thumb maps"): the G1 Dex3's
+# fingers flex in planes, so its contact sets are flat and the Cartesian targets leave them;
+# pulled onto the slave hull they stay reachable by both tips. Chosen on the generated pinches
+# of seeds 400-407 (gaps up to 6.07 mm -> 0.59 mm), judged on seeds 410-417.
+mapping:
+  pull_into_slave_hull: true
