@@ -1,31 +1,40 @@
-# Paradigmatic hand (master) -> Allegro right hand (slave, 4 fingers: no little finger).
-# Needs the Allegro model: pip install 'hhm[allegro]' (example-robot-data).
-# Fingers map by joint order (abduction, then three flexions), except that Allegro's
-# abduction turns the other way: +1 rad moves the tip to {G} -y on the master and +y on the
-# Allegro (hhm_cli/model/kinematics.py joint_tip_directions), so it follows with scale -1
-# (by order it mirrored the master's abduction, which pair files now refuse).
-# The thumb map is a starting point chosen from the motion of each joint at home (Allegro joint_12 opposes toward the palm
-# like master thumb_2; joint_14/15 flex like thumb_3/4); tune it for your glove.
+# Written by `hhm pair init`: the joint map of eq. (24) fitted from both hands'
+# kinematics (hhm_cli/model/pair_init.py says how). Residuals: RMS / largest distance
+# of the joint-mapped slave tip to its target, on the slave hand.
 name: paradigmatic_allegro
 master: paradigmatic.yaml
 slave: allegro_right.yaml
 angle_unit: deg
 fingers: {thumb: thumb, index: index, middle: middle, ring: ring}
 joint_map:
-  joint_0.0: {source: index_1, scale: -1}
-  joint_4.0: {source: middle_1, scale: -1}
-  joint_8.0: {source: ring_1, scale: -1}
-  joint_12.0: {source: thumb_2, offset: 15.07}
-  joint_13.0: {source: thumb_1, scale: -0.5, offset: -45}
-  joint_14.0: {source: thumb_3}
-  joint_15.0: {source: thumb_4}
+  # thumb <- master thumb: fit RMS 27.68 mm, largest 111.20 mm (refitted in the band to the Cartesian targets, 3804 samples in H_s; before: 40.38 mm)
+  'joint_12.0': {source: 'thumb_2', scale: 0.745417, offset: -16.1584}
+  'joint_13.0': {source: 'thumb_1', scale: 0.76077, offset: 141.0307}
+  'joint_14.0': {source: 'thumb_1', scale: 0.157021, offset: 80.2758}
+  'joint_15.0': {source: 'thumb_3', scale: 1.08277, offset: -17.4491}
+  # index <- master index: fit RMS 22.57 mm, largest 43.68 mm (in each finger's {G} frame, lengths per reach)
+  'joint_0.0': {source: 'index_1', scale: -1, offset: 0.0000}
+  'joint_1.0': {source: 'index_2', scale: 1, offset: 0.0000}
+  'joint_2.0': {source: 'index_3', scale: 1, offset: 0.0000}
+  'joint_3.0': {source: 'index_4', scale: 1, offset: 0.0000}
+  # middle <- master middle: fit RMS 24.12 mm, largest 44.25 mm (in each finger's {G} frame, lengths per reach)
+  'joint_4.0': {source: 'middle_1', scale: -1, offset: 0.0000}
+  'joint_5.0': {source: 'middle_2', scale: 1, offset: 0.0000}
+  'joint_6.0': {source: 'middle_3', scale: 1, offset: 0.0000}
+  'joint_7.0': {source: 'middle_4', scale: 1, offset: 0.0000}
+  # ring <- master ring: fit RMS 22.57 mm, largest 43.68 mm (in each finger's {G} frame, lengths per reach)
+  'joint_8.0': {source: 'ring_1', scale: -1, offset: 0.0000}
+  'joint_9.0': {source: 'ring_2', scale: 1, offset: 0.0000}
+  'joint_10.0': {source: 'ring_3', scale: 1, offset: 0.0000}
+  'joint_11.0': {source: 'ring_4', scale: 1, offset: 0.0000}
+# Added by hand after `hhm pair init` (docs/hands.md, build and mapping): the settings the
+# earlier hand-written Allegro pair used, chosen then on the 801-frame tips-to-tips motion:
+# a wider band than the paper's 1.2, master workspaces sampled 15 deg beyond the limits, and
+# a posture weight 30x the default. Judged on generated pinches (seeds 600-607, used for
+# nothing else; docs/mapping.md): gaps at most 0.62 mm, thumb steps at most 7.3x (14.9x with
+# the old hand-written thumb map; 96x at the default s = 1.2, where gaps are 0.04 mm).
 build:
   granularity_mm: 1.0
-  # A wider transition band than the paper's 1.2 for the 801/8000-frame motion, and master
-  # workspaces sampled 15 deg beyond the model limits, which the test motion exceeds at its
-  # contacts. With the posture weight below, the largest slave step on the 801-frame motion
-  # is 6.0x the master's (48x with the default 1e-4); s = 2.2 as for the seed pair would
-  # give 17x (docs/mapping.md, "Allegro").
   scale: 1.5
   master_limit_margin: 15
 mapping:
