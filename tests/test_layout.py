@@ -86,3 +86,21 @@ def test_the_command_line_imports_only_errors_at_the_top():
     project = [m for m in modules if m and m.startswith("hhm_cli")]
     assert set(project) <= {"hhm_cli", "hhm_cli.errors"}
     assert not {"numpy", "pinocchio", "numba", "zenoh", "scipy"} & set(modules)
+
+
+def test_listing_the_shipped_files_loads_no_kinematics():
+    """`hhm hands` lists files: it must not import Pinocchio or numba (seconds of start-up)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from hhm_cli.cli import app\n"
+        "result = CliRunner().invoke(app, ['hands'])\n"
+        "assert result.exit_code == 0 and 'paradigmatic_ubhand.yaml' in result.stdout\n"
+        "print(sorted(m for m in ('pinocchio', 'numba', 'scipy') if m in sys.modules))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"

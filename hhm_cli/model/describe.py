@@ -1,6 +1,8 @@
 """Summaries of hand files for people and scripts (``hhm hand show``, ``hhm hands``).
 
 Kept out of the CLI so that the same facts are available from Python and the CLI only prints.
+The kinematics (Pinocchio, numba) load inside the summaries that need them, so that listing
+the shipped files (``hhm hands``) does not pay for them.
 """
 
 from __future__ import annotations
@@ -11,8 +13,6 @@ from pathlib import Path
 import numpy as np
 
 from hhm_cli.model.hand_file import is_pair_file, load_hand, shipped_files
-from hhm_cli.model.kinematics import build_hand, home_frame_axes, resolve_hand_joints
-from hhm_cli.model.pair_file import load_pair
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,8 @@ class HandSummary:
 
 def summarise_hand(path: str | Path) -> HandSummary:
     """Load a hand file and report its fingers, joints, limits, home tips and {G} axes."""
+    from hhm_cli.model.kinematics import build_hand, home_frame_axes, resolve_hand_joints
+
     hand = resolve_hand_joints(load_hand(path))
     kin = build_hand(hand)
     fingers = []
@@ -128,6 +130,8 @@ class PairSummary:
 
 def summarise_pair(path: str | Path) -> PairSummary:
     """Load a pair file (and both hands) and report its correspondences (eq. 24)."""
+    from hhm_cli.model.pair_file import load_pair
+
     pair = load_pair(path)
     return PairSummary(
         name=pair.name,
