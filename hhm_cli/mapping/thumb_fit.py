@@ -21,6 +21,7 @@ again on first use (its input hash includes the pair file).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -108,7 +109,7 @@ def init_pair(
     output: str | Path,
     finger_map: dict[str, str] | None = None,
     name: str | None = None,
-    progress=None,
+    progress: Callable[[str, float], None] | None = None,
 ) -> tuple[PairFit, BandFit | None]:
     """``hhm pair init`` (module docstring): the pair file written, and the band fit."""
     from hhm_cli.build.builder import ensure_artifact

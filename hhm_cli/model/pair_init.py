@@ -293,26 +293,6 @@ def fit_pair(
     return fits
 
 
-def map_residual(
-    master: HandKinematics,
-    slave: HandKinematics,
-    role: str,
-    m_role: str,
-    entries: Sequence[tuple[str, str, float, float]],
-    seed: int = 0,
-) -> float:
-    """The RMS residual (mm) of a given map of one finger under the same objective as the fit
-    (for comparing a hand-written map, such as the authors' thumb map, with the fitted one).
-    ``entries``: (slave joint, master source, scale, offset in rad)."""
-    problem = _problem(master, slave, role, m_role, seed)[0]
-    by_joint = {e[0]: e for e in entries}
-    names = problem.s.joint_names
-    sources = [problem.m.joint_names.index(by_joint[n][1]) for n in names]
-    scale = np.array([by_joint[n][2] for n in names])
-    offset = np.array([by_joint[n][3] for n in names])
-    return problem.distances_mm(sources, scale, offset)[0]
-
-
 def _mapped(m_frame: _Frame, s_frame: _Frame, points: np.ndarray) -> np.ndarray:
     """Master points taken to the slave hand by the similarity of the two frames."""
     return s_frame.origin + (m_frame.local(points) * s_frame.length) @ s_frame.rotation.T
