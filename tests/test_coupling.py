@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -344,3 +345,63 @@ def test_generated_pinches_use_only_the_fingers_the_slave_pairs(coupled_artifact
     outcomes = evaluate_pinches(mapper, [0, 1, 2, 3], frames=101)
     assert [o.finger for o in outcomes] == ["index"] * 4
     assert all(np.isfinite(o.gap_mm) for o in outcomes)
+
+
+@pytest.mark.parametrize("actuated_only", [False, True])
+def test_the_service_publishes_every_joint_or_the_drivers(coupled_artifact, actuated_only):
+    """hhm serve on the coupled slave: the published names and values are the batch output's,
+    followers included (or, with actuated_only, the drivers alone)."""
+    import socket
+    import threading
+
+    import zenoh
+
+    from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
+    from hhm_cli.io.csvio import read_joint_csv
+    from hhm_cli.io.transport import MappingService, open_session, zenoh_config
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    mapper = HybridMapper.from_files(coupled_artifact, PAIR)
+    q = read_joint_csv(MOTION, mapper.master_joint_names)[::40]  # 21 frames, some in a hull
+    expected = mapper.output_joints(mapper.map_batch(q).q_slave, actuated_only)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    svc = MappingService(
+        mapper,
+        str(coupled_artifact),
+        name="c",
+        listen=[endpoint],
+        output_encoding="json",  # carries the names
+        actuated_only=actuated_only,
+    )
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    got: list[JointMessage] = []
+    done = threading.Event()
+
+    def on_sample(sample):
+        got.append(decode(bytes(sample.payload.to_bytes()), "json"))
+        if len(got) == len(q):
+            done.set()
+
+    try:
+        client.declare_subscriber(svc.keys.slave, on_sample)
+        time.sleep(0.5)
+        for seq, row in enumerate(q):
+            message = JointMessage(seq, seq, row, mapper.master_joint_names)
+            client.put(
+                svc.keys.master,
+                encode(message, "binary"),
+                encoding=zenoh.Encoding(ZENOH_ENCODING["binary"]),
+            )
+            time.sleep(0.01)
+        assert done.wait(timeout=30), f"received {len(got)} of {len(q)}"
+    finally:
+        client.close()
+        svc.stop()
+    names = mapper.output_joint_names(actuated_only)
+    assert len(names) == (4 if actuated_only else 7)
+    assert all(m.names == names for m in got)
+    assert svc.info()["slave_joint_names"] == list(names)
+    np.testing.assert_allclose(np.array([m.position for m in got]), expected, atol=1e-6)
