@@ -112,15 +112,16 @@ def test_thumb_tie_goes_to_the_lower_finger(seed_build, seed_pair, reference_mot
     """With index and middle both at k = 1 the thumb follows the index (the lower finger)."""
     import dataclasses
 
+    from hhm_cli.build.hull import RadialTransition
     from hhm_cli.mapping.mapper import HybridMapper
 
-    class Inside:
-        def value(self, points):
-            return np.ones(len(np.atleast_2d(points)))
-
+    # a hull a kilometre wide: every tip is inside it, f = 1
+    cube = np.vstack([np.eye(3), -np.eye(3)]) * 1e-3
+    inside = RadialTransition(np.zeros(3), cube, 1.2)
     mapper = HybridMapper(seed_build.artifact, seed_pair)
     for j in (0, 1):
-        mapper._pairs[j] = dataclasses.replace(mapper._pairs[j], transition=Inside())
+        mapper._pairs[j] = dataclasses.replace(mapper._pairs[j], transition=inside)
+    mapper._pack()
     batch = mapper.map_batch(reference_motion[:3])
     assert (batch.k[:, :2] == 1.0).all()
     assert (batch.thumb_pair == 0).all()
@@ -267,7 +268,7 @@ def _slerp(rot_a, rot_b, t):
     from hhm_cli.mapping.blend import _slerp_one
 
     out = np.empty((3, 3))
-    _slerp_one(np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b), t, out)
+    _slerp_one(np.ascontiguousarray(rot_a), np.ascontiguousarray(rot_b), t, out, np.empty((7, 3)))
     return out
 
 

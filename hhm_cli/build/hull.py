@@ -300,3 +300,73 @@ def _radial_kernel(points, normals, centroid, scale, out):
 def sigmoid_gain(f_pair: np.ndarray) -> np.ndarray:
     """``k = (1 - cos(pi f)) / 2`` (eq. 17): 0 at f = 0, 1 at f = 1, zero slope at both."""
     return 0.5 * (1.0 - np.cos(np.pi * np.asarray(f_pair)))
+
+
+GAUGE_CELLS = 16
+"""Cells per cube face of :func:`gauge_cells` (6 x 16 x 16 directions, each about 6 deg)."""
+GAUGE_SLACK = 1e-9
+"""Relative margin of the facet pruning in :func:`gauge_cells`, far above the rounding of a
+direction's cell (1e-16), so that the maximising facet is never pruned."""
+
+
+def gauge_cells(gauge_normals: np.ndarray, cells: int = GAUGE_CELLS) -> tuple[np.ndarray, ...]:
+    """Per direction cell, the facets that can maximise the gauge ``max_j a_j . d`` there.
+
+    Why: the gauge of a hull of 600-800 facets costs a pass over all of them per point, the
+    largest single cost of a mapped frame outside the IK. The gauge's maximiser depends only
+    on the direction of ``d``. Directions are binned by the cube face their largest component
+    points to and a ``cells x cells`` grid on that face; over one cell (a planar quad on the
+    cube, which every direction of the cell's cone crosses) each ``a_j . c`` is linear, so a
+    facet whose largest corner value is below another facet's smallest corner value can never
+    be the maximum there and is left out. The result is exact, the same maximum as a full pass
+    (``tests/test_pipeline.py`` checks it bit for bit), from a few facets per cell.
+
+    Returns ``(start, facets)``: the candidates of cell c are ``facets[start[c]:start[c+1]]``;
+    cells are numbered ``(face * cells + i) * cells + j``, faces ``2 axis + (sign < 0)``.
+    """
+    a = np.asarray(gauge_normals, dtype=float)
+    edges = np.linspace(-1.0, 1.0, cells + 1)
+    lists: list[np.ndarray] = []
+    for axis in range(3):
+        u_axis, v_axis = [x for x in range(3) if x != axis]
+        for sign in (1.0, -1.0):
+            corners = np.zeros((cells, cells, 4, 3))
+            corners[..., axis] = sign
+            for c, (du, dv) in enumerate(((0, 0), (1, 0), (0, 1), (1, 1))):
+                corners[:, :, c, u_axis] = edges[du : du + cells][:, None]
+                corners[:, :, c, v_axis] = edges[dv : dv + cells][None, :]
+            values = corners.reshape(-1, 4, 3) @ a.T  # (cells^2, 4, F)
+            low = values.min(axis=1).max(axis=1)  # a value the maximum reaches everywhere
+            high = values.max(axis=1)
+            slack = GAUGE_SLACK * np.abs(values).max(axis=(1, 2))
+            keep = high >= (low - slack)[:, None]
+            lists.extend(np.flatnonzero(row) for row in keep)
+    start = np.zeros(len(lists) + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(x) for x in lists])
+    return start, np.concatenate(lists).astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def gauge_value(normals, start, facets, cells, d0, d1, d2):
+    """``max_j a_j . d`` over the candidates of d's cell (:func:`gauge_cells`); 0 at d = 0."""
+    x0, x1, x2 = abs(d0), abs(d1), abs(d2)
+    if x0 >= x1 and x0 >= x2:
+        axis, major, u, v = 0, d0, d1, d2
+    elif x1 >= x2:
+        axis, major, u, v = 1, d1, d0, d2
+    else:
+        axis, major, u, v = 2, d2, d0, d1
+    if major == 0.0:
+        return 0.0
+    scale = 1.0 / abs(major)
+    i = min(int((u * scale + 1.0) * 0.5 * cells), cells - 1)
+    j = min(int((v * scale + 1.0) * 0.5 * cells), cells - 1)
+    face = 2 * axis + (1 if major < 0.0 else 0)
+    cell = (face * cells + max(i, 0)) * cells + max(j, 0)
+    sigma = -np.inf
+    for m in range(start[cell], start[cell + 1]):
+        f = facets[m]
+        val = normals[f, 0] * d0 + normals[f, 1] * d1 + normals[f, 2] * d2
+        if val > sigma:
+            sigma = val
+    return sigma

@@ -21,89 +21,19 @@ afford. The batch path calls the same kernel over all its rows, spread over the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numba
 import numpy as np
 
 from hhm_cli.model.ik import (
-    PARALLEL_CHUNK,
-    PARALLEL_MIN,
-    IkWeights,
+    _carve1,
+    _carve2,
     _pose_jacobian,
-    _solve_range,
+    _solve_with,
     as_rows,
-    chain_arrays,
     pick,
+    solve_memory_size,
 )
 from hhm_cli.model.kinematics import FingerChain
-
-
-@dataclass(frozen=True)
-class FingerBlend:
-    """The answers for N rows of one finger."""
-
-    q: np.ndarray
-    """(N, n) output joints, within the limits."""
-    q_cartesian: np.ndarray
-    """(N, n) q_C, the k = 1 solution (the next frame's start in a stream)."""
-    target_m: np.ndarray
-    """(N, 3) the tip input of eq. (16) (``p_C`` where k = 1)."""
-    reached_m: np.ndarray
-    """(N, 3) the tip of ``q``."""
-    not_converged: int
-    """Solves (of up to two per row) that stopped at the iteration cap."""
-
-
-def finger_blend(
-    slave: FingerChain,
-    q_joint: np.ndarray,
-    rotation_map: np.ndarray,
-    target_cartesian_m: np.ndarray,
-    gain: np.ndarray,
-    q_start: np.ndarray,
-    weights: IkWeights,
-    max_iterations: int,
-    tolerance_rad: float,
-    switch: bool = False,
-) -> FingerBlend:
-    """Steps 2-4 above for N rows (all arrays row-aligned; gain in (0, 1]).
-
-    Args:
-        slave: The slave finger.
-        q_joint: (N, n) joint-mapped slave configurations q_Q (eq. 24, clamped).
-        rotation_map: (N, 3, 3) ``R_map`` of step 1 (:func:`orientation_targets`), which the
-            caller has already computed for the multi-start.
-        target_cartesian_m: (N, 3) ``p_C`` (eqs. 22-23, plus the thumb's miss if any).
-        gain: (N,) k of eq. (17).
-        q_start: (N, n) where the q_C solve starts.
-        weights: Orientation and posture weights of eq. (14).
-        max_iterations: Iteration cap per solve.
-        tolerance_rad: A solve stops when its largest joint step is below this.
-        switch: Eqs. (18)-(19) literally: the orientation input is ``R_map`` for every k > 0
-            (default: slerped from ``R_Q`` to ``R_map`` by k, continuous at the band's edge).
-    """
-    n_rows, n = q_joint.shape
-    outs = (
-        np.empty((n_rows, n)),
-        np.empty((n_rows, n)),
-        np.empty((n_rows, 3)),
-        np.empty((n_rows, 3)),
-        np.zeros(n_rows, dtype=np.int64),
-    )
-    rows_in = (
-        as_rows(q_joint, n_rows, n),
-        np.ascontiguousarray(rotation_map, dtype=float).reshape(n_rows, 3, 3),
-        as_rows(target_cartesian_m, n_rows, 3),
-        np.ascontiguousarray(gain, dtype=float).reshape(n_rows),
-        as_rows(q_start, n_rows, n),
-    )
-    params = (float(weights.orientation), float(weights.posture), int(max_iterations))
-    params += (float(tolerance_rad), bool(weights.strict), bool(switch))
-    kernel = _blend_kernel_parallel if n_rows >= PARALLEL_MIN else _blend_kernel
-    kernel(chain_arrays(slave), rows_in, params, outs)
-    q_out, q_cart, target, reached, failures = outs
-    return FingerBlend(q_out, q_cart, target, reached, int(failures.sum()))
 
 
 def orientation_targets(
@@ -137,38 +67,19 @@ def _orientation_kernel(master, orientation, q_master, rot_map):
         _mul3(orientation, rot, False, rot_map[k])
 
 
-def select_start(
-    slave: FingerChain,
-    codebook_tips_m: np.ndarray,
-    codebook_q: np.ndarray,
-    target_m: np.ndarray,
-    target_rotation: np.ndarray,
-    q_joint: np.ndarray,
-    weights: IkWeights,
-    iterations: int,
-) -> np.ndarray:
-    """(n,) the multi-start winner for one frame, compiled (the stream's first frame in a
-    hull; :meth:`hhm_cli.mapping.mapper.HybridMapper._cartesian_start` documents the rule).
-
-    The same candidates as the batch path's KD-tree query (the two codebook tips nearest to
-    the target, exact distances) and the same short solves, so the same winner.
-    """
-    out = np.empty(slave.n_joints)
-    _select_kernel(
-        chain_arrays(slave),
-        np.ascontiguousarray(codebook_tips_m, dtype=float),
-        np.ascontiguousarray(codebook_q, dtype=float),
-        np.ascontiguousarray(target_m, dtype=float).reshape(3),
-        np.ascontiguousarray(target_rotation, dtype=float).reshape(3, 3),
-        np.ascontiguousarray(q_joint, dtype=float).reshape(-1),
-        (float(weights.orientation), float(weights.posture), int(iterations), weights.strict),
-        out,
-    )
-    return out
-
-
 @numba.njit(cache=True, nogil=True)
-def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
+def select_memory_size(n, n_model):
+    """Floats of working memory :func:`_select_with` needs."""
+    return 12 * n + 9 + 27 + 6 + solve_memory_size(n, n_model)
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _select_with(chain, tips, book_q, target, rotation, q_joint, params, out, memory, its, conv):
+    """q_C's start where there is no previous frame to track
+    (:meth:`hhm_cli.mapping.mapper.HybridMapper` documents the rule): from q_Q and from the
+    two codebook configurations whose tips are nearest to the target (exact distances), a
+    short solve each; the lowest cost wins (:func:`hhm_cli.model.ik.pick`). In the caller's
+    ``memory`` (:func:`select_memory_size`) and ``its`` (int64), ``conv`` (bool), 3 each."""
     w_o, w_r, iterations, strict = params
     best, second = -1, -1
     d_best, d_second = np.inf, np.inf
@@ -183,57 +94,83 @@ def _select_kernel(chain, tips, book_q, target, rotation, q_joint, params, out):
         elif d < d_second:
             second, d_second = i, d
     n = q_joint.shape[0]
-    starts = np.empty((3, n))
-    starts[0, :] = q_joint
-    starts[1, :] = book_q[best]
-    starts[2, :] = book_q[second]
-    targets = np.empty((3, 3))
-    rotations = np.empty((3, 3, 3))
-    refs = np.empty((3, n))
+    starts, at = _carve2(memory, 0, 3, n)
+    refs, at = _carve2(memory, at, 3, n)
+    q, at = _carve2(memory, at, 3, n)
+    targets, at = _carve2(memory, at, 3, 3)
+    rotations = memory[at : at + 27].reshape((3, 3, 3))
+    cost, at = _carve1(memory, at + 27, 3)
+    err, at = _carve1(memory, at, 3)
+    for j in range(n):
+        starts[0, j] = q_joint[j]
+        starts[1, j] = book_q[best, j]
+        starts[2, j] = book_q[second, j]
     for s in range(3):
-        targets[s, :] = target
-        rotations[s, :, :] = rotation
-        refs[s, :] = q_joint
-    q = np.empty((3, n))
-    cost = np.empty(3)
-    err = np.empty(3)
+        for a in range(3):
+            targets[s, a] = target[a]
+            for b in range(3):
+                rotations[s, a, b] = rotation[a, b]
+        for j in range(n):
+            refs[s, j] = q_joint[j]
     goals = (targets, rotations, w_o > 0.0, refs, w_r > 0.0, starts, w_o, w_r, iterations)
-    outs = (q, err, np.empty(3, dtype=np.int64), np.empty(3, dtype=np.bool_), cost)
-    _solve_range(0, 3, chain, (*goals, 1e-7, 0.0, strict), outs)
-    out[:] = q[pick(err, cost, strict)]
+    outs = (q, err, its[:3], conv[:3], cost)
+    first = n - n  # 0 as a runtime int64: a literal 0 or 3 would compile another copy
+    _solve_with(first, first + 3, chain, (*goals, 1e-7, 0.0, strict), outs, memory[at:])
+    winner = pick(err, cost, strict)
+    for j in range(n):
+        out[j] = q[winner, j]
 
 
 @numba.njit(cache=True, nogil=True)
-def _blend_range(k0, k1, chain, rows_in, params, outs):
-    """Steps 2-4 of the module docstring for rows k0 .. k1 - 1 (on views of them).
+def blend_memory_size(n, n_model, rows):
+    """Floats of working memory :func:`_blend_with` needs (its solves' included)."""
+    return (
+        12 + 6 * n + 3 * (2 * n_model + 7) + 21 + rows * (9 + n + 2) + solve_memory_size(n, n_model)
+    )
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
+    """Steps 2-4 of the module docstring for rows k0 .. k1 - 1 (on views of them), in the
+    caller's ``memory`` (:func:`blend_memory_size`) and ``its`` (int64), ``conv`` (bool),
+    one entry per row. Allocates nothing, so it is compiled without reference counting
+    (see :func:`hhm_cli.model.ik._solve_with`).
 
     ``chain``: the slave finger as :func:`hhm_cli.model.ik.chain_arrays`; ``rows_in = (q_joint,
-    rot_map, p_cart, gain, q_start)``;
+    rot_map, p_cart, gain, q_start, q_blend_start, tracked)``: where ``tracked`` is true the
+    blend starts from ``q_blend_start`` (the previous frame's answer in a stream) instead of
+    ``q_ref``;
     ``params = (w_o, w_r, max_iterations, tolerance, strict, switch)``; ``outs = (q_out,
     q_cart, target, reached, failures)``.
     """
     steps, couple, tip_local, tip_rot = chain[0], chain[1], chain[2], chain[3]
-    q_joint, rot_map, p_cart, gain, q_start = rows_in
+    q_joint, rot_map, p_cart, gain, q_start, q_blend_start, tracked = rows_in
     q_joint, rot_map, p_cart = q_joint[k0:k1], rot_map[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
+    q_blend_start, tracked = q_blend_start[k0:k1], tracked[k0:k1]
     w_o, w_r, max_iterations, tolerance, strict, switch = params
     q_out, q_cart, target, reached, failures = outs
     q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
     reached, failures = reached[k0:k1], failures[k0:k1]
     rows, n = q_joint.shape
-    rot = np.empty((3, 3))
-    pos = np.empty(3)
-    jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
-    scratch = np.empty((2 * steps.shape[0] + 7, 3))
-    rot_in = np.empty((rows, 3, 3))
-    q_ref = np.empty((rows, n))
-    err, its = np.empty(rows), np.empty(rows, dtype=np.int64)
-    conv, cost = np.empty(rows, dtype=np.bool_), np.empty(rows)
+    n_scratch = 2 * steps.shape[0] + 7
+    rot, at = _carve2(memory, 0, 3, 3)
+    pos, at = _carve1(memory, at, 3)
+    jac_p, at = _carve2(memory, at, 3, n)
+    jac_w, at = _carve2(memory, at, 3, n)
+    scratch, at = _carve2(memory, at, n_scratch, 3)
+    slerp_scratch, at = _carve2(memory, at, 7, 3)
+    rot_in = memory[at : at + 9 * rows].reshape((rows, 3, 3))
+    q_ref, at = _carve2(memory, at + 9 * rows, rows, n)
+    err, at = _carve1(memory, at, rows)
+    cost, at = _carve1(memory, at, rows)
+    solve_memory = memory[at:]
     use_rot, use_ref = w_o > 0.0, w_r > 0.0
     # 2. q_C (eq. 14 for the Cartesian input alone), posture toward q_Q
     tail = (w_o, w_r, max_iterations, tolerance, 0.0, strict)
     goals = (p_cart, rot_map, use_rot, q_joint, use_ref, q_start, *tail)
-    _solve_range(0, rows, chain, goals, (q_cart, err, its, conv, cost))
+    first = rows - rows  # 0 as a runtime int64 (see _select_with)
+    _solve_with(first, rows, chain, goals, (q_cart, err, its, conv, cost), solve_memory)
     # 3. the blend of eq. (16) where k < 1, started at q_ref, posture toward q_Q
     blend_goals = (target, rot_in, use_rot, q_joint, use_ref, q_ref, *tail)
     for k in range(rows):
@@ -241,8 +178,10 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
             failures[k] += 1
         g = gain[k]
         if g >= 1.0:
-            q_out[k, :] = q_cart[k, :]
-            target[k, :] = p_cart[k, :]
+            for j in range(n):
+                q_out[k, j] = q_cart[k, j]
+            for a in range(3):
+                target[k, a] = p_cart[k, a]
             continue
         _pose_jacobian(
             steps, couple, tip_local, tip_rot, q_joint[k], rot, pos, jac_p, jac_w, scratch
@@ -250,45 +189,37 @@ def _blend_range(k0, k1, chain, rows_in, params, outs):
         for a in range(3):
             target[k, a] = (1.0 - g) * pos[a] + g * p_cart[k, a]
         if switch:
-            rot_in[k, :, :] = rot_map[k]
+            for a in range(3):
+                for b in range(3):
+                    rot_in[k, a, b] = rot_map[k, a, b]
         else:
-            _slerp_one(rot, rot_map[k], g, rot_in[k])
+            _slerp_one(rot, rot_map[k], g, rot_in[k], slerp_scratch)
         for j in range(n):
-            q_ref[k, j] = (1.0 - g) * q_joint[k, j] + g * q_cart[k, j]
-        _solve_range(k, k + 1, chain, blend_goals, (q_out, err, its, conv, cost))
+            if tracked[k]:
+                q_ref[k, j] = q_blend_start[k, j]
+            else:
+                q_ref[k, j] = (1.0 - g) * q_joint[k, j] + g * q_cart[k, j]
+        _solve_with(k, k + 1, chain, blend_goals, (q_out, err, its, conv, cost), solve_memory)
         if not conv[k]:
             failures[k] += 1
     # 4. the tip reached
     for k in range(rows):
         _pose_jacobian(steps, couple, tip_local, tip_rot, q_out[k], rot, pos, jac_p, jac_w, scratch)
-        reached[k, :] = pos
+        for a in range(3):
+            reached[k, a] = pos[a]
 
 
-@numba.njit(cache=True, nogil=True)
-def _blend_kernel(chain, rows_in, params, outs):
-    """All rows on this thread (a stream frame)."""
-    _blend_range(0, rows_in[0].shape[0], chain, rows_in, params, outs)
-
-
-@numba.njit(cache=True, parallel=True, nogil=True)
-def _blend_kernel_parallel(chain, rows_in, params, outs):
-    """Rows in chunks across the cores (a batch: rows are independent)."""
-    n_rows = rows_in[0].shape[0]
-    for c in numba.prange((n_rows + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK):
-        k0 = c * PARALLEL_CHUNK
-        _blend_range(k0, min(n_rows, k0 + PARALLEL_CHUNK), chain, rows_in, params, outs)
-
-
-@numba.njit(cache=True, nogil=True)
-def _slerp_one(rot_a, rot_b, t, out):
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _slerp_one(rot_a, rot_b, t, out, scratch):
     """``R_a exp(t log(R_a^T R_b))``, with the axis-angle log and exp in closed form.
 
     The axis comes from the skew part of ``R = R_a^T R_b`` except near pi, where that part
     vanishes: there ``(R + I) / 2 = u u^T``, so the axis is read from the column of its
     largest diagonal entry (never a near-zero pivot), and its sign follows the skew part
-    where that still has one (both signs are the same rotation at exactly pi)."""
-    rel = np.empty((3, 3))
-    step = np.empty((3, 3))
+    where that still has one (both signs are the same rotation at exactly pi). ``scratch``:
+    (7, 3) working memory."""
+    rel = scratch[0:3]
+    step = scratch[3:6]
     _mul3(rot_a, rot_b, True, rel)
     ax = rel[2, 1] - rel[1, 2]
     ay = rel[0, 2] - rel[2, 0]
@@ -306,7 +237,7 @@ def _slerp_one(rot_a, rot_b, t, out):
             if rel[i, i] > rel[k, k]:
                 k = i
         # symmetric part: cos(a) I + (1 - cos(a)) u u^T
-        col = np.empty(3)
+        col = scratch[6]
         pivot = np.sqrt(max(1e-300, (rel[k, k] - cos_angle) / (1.0 - cos_angle)))
         for i in range(3):
             col[i] = (rel[i, k] + rel[k, i]) / (2.0 * (1.0 - cos_angle) * pivot)
@@ -333,7 +264,7 @@ def _slerp_one(rot_a, rot_b, t, out):
     _mul3(rot_a, step, False, out)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _mul3(a, b, transpose_a, out):
     """``out = a b`` (``a^T b`` with ``transpose_a``) for 3x3 arrays, in loops: numpy's
     ``@`` in a kernel would allocate and call BLAS for nine products."""

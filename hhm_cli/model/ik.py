@@ -19,8 +19,15 @@ reachable target is met to the solver's precision, and orientation and posture a
 over what remains (the redundant directions). A step is kept if the merit
 ``PRIORITY_WEIGHT |r_p|^2 / 2 + c_2`` does not rise.
 
-**Weighted** (``strict=False``): one damped Gauss-Newton step on the stacked, weighted
-residual ``[r_p; sqrt(w_o) vec(R - R*); sqrt(w_r) (q - q_ref)]``, the soft priority. Why both:
+**Weighted** (``strict=False``): one damped Newton step on the stacked, weighted residual
+``[r_p; sqrt(w_o) vec(R - R*); sqrt(w_r) (q - q_ref)]``, the soft priority: the Gauss-Newton
+matrix plus the position residual's exact curvature, falling back to Gauss-Newton where the sum
+is not positive definite, with Sugihara's damping capped by the gradient's norm
+(``min(|r_p|^2 / 2, |g|)``, after Fan and Yuan) so that it vanishes at every stationary point,
+also where the target is out of reach. Why: the mapping's targets are often just out of reach,
+where the posture term and the position residual balance; there plain Gauss-Newton with
+Sugihara's damping converges only linearly (16 iterations per tracked solve on the seed pair's
+motion, to 1e-10 rad), Newton in a few. Why both:
 where the target is out of reach, strict priority takes the least-squares point whatever it
 costs the posture, and on a planar finger two such points can lie symmetric about the finger
 plane (the abduction at one limit or the other, for micrometres of difference), so that the
@@ -30,6 +37,10 @@ joint map. docs/mapping.md has the measurements and the pair file chooses
 
 Joint limits are always respected: every iterate is clamped into the box, and a joint at a
 bound whose step would push it outward is frozen for that step so the others take over.
+
+The functions that allocate nothing are compiled without numba's reference counting
+(``_nrt=False``): an array view or argument otherwise costs two atomic operations, and those
+were 60 % of a mapped frame's time. Working memory comes from the caller, carved into views.
 
 One compiled kernel (numba) does the work for one problem or N: the iteration is a few dozen
 small-matrix operations, which cost 1-3 us each in numpy but nanoseconds compiled, and the
@@ -104,7 +115,66 @@ class IkResult:
 # --------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _pose(steps, couple, tip_local, tip_rot_local, q, rot, pos, scratch):
+    """Tip pose of ``T = A_1 Rz(a_1) ... A_n Rz(a_n) B`` (hand frame) into ``rot`` and
+    ``pos``, leaving each joint's origin and axis in rows ``i`` and ``n + i`` of ``scratch``
+    for :func:`_pose_jacobian` (the master side of a frame needs the pose alone).
+
+    The running frame lives in scalars, and ``scratch`` is indexed, never sliced: every array
+    view costs two atomic reference-count operations in compiled code, which were most of a
+    mapped frame's time."""
+    n = steps.shape[0]
+    r00, r01, r02 = steps[0, 0, 0], steps[0, 0, 1], steps[0, 0, 2]
+    r10, r11, r12 = steps[0, 1, 0], steps[0, 1, 1], steps[0, 1, 2]
+    r20, r21, r22 = steps[0, 2, 0], steps[0, 2, 1], steps[0, 2, 2]
+    t0, t1, t2 = steps[0, 0, 3], steps[0, 1, 3], steps[0, 2, 3]
+    for i in range(n):
+        if i > 0:
+            x, y, z = steps[i, 0, 3], steps[i, 1, 3], steps[i, 2, 3]
+            t0, t1, t2 = (
+                t0 + r00 * x + r01 * y + r02 * z,
+                t1 + r10 * x + r11 * y + r12 * z,
+                t2 + r20 * x + r21 * y + r22 * z,
+            )
+            a00, a01, a02 = steps[i, 0, 0], steps[i, 0, 1], steps[i, 0, 2]
+            a10, a11, a12 = steps[i, 1, 0], steps[i, 1, 1], steps[i, 1, 2]
+            a20, a21, a22 = steps[i, 2, 0], steps[i, 2, 1], steps[i, 2, 2]
+            r00, r01, r02 = (
+                r00 * a00 + r01 * a10 + r02 * a20,
+                r00 * a01 + r01 * a11 + r02 * a21,
+                r00 * a02 + r01 * a12 + r02 * a22,
+            )
+            r10, r11, r12 = (
+                r10 * a00 + r11 * a10 + r12 * a20,
+                r10 * a01 + r11 * a11 + r12 * a21,
+                r10 * a02 + r11 * a12 + r12 * a22,
+            )
+            r20, r21, r22 = (
+                r20 * a00 + r21 * a10 + r22 * a20,
+                r20 * a01 + r21 * a11 + r22 * a21,
+                r20 * a02 + r21 * a12 + r22 * a22,
+            )
+        scratch[i, 0], scratch[i, 1], scratch[i, 2] = t0, t1, t2
+        scratch[n + i, 0], scratch[n + i, 1], scratch[n + i, 2] = r02, r12, r22
+        angle = couple[i, 1] * q[int(couple[i, 0])] + couple[i, 2]
+        c_q = np.cos(angle)
+        s_q = np.sin(angle)
+        r00, r01 = c_q * r00 + s_q * r01, c_q * r01 - s_q * r00
+        r10, r11 = c_q * r10 + s_q * r11, c_q * r11 - s_q * r10
+        r20, r21 = c_q * r20 + s_q * r21, c_q * r21 - s_q * r20
+    x, y, z = tip_local[0], tip_local[1], tip_local[2]
+    pos[0] = t0 + r00 * x + r01 * y + r02 * z
+    pos[1] = t1 + r10 * x + r11 * y + r12 * z
+    pos[2] = t2 + r20 * x + r21 * y + r22 * z
+    for b in range(3):
+        x, y, z = tip_rot_local[0, b], tip_rot_local[1, b], tip_rot_local[2, b]
+        rot[0, b] = r00 * x + r01 * y + r02 * z
+        rot[1, b] = r10 * x + r11 * y + r12 * z
+        rot[2, b] = r20 * x + r21 * y + r22 * z
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch):
     """Tip pose and geometric Jacobian of ``T = A_1 Rz(a_1) ... A_n Rz(a_n) B`` (hand frame)
     into the given output arrays, with the joint angles ``a_i = mult_i q[src_i] + off_i`` of
@@ -116,61 +186,16 @@ def _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, 
     so that the IK's inner loop allocates nothing."""
     n = steps.shape[0]
     m = q.shape[0]
-    origins = scratch[:n]
-    axes = scratch[n : 2 * n]
-    r = scratch[2 * n : 2 * n + 3]
-    tmp = scratch[2 * n + 3 : 2 * n + 6]
-    t = scratch[2 * n + 6]
-    for a in range(3):
-        t[a] = steps[0, a, 3]
-        for b in range(3):
-            r[a, b] = steps[0, a, b]
-    for i in range(n):
-        if i > 0:
-            for a in range(3):
-                acc = t[a]
-                for b in range(3):
-                    acc += r[a, b] * steps[i, b, 3]
-                t[a] = acc
-            for a in range(3):
-                for b in range(3):
-                    acc = 0.0
-                    for c in range(3):
-                        acc += r[a, c] * steps[i, c, b]
-                    tmp[a, b] = acc
-            for a in range(3):
-                for b in range(3):
-                    r[a, b] = tmp[a, b]
-        for a in range(3):
-            axes[i, a] = r[a, 2]
-            origins[i, a] = t[a]
-        angle = couple[i, 1] * q[int(couple[i, 0])] + couple[i, 2]
-        c_q = np.cos(angle)
-        s_q = np.sin(angle)
-        for a in range(3):
-            x0 = r[a, 0]
-            x1 = r[a, 1]
-            r[a, 0] = c_q * x0 + s_q * x1
-            r[a, 1] = c_q * x1 - s_q * x0
-    for a in range(3):
-        acc = t[a]
-        for b in range(3):
-            acc += r[a, b] * tip_local[b]
-        pos[a] = acc
-        for b in range(3):
-            acc = 0.0
-            for c in range(3):
-                acc += r[a, c] * tip_rot_local[c, b]
-            rot[a, b] = acc
+    _pose(steps, couple, tip_local, tip_rot_local, q, rot, pos, scratch)
     for j in range(m):
         for a in range(3):
             jac_p[a, j] = 0.0
             jac_w[a, j] = 0.0
     for i in range(n):
-        d0 = pos[0] - origins[i, 0]
-        d1 = pos[1] - origins[i, 1]
-        d2 = pos[2] - origins[i, 2]
-        w0, w1, w2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        d0 = pos[0] - scratch[i, 0]
+        d1 = pos[1] - scratch[i, 1]
+        d2 = pos[2] - scratch[i, 2]
+        w0, w1, w2 = scratch[n + i, 0], scratch[n + i, 1], scratch[n + i, 2]
         j = int(couple[i, 0])
         f = couple[i, 1]
         jac_w[0, j] += f * w0
@@ -179,6 +204,33 @@ def _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, 
         jac_p[0, j] += f * (w1 * d2 - w2 * d1)
         jac_p[1, j] += f * (w2 * d0 - w0 * d2)
         jac_p[2, j] += f * (w0 * d1 - w1 * d0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def _copy1(dst, src):
+    """``dst[:] = src`` without the temporary a slice assignment may make."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def _copy2(dst, src):
+    """``dst[:, :] = src`` likewise."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def _carve1(memory, at, n):
+    """``memory[at:at + n]`` and the next offset."""
+    return memory[at : at + n], at + n
+
+
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def _carve2(memory, at, rows, cols):
+    """``memory[at:...]`` as a C-contiguous (rows, cols) view, and the next offset."""
+    return memory[at : at + rows * cols].reshape((rows, cols)), at + rows * cols
 
 
 @numba.njit(cache=True, nogil=True)
@@ -190,43 +242,74 @@ def _solve_range(k0, k1, chain, goals, outs):
     box_half, strict)`` and ``outs = (q_out, err_out, it_out, conv_out, cost_out)``: tuples,
     so that each kernel passes them on in one line.
     """
+    memory = np.empty(solve_memory_size(goals[5].shape[1], chain[0].shape[0]))
+    _solve_with(k0, k1, chain, goals, outs, memory)
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_memory_size(n, n_model):
+    """Floats of working memory :func:`_solve_with` needs for n drivers and n_model joints."""
+    rows = 2 * n_model + 7
+    size = 9 + 3 + 6 * n + n * n + n + 3 + n + 3 * rows + n * n
+    size += n + n * n + n + 3 * n + 3 + n * n  # kept
+    size += n * n + n + 3 * n * n + 2 * n  # buffers
+    return size + 9 + 9 + 3 + 3 + 3 * n + 4 * n  # buffers3, the strict solver's own
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _solve_with(k0, k1, chain, goals, outs, memory):
+    """:func:`_solve_range` in the caller's ``memory`` (at least :func:`solve_memory_size`).
+
+    Compiled without numba's reference counting (``_nrt=False``): it allocates nothing, and
+    the views it carves from ``memory`` would otherwise cost two atomic operations each, which
+    were half of a mapped frame's time."""
     steps, couple, tip_local, tip_rot_local, lo, hi, inv_reach = chain
     target_p, target_r, use_rot, q_ref, use_ref, q_start = goals[:6]
     w_o, w_r, max_iterations, tolerance, box_half, strict = goals[6:]
     q_out, err_out, it_out, conv_out, cost_out = outs
     n = q_start.shape[1]
-    rot = np.empty((3, 3))
-    pos = np.empty(3)
-    jac_p = np.empty((3, n))
-    jac_w = np.empty((3, n))
-    hess = np.empty((n, n))
-    grad = np.empty(n)
-    r_p = np.empty(3)
-    q = np.empty(n)
-    scratch = np.empty((2 * steps.shape[0] + 7, 3))
-    model_chain = (steps, couple, tip_local, tip_rot_local, inv_reach)
-    work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch)
     with_secondary = use_rot or use_ref
-    # the strict solver's extra working memory, only when it runs: a stream frame calls this
-    # for one problem at a time, so every allocation here is paid per solve
-    m = n if strict and with_secondary else 0
-    kept = (
-        np.empty(n),  # q
-        np.empty((n, n)),  # hessian (weighted) or secondary hessian (strict)
-        np.empty(n),  # gradient, likewise
-        np.empty((3, m)),  # position Jacobian (strict)
-        np.empty(3),  # position residual (strict)
-    )
-    buffers = (
-        np.empty((n, n)),  # Cholesky factor (both)
-        np.empty(n),  # step (both)
-        np.empty((m, m)),
-        np.empty((m, m)),
-        np.empty(m),
-        np.empty((m, m)),
-        np.empty(m),
-    )
-    buffers3 = (np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((3, m)))
+    m = n if strict and with_secondary else 0  # the strict solver's extra working memory
+    rows = 2 * steps.shape[0] + 7
+    at = 0
+    rot, at = _carve2(memory, at, 3, 3)
+    pos, at = _carve1(memory, at, 3)
+    jac_p, at = _carve2(memory, at, 3, n)
+    jac_w, at = _carve2(memory, at, 3, n)
+    hess, at = _carve2(memory, at, n, n)
+    grad, at = _carve1(memory, at, n)
+    r_p, at = _carve1(memory, at, 3)
+    q, at = _carve1(memory, at, n)
+    scratch, at = _carve2(memory, at, rows, 3)
+    curvature, at = _carve2(memory, at, n, n)
+    model_chain = (steps, couple, tip_local, tip_rot_local, inv_reach)
+    work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch, curvature)
+    kept_q, at = _carve1(memory, at, n)
+    kept_h, at = _carve2(memory, at, n, n)  # hessian (weighted) or secondary one (strict)
+    kept_g, at = _carve1(memory, at, n)  # gradient, likewise
+    kept_jac, at = _carve2(memory, at, 3, m)  # position Jacobian (strict)
+    kept_r, at = _carve1(memory, at, 3)  # position residual (strict)
+    kept_c, at = _carve2(memory, at, n, n)  # position curvature (weighted)
+    kept = (kept_q, kept_h, kept_g, kept_jac, kept_r, kept_c)
+    chol, at = _carve2(memory, at, n, n)  # Cholesky factor (both)
+    step, at = _carve1(memory, at, n)  # step (both)
+    proj, at = _carve2(memory, at, m, m)
+    h2n, at = _carve2(memory, at, m, m)
+    rhs, at = _carve1(memory, at, m)
+    system, at = _carve2(memory, at, m, m)
+    z, at = _carve1(memory, at, m)
+    buffers = (chol, step, proj, h2n, rhs, system, z)
+    m3, at = _carve2(memory, at, 3, 3)
+    chol3, at = _carve2(memory, at, 3, 3)
+    y3, at = _carve1(memory, at, 3)
+    col3, at = _carve1(memory, at, 3)
+    x3n, at = _carve2(memory, at, 3, m)
+    buffers3 = (m3, chol3, y3, col3, x3n)
+    free, at = _carve1(memory, at, m)  # 1.0: free, 0.0: frozen (strict)
+    free_s, at = _carve1(memory, at, m)
+    dq_p, at = _carve1(memory, at, m)
+    position_step, at = _carve1(memory, at, m)
+    strict_work = (free, free_s, dq_p, position_step)
     for k in range(k0, k1):
         kr = k if use_rot else 0  # unused terms come as one dummy row
         kq = k if use_ref else 0
@@ -243,7 +326,7 @@ def _solve_range(k0, k1, chain, goals, outs):
                 work,
                 kept,
                 buffers,
-                buffers3,
+                (*buffers3, *strict_work),
                 max_iterations,
                 tolerance,
             )
@@ -259,12 +342,19 @@ def _solve_range(k0, k1, chain, goals, outs):
         cost_out[k] = cost
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iterations, tolerance):
     """Soft priority: LM on the stacked weighted residual (the merit is ``|r|^2 / 2``).
-    Leaves the answer in ``q``; returns (iterations, converged, |r_p|^2, cost)."""
-    hess, grad = work[5], work[6]
-    q_kept, kept_hess, kept_grad = kept[0], kept[1], kept[2]
+    Leaves the answer in ``q``; returns (iterations, converged, |r_p|^2, cost).
+
+    The step is Newton's: the Gauss-Newton matrix plus the position residual's curvature
+    (:func:`_position_curvature`), damped, falling back to Gauss-Newton where that sum is not
+    positive definite. Why: where the posture term keeps the tip off its target (a target out
+    of reach, the mapping's usual case at a pinch), Gauss-Newton converges only linearly, at a
+    rate set by the residual against the small posture weight; the tracked mapping solves
+    took 16 iterations on average to the 1e-10 rad tolerance."""
+    hess, grad, curvature = work[5], work[6], work[8]
+    q_kept, kept_hess, kept_grad, kept_curvature = kept[0], kept[1], kept[2], kept[5]
     chol, step = memory
     n = q.shape[0]
     iterations = 0
@@ -277,22 +367,35 @@ def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iter
         if cost <= kept_cost:
             # accepted (or the start): this is the point to step from
             kept_cost, kept_e_p = cost, e_p
-            q_kept[:] = q
-            kept_hess[:, :] = hess
-            kept_grad[:] = grad
+            for i in range(n):
+                q_kept[i] = q[i]
+                kept_grad[i] = grad[i]
+                for j in range(n):
+                    kept_hess[i, j] = hess[i, j]
+                    kept_curvature[i, j] = curvature[i, j]
             extra *= 0.1
         else:
             # the last step raised the cost (a clamp at a bound, or a step too long for the
             # linear model): go back and damp harder, so the cost never rises and an
             # active-set change cannot make the iteration cycle
-            q[:] = q_kept
+            for i in range(n):
+                q[i] = q_kept[i]
             extra = max(10.0 * extra, 1e-6)
+        g_norm = 0.0
+        for i in range(n):
+            g_norm += kept_grad[i] * kept_grad[i]
+        damping = min(0.5 * kept_e_p, np.sqrt(g_norm)) + DAMPING_FLOOR + extra
         for i in range(n):
             grad[i] = kept_grad[i]
             for j in range(n):
-                hess[i, j] = kept_hess[i, j]
-            hess[i, i] += 0.5 * kept_e_p + DAMPING_FLOOR + extra
-        _spd_solve(hess, grad, chol, step)
+                hess[i, j] = kept_hess[i, j] + kept_curvature[i, j]
+            hess[i, i] += damping
+        if not _spd_solve(hess, grad, chol, step):  # not convex here: Gauss-Newton
+            for i in range(n):
+                for j in range(n):
+                    hess[i, j] = kept_hess[i, j]
+                hess[i, i] += damping
+            _spd_solve(hess, grad, chol, step)
         blocked_any = False
         for j in range(n):
             if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
@@ -316,14 +419,15 @@ def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iter
             converged = True
             break
     # the answer is the best point seen (the last step, when tiny, is not evaluated)
-    e_p, cost = _model(model_chain, goal, q, work)
+    e_p, cost = _model_once(model_chain, goal, q, work)
     if cost > kept_cost:
-        q[:] = q_kept
-        e_p, cost = _model(model_chain, goal, q, work)
+        for i in range(n):
+            q[i] = q_kept[i]
+        e_p, cost = _model_once(model_chain, goal, q, work)
     return iterations, converged, e_p, cost
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _iterate_strict(
     model_chain, goal, lo, hi, q, work, kept, buffers, buffers3, max_iterations, tolerance
 ):
@@ -333,23 +437,23 @@ def _iterate_strict(
     damps the secondary step only, so it can never stall the position. Leaves the answer in
     ``q``; returns (iterations, converged, |r_p|^2, c_2)."""
     jac_p, r_p, hess, grad = work[2], work[4], work[5], work[6]
-    q_kept, kept_h2, kept_g2, kept_jac, kept_r = kept
+    q_kept, kept_h2, kept_g2, kept_jac, kept_r = kept[:5]
     step = buffers[1]
     m3, chol3, y3 = buffers3[0], buffers3[1], buffers3[2]
     n = q.shape[0]
     priority = PRIORITY_WEIGHT * max(1.0, goal[5], goal[6])  # relative to the largest weight
-    free = np.ones(n, dtype=np.bool_)
-    free_s = np.ones(n, dtype=np.bool_)
-    dq_p = np.empty(n)
-    position_step = np.empty(n)
+    free, free_s, dq_p, position_step = buffers3[5], buffers3[6], buffers3[7], buffers3[8]
+    for j in range(n):
+        free[j] = 1.0
+        free_s[j] = 1.0
     e_p, c2 = _model_parts(model_chain, goal, q, work)
     kept_merit = priority * 0.5 * e_p + c2
     kept_e_p = e_p
-    q_kept[:] = q
-    kept_h2[:, :] = hess
-    kept_g2[:] = grad
-    kept_jac[:, :] = jac_p
-    kept_r[:] = r_p
+    _copy1(q_kept, q)
+    _copy2(kept_h2, hess)
+    _copy1(kept_g2, grad)
+    _copy2(kept_jac, jac_p)
+    _copy1(kept_r, r_p)
     extra_p = 0.0  # Levenberg-Marquardt damping of the position step after a failure
     extra_s = 0.0  # and of the secondary step
     iterations = 0
@@ -398,7 +502,7 @@ def _iterate_strict(
         accepted = False
         done = False
         moved = 0.0
-        position_step[:] = dq_p
+        _copy1(position_step, dq_p)
         for candidate in range(2):
             trial = step if candidate == 0 else position_step
             finite = True
@@ -426,11 +530,11 @@ def _iterate_strict(
             merit = priority * 0.5 * e_p + c2
             if merit <= kept_merit:
                 kept_merit, kept_e_p = merit, e_p
-                q_kept[:] = q
-                kept_h2[:, :] = hess
-                kept_g2[:] = grad
-                kept_jac[:, :] = jac_p
-                kept_r[:] = r_p
+                _copy1(q_kept, q)
+                _copy2(kept_h2, hess)
+                _copy1(kept_g2, grad)
+                _copy2(kept_jac, jac_p)
+                _copy1(kept_r, r_p)
                 extra_p *= 0.1
                 if candidate == 0:
                     extra_s *= 0.1
@@ -449,11 +553,11 @@ def _iterate_strict(
         elif done:  # a step this small, and none of the null space left untaken
             converged = True
             break
-    q[:] = q_kept
+    _copy1(q, q_kept)
     return iterations, converged, kept_e_p, kept_merit - priority * 0.5 * kept_e_p
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _freeze_outward(q, lo, hi, step, free) -> bool:
     """Clear ``free`` for joints at a bound that ``step`` pushes outward; True if any."""
     changed = False
@@ -464,7 +568,7 @@ def _freeze_outward(q, lo, hi, step, free) -> bool:
     return changed
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _gram(jac, free, out):
     """``out = J S J^T`` (3x3) over the free joints."""
     for a in range(3):
@@ -476,7 +580,7 @@ def _gram(jac, free, out):
             out[a, b] = acc
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _primary_step(jac, r_p, free, damping, dq_p, m3, chol3, y3):
     """``dq_p = -S J^T (J S J^T + lambda I)^-1 r_p``: the damped least-squares position step
     over the free joints."""
@@ -492,13 +596,13 @@ def _primary_step(jac, r_p, free, damping, dq_p, m3, chol3, y3):
         dq_p[j] = acc
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _secondary_step(jac, h2, g2, free, dq_p, mu, step, buffers, buffers3):
     """``step = dq_p + N z`` with ``N = S - S J^T (J S J^T + eps)^-1 J S`` the null space of
     the position over the free joints S, and z minimising the secondary model
     ``(dq_p + N z)^T H2 (dq_p + N z) / 2 + g2^T (dq_p + N z) + mu |z|^2 / 2``."""
     chol, _, proj, h2n, rhs, system, z = buffers
-    m3, chol3, y3, col3, x3n = buffers3
+    m3, chol3, y3, col3, x3n = buffers3[:5]
     n = step.shape[0]
     _gram(jac, free, m3)
     eps = NULL_SPACE_EPS * max(m3[0, 0] + m3[1, 1] + m3[2, 2], 1e-300)
@@ -572,18 +676,21 @@ def _solve_kernel_parallel(chain, goals, outs):
         _solve_range(k0, min(n_prob, k0 + PARALLEL_CHUNK), chain, goals, outs)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _spd_solve(a, b, chol, out):
     """``out = -a^-1 b`` for a symmetric positive definite ``a`` (Cholesky, in scratch
     ``chol``). The damped Gauss-Newton matrix always is; for 4-6 joints this costs a tenth
-    of a LAPACK call from compiled code, which allocates."""
+    of a LAPACK call from compiled code, which allocates. Returns False (and a meaningless
+    ``out``) when ``a`` is not positive definite."""
     n = a.shape[0]
+    ok = True
     for i in range(n):
         for j in range(i + 1):
             acc = a[i, j]
             for m in range(j):
                 acc -= chol[i, m] * chol[j, m]
             if i == j:
+                ok = ok and acc > 0.0
                 chol[i, i] = np.sqrt(acc)
             else:
                 chol[i, j] = acc / chol[j, j]
@@ -597,23 +704,69 @@ def _spd_solve(a, b, chol, out):
         for m in range(i + 1, n):
             acc -= chol[m, i] * out[m]
         out[i] = acc / chol[i, i]
+    return ok
 
 
 # inline="always" on the weighted model and its two parts, and on nothing larger: inlined,
 # the weighted path runs as fast as before the strict solver arrived (interleaved runs,
 # map_batch one thread: parity within the noise); inlining the iterations too cost 45 s more
 # of first-run compilation for no measurable gain.
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
 def _model(chain, goal, q, work):
     """Residuals at q for the weighted solver: fills the Gauss-Newton ``hess`` and ``grad``
     (undamped) of every term and returns ``(|r_p|^2, cost)`` with ``cost = |r|^2 / 2``."""
     rot, jac_w, hess, grad = work[0], work[3], work[5], work[6]
     e_p = _position_terms(chain, goal, q, work)
+    _position_curvature(chain, work)
     cost = 0.5 * e_p + _secondary_terms(goal, q, rot, jac_w, hess, grad)
     return e_p, cost
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def _position_curvature(chain, work):
+    """``sum_a r_a d2 r_a / dq dq`` into ``work[8]``: the part of the position term's Hessian
+    that Gauss-Newton leaves out, with respect to the drivers.
+
+    For revolute joints ``d2 p / dθ_i dθ_j = w_i x (w_j x (p - o_j))`` for i <= j (joint i
+    turns joint j's axis, origin and the tip alike; the Jacobi identity collects the terms),
+    and a coupling ``θ_i = m_i q[s_i] + c_i`` scales it by ``m_i m_j`` into entry
+    ``(s_i, s_j)``. Tested against central differences of the gradient."""
+    steps, couple, inv_reach = chain[0], chain[1], chain[4]
+    pos, r_p, scratch, curvature = work[1], work[4], work[7], work[8]
+    n_model = steps.shape[0]
+    m = curvature.shape[0]
+    for a in range(m):
+        for b in range(m):
+            curvature[a, b] = 0.0
+    r0, r1, r2 = r_p[0] * inv_reach, r_p[1] * inv_reach, r_p[2] * inv_reach
+    for j in range(n_model):
+        d0 = pos[0] - scratch[j, 0]
+        d1 = pos[1] - scratch[j, 1]
+        d2 = pos[2] - scratch[j, 2]
+        w0, w1, w2 = scratch[n_model + j, 0], scratch[n_model + j, 1], scratch[n_model + j, 2]
+        v0 = w1 * d2 - w2 * d1
+        v1 = w2 * d0 - w0 * d2
+        v2 = w0 * d1 - w1 * d0
+        b = int(couple[j, 0])
+        for i in range(j + 1):
+            u0, u1 = scratch[n_model + i, 0], scratch[n_model + i, 1]
+            u2 = scratch[n_model + i, 2]
+            t = r0 * (u1 * v2 - u2 * v1) + r1 * (u2 * v0 - u0 * v2) + r2 * (u0 * v1 - u1 * v0)
+            t *= couple[i, 1] * couple[j, 1]
+            a = int(couple[i, 0])
+            curvature[a, b] += t
+            if i != j:
+                curvature[b, a] += t
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _model_once(chain, goal, q, work):
+    """:func:`_model` as a call, for the evaluations after the loop: inlined there too, the
+    model's code was compiled three times over for nothing measurable."""
+    return _model(chain, goal, q, work)
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _model_parts(chain, goal, q, work):
     """Residuals at q for the strict solver: ``jac_p`` and ``r_p`` of the position, and in
     ``hess`` and ``grad`` the secondary terms alone; returns ``(|r_p|^2, c_2)``."""
@@ -627,13 +780,13 @@ def _model_parts(chain, goal, q, work):
     return e_p, _secondary_terms(goal, q, rot, jac_w, hess, grad)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
 def _position_terms(chain, goal, q, work):
     """Pose, Jacobians, the scaled position residual ``r_p`` and Jacobian (in ``work``), and
     ``hess = J_p^T J_p``, ``grad = J_p^T r_p``; returns ``|r_p|^2``."""
     steps, couple, tip_local, tip_rot_local, inv_reach = chain
     target_p, box_half = goal[0], goal[7]
-    rot, pos, jac_p, jac_w, r_p, hess, grad, scratch = work
+    rot, pos, jac_p, jac_w, r_p, hess, grad, scratch = work[:8]
     n = q.shape[0]
     _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
     for a in range(3):
@@ -664,7 +817,7 @@ def _position_terms(chain, goal, q, work):
     return e_p
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
 def _secondary_terms(goal, q, rot, jac_w, hess, grad):
     """Add the orientation and posture terms' Gauss-Newton parts to ``hess`` and ``grad``;
     returns their cost ``c_2``."""
@@ -718,7 +871,7 @@ follows does not flip between frames where two branches miss an unreachable targ
 the same distance."""
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def pick(err_m, cost, strict):
     """Index of the best of several solutions of one problem: strict, the lowest ``cost``
     among those within :data:`SELECT_TOL_M` of the smallest tip error (ties: the first);

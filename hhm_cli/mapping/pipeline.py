@@ -1,0 +1,593 @@
+"""The whole mapping of a frame as one compiled call (Fig. 3; eqs. 10-11, 17, 22-24, 16, 18-19, 14).
+
+:class:`hhm_cli.mapping.mapper.HybridMapper` describes the steps and the choices hhm makes where
+the paper is silent; this module runs them, per frame (row):
+
+1. master fingertip poses by FK;
+2. per pair, ``f_T`` and ``f_F`` (eq. 10: the radial transition through the hull's gauge, or
+   the RBF with the cases of eq. 17), ``f_TF = min`` (eq. 11) and ``k`` (eq. 17);
+3. the joint map (eq. 24) clamped to the slave limits, which is the output where k = 0;
+4. per finger with k > 0 (the thumb with the pair of largest k): the Cartesian target (eqs.
+   22-23, optionally pulled onto the slave hull), moved by the thumb's miss for the finger it
+   pinches with; ``R_map`` (eqs. 18-19); q_C's start (the previous frame's q_C when tracking,
+   else the multi-start); q_C and the blend (:func:`hhm_cli.mapping.blend._blend_with`).
+
+Why one call: a frame is about 30 us of compiled arithmetic, and every Python step around a
+kernel call costs 1-5 us; a 1 kHz stream touches Python once per frame, and the batch path runs
+the same code over chunks of rows on all cores.
+
+Everything a hand pair needs is packed into flat arrays with offsets (:func:`pack`), so the
+kernels have one type signature whatever the hands: compiled once per machine (numba's cache),
+not once per hand.
+
+**Tracking.** A stream keeps each finger's q_C from the previous frame as its next start while
+the finger stays in a band. The batch path tracks the same way inside chunks of
+:data:`TRACK_CHUNK` rows (the rows are a motion), starting every chunk as a stream starts, so the
+result does not depend on the number of cores; ``independent=True`` starts every row afresh
+(rows that are not a motion).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from hhm_cli.build.hull import GAUGE_CELLS, INSIDE_TOL_M, gauge_cells, gauge_value
+from hhm_cli.mapping.blend import (
+    _blend_with,
+    _mul3,
+    _select_with,
+    blend_memory_size,
+)
+from hhm_cli.model.ik import _pose
+from hhm_cli.model.kinematics import FingerChain, HandKinematics
+
+LIMIT_TOL_RAD = 1e-6
+"""Master values within this of a limit are not reported as outside it."""
+SELECT_ITERATIONS = 12
+"""Iterations of the multi-start phase, which only chooses the basin; the winner is then
+solved to the full tolerance."""
+TRACK_CHUNK = 512
+"""Rows per tracked chunk of the batch path."""
+
+
+@dataclass(frozen=True, eq=False)
+class PairRuntime:
+    """One thumb-finger pair at run time."""
+
+    finger: str
+    master_finger: str
+    transition: object
+    """A :class:`~hhm_cli.build.hull.RadialTransition` or an ``RbfTransition`` (eq. 10)."""
+    cartesian: object
+    """:class:`hhm_cli.build.frames.CartesianMap` (eqs. 20-23)."""
+
+
+@dataclass(frozen=True, eq=False)
+class FingerRuntime:
+    """One slave finger at run time."""
+
+    role: str
+    master_role: str
+    slave: FingerChain
+    master: FingerChain
+    slave_cols: slice
+    master_cols: slice
+    orientation: np.ndarray
+    """C of :func:`hhm_cli.build.frames.orientation_map`."""
+    pair_index: int
+    """Column of the finger's pair in the pair list (-1: no pair); -2 for the thumb."""
+    codebook_q: np.ndarray
+    """(C, n) in-limit configurations whose tips seed the multi-start of the Cartesian IK."""
+    codebook_tips_m: np.ndarray
+    """(C, 3) their tips."""
+
+
+@dataclass(frozen=True)
+class Packed:
+    """A hand pair's mapping as the kernels take it: ``ints`` (int64 arrays), ``floats``
+    (float64 arrays) and the shapes of the outputs."""
+
+    ints: tuple
+    floats: tuple
+    n_master: int
+    n_slave: int
+    n_pairs: int
+    n_fingers: int
+    max_joints: int
+
+
+def _offsets(sizes) -> np.ndarray:
+    out = np.zeros(len(sizes) + 1, dtype=np.int64)
+    out[1:] = np.cumsum(sizes)
+    return out
+
+
+def _f64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _i64(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+def pack(
+    master: HandKinematics,
+    slave: HandKinematics,
+    joint_map,
+    pairs: list[PairRuntime],
+    fingers: list[FingerRuntime],
+) -> Packed:
+    """Flatten the runtimes into the kernels' arrays (see the module docstring)."""
+    m_fingers = list(master.fingers)
+    m_index = {f.role: i for i, f in enumerate(m_fingers)}
+
+    def chains(chs):
+        arrays = [c.kernel_arrays for c in chs]
+        steps = np.concatenate([a[0] for a in arrays])
+        couple = np.concatenate([c.kernel_coupling for c in chs])
+        return (
+            _offsets([c.n_model_joints for c in chs]),
+            _f64(steps),
+            _f64(couple),
+            _f64(np.stack([a[1] for a in arrays])),
+            _f64(np.stack([a[2] for a in arrays])),
+        )
+
+    m_step_off, m_steps, m_couple, m_tip_local, m_tip_rot = chains(m_fingers)
+    m_col = [master.slices[f.role] for f in m_fingers]
+    s_chains = [f.slave for f in fingers]
+    s_step_off, s_steps, s_couple, s_tip_local, s_tip_rot = chains(s_chains)
+    s_col = [f.slave_cols for f in fingers]
+
+    # gauges: the radial transitions' (master hulls) and the pulls' (slave hulls)
+    g_normals, g_centroid, g_start, g_facets = [], [], [], []
+    n_facets = 0
+
+    def add_gauge(normals, centroid) -> int:
+        nonlocal n_facets
+        start, facets = gauge_cells(normals)
+        g_start.append(start + sum(len(f) for f in g_facets))
+        g_facets.append(facets + n_facets)
+        g_normals.append(normals)
+        g_centroid.append(centroid)
+        n_facets += len(normals)
+        return len(g_centroid) - 1
+
+    p_kind, p_gauge, p_pull, p_scale = [], [], [], []
+    r_nodes, r_weights, r_poly, h_eq = [], [], [], []
+    r_sizes, h_inner, h_outer = [], [], []
+    n_eq = 0
+    for p in pairs:
+        t = p.transition
+        if hasattr(t, "gauge_normals"):
+            p_kind.append(0)
+            p_gauge.append(add_gauge(t.gauge_normals, t.centroid_m))
+            p_scale.append(t.scale)
+            r_sizes.append(0)
+            h_inner.extend((n_eq, n_eq))
+            h_outer.extend((n_eq, n_eq))
+        else:
+            p_kind.append(1)
+            p_gauge.append(-1)
+            p_scale.append(0.0)
+            r_nodes.append(t.nodes_m)
+            r_weights.append(t.weights)
+            r_sizes.append(len(t.nodes_m))
+            r_poly.append(t.poly)
+            for hull, where in ((t.inner, h_inner), (t.outer, h_outer)):
+                where.extend((n_eq, n_eq + len(hull.equations)))
+                h_eq.append(hull.equations)
+                n_eq += len(hull.equations)
+        if len(r_poly) < len(p_kind):
+            r_poly.append(np.zeros(4))
+        c = p.cartesian
+        if c.slave_gauge_normals is not None:
+            p_pull.append(add_gauge(c.slave_gauge_normals, c.slave_centroid_m))
+        else:
+            p_pull.append(-1)
+
+    def stacked(parts, shape):
+        return _f64(np.concatenate(parts)) if parts else np.zeros(shape)
+
+    ints = (
+        m_step_off,
+        _i64([s.start for s in m_col]),
+        _i64([s.stop for s in m_col]),
+        s_step_off,
+        _i64([s.start for s in s_col]),
+        _i64([s.stop for s in s_col]),
+        _i64([m_index[f.master_role] for f in fingers]),
+        _i64([f.pair_index for f in fingers]),
+        _offsets([len(f.codebook_q) for f in fingers]),
+        _offsets([f.codebook_q.size for f in fingers]),
+        _i64([m_index["thumb"]] * len(pairs)),
+        _i64([m_index[p.master_finger] for p in pairs]),
+        _i64(p_kind),
+        _i64(p_gauge),
+        _i64(p_pull),
+        _i64(np.concatenate(g_start)) if g_start else np.zeros(1, dtype=np.int64),
+        _i64(np.concatenate(g_facets)) if g_facets else np.zeros(1, dtype=np.int64),
+        _offsets(r_sizes),
+        _i64(h_inner) if h_inner else np.zeros(0, dtype=np.int64),
+        _i64(h_outer) if h_outer else np.zeros(0, dtype=np.int64),
+        _i64(joint_map.source_index),
+    )
+    floats = (
+        m_steps,
+        m_couple,
+        m_tip_local,
+        m_tip_rot,
+        s_steps,
+        s_couple,
+        s_tip_local,
+        s_tip_rot,
+        _f64(slave.lower_rad),
+        _f64(slave.upper_rad),
+        _f64([1.0 / c.reach_m() for c in s_chains]),
+        _f64(np.stack([f.orientation for f in fingers])),
+        _f64(np.concatenate([f.codebook_tips_m for f in fingers])),
+        _f64(np.concatenate([f.codebook_q.reshape(-1) for f in fingers])),
+        _f64(p_scale) if pairs else np.zeros(0),
+        _f64(np.stack([p.cartesian.linear for p in pairs])) if pairs else np.zeros((0, 3, 3)),
+        _f64(np.stack([p.cartesian.offset_m for p in pairs])) if pairs else np.zeros((0, 3)),
+        stacked(g_normals, (0, 3)),
+        _f64(np.stack(g_centroid)) if g_centroid else np.zeros((0, 3)),
+        stacked(r_nodes, (0, 3)),
+        stacked(r_weights, (0,)),
+        _f64(np.stack(r_poly)) if r_poly else np.zeros((0, 4)),
+        stacked(h_eq, (0, 4)),
+        _f64(joint_map.scale),
+        _f64(joint_map.offset_rad),
+        _f64(master.lower_rad),
+        _f64(master.upper_rad),
+    )
+    return Packed(
+        ints=ints,
+        floats=floats,
+        n_master=len(master.lower_rad),
+        n_slave=len(slave.lower_rad),
+        n_pairs=len(pairs),
+        n_fingers=len(fingers),
+        max_joints=max(f.slave.n_joints for f in fingers),
+    )
+
+
+def kernel_params(weights, max_iterations: int, tolerance_rad: float, switch: bool, track: bool):
+    """The scalar parameters of :func:`map_range`, in its order."""
+    return (
+        float(weights.orientation),
+        float(weights.posture),
+        int(max_iterations),
+        float(tolerance_rad),
+        bool(weights.strict),
+        bool(switch),
+        int(SELECT_ITERATIONS),
+        bool(track),
+        int(GAUGE_CELLS),
+        float(LIMIT_TOL_RAD),
+        float(INSIDE_TOL_M),
+    )
+
+
+def new_outputs(packed: Packed, rows: int) -> tuple:
+    """``(q_out, k, f, thumb_pair, residual_m, out_of_limits, not_converged, bad_input)``."""
+    return (
+        np.empty((rows, packed.n_slave)),
+        np.zeros((rows, packed.n_pairs)),
+        np.zeros((rows, packed.n_pairs)),
+        np.full(rows, -1, dtype=np.int64),
+        np.zeros((rows, packed.n_fingers)),
+        np.zeros((rows, packed.n_master), dtype=np.bool_),
+        np.zeros(rows, dtype=np.int64),
+        np.full(rows, -1, dtype=np.int64),
+    )
+
+
+def new_state(packed: Packed) -> tuple:
+    """A stream's tracking state: each finger's last q_C, whether it has one, and its last
+    output (the blend's start)."""
+    shape = (packed.n_fingers, packed.max_joints)
+    return (np.zeros(shape), np.zeros(packed.n_fingers, np.int64), np.zeros(shape))
+
+
+@numba.njit(cache=True, nogil=True)
+def _plane_distance(equations, lo, hi, x):
+    """The largest ``n . x + c`` over facets lo .. hi - 1 (<= 0 inside the hull)."""
+    worst = -np.inf
+    for e in range(lo, hi):
+        v = equations[e, 0] * x[0] + equations[e, 1] * x[1] + equations[e, 2] * x[2]
+        worst = max(worst, v + equations[e, 3])
+    return worst
+
+
+@numba.njit(cache=True, nogil=True)
+def _transition(ints, floats, params, p, x):
+    """f of eq. (10) with the cases of eq. (17) for pair p at the master tip x."""
+    p_kind, p_gauge, g_start, g_facets = ints[12], ints[13], ints[15], ints[16]
+    r_off, h_inner, h_outer = ints[17], ints[18], ints[19]
+    p_scale, g_normals, g_centroid = floats[14], floats[17], floats[18]
+    r_nodes, r_weights, r_poly, h_eq = floats[19], floats[20], floats[21], floats[22]
+    cells, inside_tol = params[8], params[10]
+    if p_kind[p] == 0:  # radial: clip((s - sigma) / (s - 1), 0, 1), sigma the gauge of H
+        g = p_gauge[p]
+        c = g_centroid[g]
+        n_cells = 6 * cells * cells + 1
+        start = g_start[g * n_cells : (g + 1) * n_cells]
+        sigma = gauge_value(
+            g_normals, start, g_facets, cells, x[0] - c[0], x[1] - c[1], x[2] - c[2]
+        )
+        s = p_scale[p]
+        return min(1.0, max(0.0, (s - sigma) / (s - 1.0)))
+    # RBF: 1 in H, 0 outside H_s, else the interpolant clipped to [0, 1]
+    if _plane_distance(h_eq, h_inner[2 * p], h_inner[2 * p + 1], x) <= inside_tol:
+        return 1.0
+    if _plane_distance(h_eq, h_outer[2 * p], h_outer[2 * p + 1], x) > inside_tol:
+        return 0.0
+    acc = r_poly[p, 0] + r_poly[p, 1] * x[0] + r_poly[p, 2] * x[1] + r_poly[p, 3] * x[2]
+    for i in range(r_off[p], r_off[p + 1]):
+        d0 = x[0] - r_nodes[i, 0]
+        d1 = x[1] - r_nodes[i, 1]
+        d2 = x[2] - r_nodes[i, 2]
+        acc += r_weights[i] * np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    return min(1.0, max(0.0, acc))
+
+
+@numba.njit(cache=True, nogil=True)
+def map_range(k0, k1, ints, floats, params, q_master, state, outs):
+    """Map rows k0 .. k1 - 1 of ``q_master`` (steps of the module docstring), tracking q_C
+    across them in ``state`` when ``params`` say so. Allocates the working memory, once per
+    call, for :func:`_map_rows`."""
+    n_mf = floats[2].shape[0]
+    max_steps = max(floats[0].shape[0], floats[4].shape[0])
+    max_n = state[0].shape[1]
+    max_model = 1
+    for fi in range(ints[3].shape[0] - 1):
+        max_model = max(max_model, ints[3][fi + 1] - ints[3][fi])
+    memory = np.empty(
+        (2 * max_steps + 7) * 3
+        + 12 * n_mf
+        + 6 * max_n
+        + 40
+        + blend_memory_size(max_n, max_model, 1)
+    )
+    flags = (
+        np.zeros(1, dtype=np.int64),
+        np.zeros(3, dtype=np.int64),
+        np.zeros(1, dtype=np.bool_),
+        np.zeros(3, dtype=np.bool_),
+    )
+    _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags)
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags):
+    """The row loop of :func:`map_range` in the caller's memory: compiled without reference
+    counting (the views it takes per finger and row would otherwise cost two atomic
+    operations each), calling out only for the multi-start, which allocates."""
+    m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
+    s_step_off, s_col_lo, s_col_hi, s_master, s_pair = ints[3], ints[4], ints[5], ints[6], ints[7]
+    book_off, book_q_off, p_thumb, p_finger, p_pull = ints[8], ints[9], ints[10], ints[11], ints[14]
+    g_start, g_facets, j_src = ints[15], ints[16], ints[20]
+    m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
+    s_steps, s_couple, s_tip_local, s_tip_rot = floats[4], floats[5], floats[6], floats[7]
+    s_lo, s_hi, s_inv_reach, s_orient = floats[8], floats[9], floats[10], floats[11]
+    book_tips, book_q, cart_linear, cart_offset = floats[12], floats[13], floats[15], floats[16]
+    g_normals, g_centroid = floats[17], floats[18]
+    j_scale, j_offset, m_lo, m_hi = floats[23], floats[24], floats[25], floats[26]
+    w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
+    select_iterations, track, cells, limit_tol = params[6], params[7], params[8], params[9]
+    prev_q, has_prev, prev_out = state
+    q_out, k_out, f_out, thumb_out, residual, out_of_limits, failures, bad_input = outs
+    n_mf = m_tip_local.shape[0]
+    n_fingers = s_tip_local.shape[0]
+    n_pairs = cart_offset.shape[0]
+    n_cells = 6 * cells * cells + 1
+    max_steps = max(m_steps.shape[0], s_steps.shape[0])
+    max_n = prev_q.shape[1]
+    rows = 2 * max_steps + 7
+    scratch = memory[: rows * 3].reshape((rows, 3))
+    at = rows * 3
+    m_rot = memory[at : at + 9 * n_mf].reshape((n_mf, 3, 3))
+    m_pos = memory[at + 9 * n_mf : at + 12 * n_mf].reshape((n_mf, 3))
+    at += 12 * n_mf
+    buf = memory[at : at + 6 * max_n]
+    rot_map = memory[at + 6 * max_n : at + 6 * max_n + 9].reshape((1, 3, 3))
+    at += 6 * max_n + 9
+    pos_c = memory[at : at + 3].reshape((1, 3))
+    target = memory[at + 3 : at + 6].reshape((1, 3))
+    reached = memory[at + 6 : at + 9].reshape((1, 3))
+    gain_row = memory[at + 9 : at + 10]
+    miss = memory[at + 10 : at + 13]
+    thumb_miss = memory[at + 13 : at + 16]
+    blend_memory = memory[at + 16 :]
+    fails, its, tracked, conv = flags
+    blend_params = (w_o, w_r, max_iterations, tolerance, strict, switch)
+    select_params = (w_o, w_r, select_iterations, strict)
+    for row in range(k0, k1):
+        q = q_master[row]
+        bad_input[row] = -1
+        for j in range(q.shape[0]):
+            if not np.isfinite(q[j]):
+                bad_input[row] = j
+                break
+        if bad_input[row] >= 0:
+            continue
+        # 1. master tips; limits (reported, never clamped on the master side)
+        for i in range(n_mf):
+            a, b = m_step_off[i], m_step_off[i + 1]
+            _pose(
+                m_steps[a:b],
+                m_couple[a:b],
+                m_tip_local[i],
+                m_tip_rot[i],
+                q[m_col_lo[i] : m_col_hi[i]],
+                m_rot[i],
+                m_pos[i],
+                scratch,
+            )
+        for j in range(q.shape[0]):
+            out_of_limits[row, j] = q[j] < m_lo[j] - limit_tol or q[j] > m_hi[j] + limit_tol
+        # 2. eqs. (10), (11), (17)
+        any_f = False
+        thumb_pair = -1
+        best_k = 0.0
+        for p in range(n_pairs):
+            f_t = _transition(ints, floats, params, p, m_pos[p_thumb[p]])
+            f_f = _transition(ints, floats, params, p, m_pos[p_finger[p]])
+            f = min(f_t, f_f)
+            k = 0.5 * (1.0 - np.cos(np.pi * f))
+            f_out[row, p] = f
+            k_out[row, p] = k
+            any_f = any_f or f > 0.0
+            if k > best_k:  # ties: the lower finger
+                best_k, thumb_pair = k, p
+        thumb_out[row] = thumb_pair
+        # 3. eq. (24), clamped: the output where k = 0
+        for j in range(q_out.shape[1]):
+            v = q[max(j_src[j], 0)] * j_scale[j] + j_offset[j]
+            q_out[row, j] = min(max(v, s_lo[j]), s_hi[j])
+        for fi in range(n_fingers):
+            residual[row, fi] = 0.0
+        failures[row] = 0
+        if not any_f:
+            for fi in range(n_fingers):
+                has_prev[fi] = 0
+            continue
+        # 4. the fingers (and the thumb) in a band or hull
+        for a in range(3):
+            thumb_miss[a] = 0.0
+        for fi in range(n_fingers):
+            pair = thumb_pair if s_pair[fi] == -2 else s_pair[fi]
+            gain = k_out[row, pair] if pair >= 0 else 0.0
+            if gain <= 0.0:
+                has_prev[fi] = 0
+                continue
+            mf = s_master[fi]
+            x = m_pos[mf]
+            for a in range(3):  # eqs. (22)-(23)
+                acc = cart_offset[pair, a]
+                for b in range(3):
+                    acc += cart_linear[pair, a, b] * x[b]
+                pos_c[0, a] = acc
+            g = p_pull[pair]
+            if g >= 0:  # pulled radially onto the slave hull
+                c = g_centroid[g]
+                start = g_start[g * n_cells : (g + 1) * n_cells]
+                d0, d1, d2 = pos_c[0, 0] - c[0], pos_c[0, 1] - c[1], pos_c[0, 2] - c[2]
+                sigma = max(gauge_value(g_normals, start, g_facets, cells, d0, d1, d2), 1.0)
+                pos_c[0, 0], pos_c[0, 1], pos_c[0, 2] = (
+                    c[0] + d0 / sigma,
+                    c[1] + d1 / sigma,
+                    c[2] + d2 / sigma,
+                )
+            if s_pair[fi] >= 0 and thumb_pair == s_pair[fi]:
+                for a in range(3):  # the thumb's miss moves the finger it pinches with
+                    pos_c[0, a] += thumb_miss[a]
+            _mul3(s_orient[fi], m_rot[mf], False, rot_map[0])  # eqs. (18)-(19)
+            sa, sb = s_step_off[fi], s_step_off[fi + 1]
+            c0, c1 = s_col_lo[fi], s_col_hi[fi]
+            n = c1 - c0
+            chain = (
+                s_steps[sa:sb],
+                s_couple[sa:sb],
+                s_tip_local[fi],
+                s_tip_rot[fi],
+                s_lo[c0:c1],
+                s_hi[c0:c1],
+                s_inv_reach[fi],
+            )
+            q_joint = buf[0:n].reshape((1, n))
+            start_q = buf[n : 2 * n].reshape((1, n))
+            q_fin = buf[2 * n : 3 * n].reshape((1, n))
+            q_cart = buf[3 * n : 4 * n].reshape((1, n))
+            q_blend_start = buf[4 * n : 5 * n].reshape((1, n))
+            for j in range(n):
+                q_joint[0, j] = q_out[row, c0 + j]
+            tracked[0] = track and has_prev[fi] == 1
+            if tracked[0]:
+                for j in range(n):
+                    start_q[0, j] = prev_q[fi, j]
+                    q_blend_start[0, j] = prev_out[fi, j]
+            else:
+                b0, b1 = book_off[fi], book_off[fi + 1]
+                book = book_q[book_q_off[fi] : book_q_off[fi + 1]].reshape((b1 - b0, n))
+                _select_with(
+                    chain,
+                    book_tips[b0:b1],
+                    book,
+                    pos_c[0],
+                    rot_map[0],
+                    q_joint[0],
+                    select_params,
+                    start_q[0],
+                    blend_memory,
+                    its,
+                    conv,
+                )
+            gain_row[0] = gain
+            fails[0] = 0
+            rows_in = (q_joint, rot_map, pos_c, gain_row, start_q, q_blend_start, tracked)
+            outs_f = (q_fin, q_cart, target, reached, fails)
+            _blend_with(0, 1, chain, rows_in, blend_params, outs_f, blend_memory, its[:1], conv[:1])
+            failures[row] += fails[0]
+            for j in range(n):
+                q_out[row, c0 + j] = q_fin[0, j]
+                prev_q[fi, j] = q_cart[0, j]
+                prev_out[fi, j] = q_fin[0, j]
+            has_prev[fi] = 1
+            e = 0.0
+            for a in range(3):
+                miss[a] = reached[0, a] - target[0, a]
+                e += miss[a] * miss[a]
+            if s_pair[fi] == -2:
+                for a in range(3):
+                    thumb_miss[a] = miss[a]
+            residual[row, fi] = np.sqrt(e)
+
+
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """One thread pool for every batch (threads start once, not per call)."""
+    global _POOL
+    if _POOL is None or _POOL._max_workers != workers:
+        _POOL = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hhm-map")
+    return _POOL
+
+
+def map_batch(packed: Packed, params: tuple, q_master: np.ndarray, outs: tuple) -> None:
+    """The batch path: chunks of :data:`TRACK_CHUNK` rows, each tracked from a fresh state
+    (``params`` may turn tracking off: every row starts afresh), spread over
+    ``numba.config.NUMBA_NUM_THREADS`` threads (``NUMBA_NUM_THREADS=1``: one core).
+
+    Threads, not a ``prange`` kernel: :func:`map_range` releases the GIL, so Python threads
+    run it on all cores, and no second compiled variant of the whole pipeline is needed (a
+    parallel kernel took 21 s more to compile on first use). The chunks are the same whatever
+    the number of threads, so is the answer."""
+    n_rows = len(q_master)
+    starts = range(0, n_rows, TRACK_CHUNK)
+
+    def run(k0: int) -> None:
+        map_range(
+            k0,
+            min(n_rows, k0 + TRACK_CHUNK),
+            packed.ints,
+            packed.floats,
+            params,
+            q_master,
+            new_state(packed),
+            outs,
+        )
+
+    workers = min(int(numba.config.NUMBA_NUM_THREADS), len(starts))
+    if workers <= 1:
+        for k0 in starts:
+            run(k0)
+        return
+    for future in [_pool(workers).submit(run, k0) for k0 in starts]:
+        future.result()
