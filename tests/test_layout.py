@@ -6,7 +6,10 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "hhm_cli"
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "hhm_cli"
 STAGE = {
     "errors": 0,
     "atomic": 0,
@@ -24,6 +27,9 @@ STAGE = {
 edges (files, service, evaluation, pictures), the command line."""
 
 WITHIN_MODEL = {
+    "weights": 0,
+    "threads": 0,
+    "fk_small": 0,
     "hand_file": 0,
     "coupling": 1,
     "kinematics": 1,
@@ -102,5 +108,34 @@ def test_listing_the_shipped_files_loads_no_kinematics():
         "print(sorted(m for m in ('pinocchio', 'numba', 'scipy') if m in sys.modules))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["hand", "show", "hands/ubhand.yaml"],
+        ["hand", "show", "hands/allegro_right.yaml"],
+        ["pair", "show", "hands/paradigmatic_ubhand.yaml"],
+    ],
+)
+def test_showing_a_hand_or_pair_compiles_nothing(args):
+    """`hand show` and `pair show` map nothing: they must not load numba (which compiles, or
+    loads compiled code, for over half a second) or SciPy; Pinocchio gives them the FK."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from typer.testing import CliRunner\n"
+        "from hhm_cli.cli import app\n"
+        f"result = CliRunner().invoke(app, {args!r})\n"
+        "assert result.exit_code == 0, result.output\n"
+        "print(sorted(m for m in ('numba', 'scipy') if m in sys.modules))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"

@@ -56,31 +56,38 @@ def test_compiled_transition_equals_the_numpy_one(
         assert (batch.f[:, j] > 0).any() and (batch.f[:, j] < 1).any()
 
 
+_HARNESS = []
+
+
 def _model_and_gradient(chain, target, q):
     """The weighted objective's cost, gradient and Newton matrix at q (the kernel's)."""
-    import numba
+    from hhm_cli.model.ik import chain_arrays
 
-    from hhm_cli.model.ik import _model, chain_arrays
+    if not _HARNESS:  # compiled once per test session
+        import numba
 
-    @numba.njit
-    def run(ch, target, q):
-        n = q.shape[0]
-        work = (
-            np.empty((3, 3)),
-            np.empty(3),
-            np.empty((3, n)),
-            np.empty((3, n)),
-            np.empty(3),
-            np.empty((n, n)),
-            np.empty(n),
-            np.empty((2 * ch[0].shape[0] + 7, 3)),
-            np.empty((n, n)),
-        )
-        goal = (target, np.eye(3), False, q, False, 0.0, 0.0, 0.0)
-        _, cost = _model((ch[0], ch[1], ch[2], ch[3], ch[6]), goal, q, work)
-        return cost, work[6].copy(), work[5] + work[8]
+        from hhm_cli.model.ik import _model
 
-    return run(chain_arrays(chain), target, q)
+        @numba.njit
+        def run(ch, target, q):
+            n = q.shape[0]
+            work = (
+                np.empty((3, 3)),
+                np.empty(3),
+                np.empty((3, n)),
+                np.empty((3, n)),
+                np.empty(3),
+                np.empty((n, n)),
+                np.empty(n),
+                np.empty((2 * ch[0].shape[0] + 7, 3)),
+                np.empty((n, n)),
+            )
+            goal = (target, np.eye(3), False, q, False, 0.0, 0.0, 0.0)
+            _, cost = _model((ch[0], ch[1], ch[2], ch[3], ch[6]), goal, q, work)
+            return cost, work[6].copy(), work[5] + work[8]
+
+        _HARNESS.append(run)
+    return _HARNESS[0](chain_arrays(chain), np.ascontiguousarray(target), np.ascontiguousarray(q))
 
 
 @pytest.mark.parametrize("hand", ["hands/ubhand.yaml", "tests/hands/coupled_hand.yaml"])

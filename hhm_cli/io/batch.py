@@ -52,12 +52,25 @@ def load_mapper(
     pair_file: str | Path | None = None,
     progress: Callable[[str, float], None] | None = None,
 ) -> HybridMapper:
-    """A mapper from an artifact, or from the (built or reused) default artifact of a pair."""
+    """A mapper from an artifact, or from the (built or reused) default artifact of a pair.
+
+    On a machine that has not compiled the mapping kernels yet, they compile in a second
+    process while the artifact builds (:mod:`hhm_cli.io.warmup`), or here, with a progress
+    line, when there is nothing to build."""
+    from hhm_cli.io.warmup import COMPILE_STAGE, with_compile_overlapped
+    from hhm_cli.mapping.pipeline import kernels_cached
+
     if artifact is not None:
+        if progress is not None and not kernels_cached():
+            progress(COMPILE_STAGE, 0.0)
         return HybridMapper.from_files(artifact, pair_file)
     from hhm_cli.build.builder import ensure_artifact
 
-    result = ensure_artifact(pair_file, progress=progress)
+    result = with_compile_overlapped(
+        lambda: ensure_artifact(pair_file, progress=progress), progress
+    )
+    if progress is not None and not kernels_cached():
+        progress(COMPILE_STAGE, 0.0)
     return HybridMapper(result.artifact, _pair(pair_file))
 
 

@@ -29,8 +29,8 @@ result does not depend on the number of cores; ``independent=True`` starts every
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -42,8 +42,9 @@ from hhm_cli.mapping.blend import (
     _select_with,
     blend_memory_size,
 )
-from hhm_cli.model.ik import _pose
+from hhm_cli.model.ik import IkWeights, _pose
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
+from hhm_cli.model.threads import run_chunks
 
 LIMIT_TOL_RAD = 1e-6
 """Master values within this of a limit are not reported as outside it."""
@@ -549,45 +550,57 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             residual[row, fi] = np.sqrt(e)
 
 
-_POOL: ThreadPoolExecutor | None = None
-
-
-def _pool(workers: int) -> ThreadPoolExecutor:
-    """One thread pool for every batch (threads start once, not per call)."""
-    global _POOL
-    if _POOL is None or _POOL._max_workers != workers:
-        _POOL = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hhm-map")
-    return _POOL
-
-
 def map_batch(packed: Packed, params: tuple, q_master: np.ndarray, outs: tuple) -> None:
     """The batch path: chunks of :data:`TRACK_CHUNK` rows, each tracked from a fresh state
-    (``params`` may turn tracking off: every row starts afresh), spread over
-    ``numba.config.NUMBA_NUM_THREADS`` threads (``NUMBA_NUM_THREADS=1``: one core).
+    (``params`` may turn tracking off: every row starts afresh), on all cores
+    (:mod:`hhm_cli.model.threads`: the chunks do not depend on the number of cores, so neither
+    does the answer)."""
 
-    Threads, not a ``prange`` kernel: :func:`map_range` releases the GIL, so Python threads
-    run it on all cores, and no second compiled variant of the whole pipeline is needed (a
-    parallel kernel took 21 s more to compile on first use). The chunks are the same whatever
-    the number of threads, so is the answer."""
-    n_rows = len(q_master)
-    starts = range(0, n_rows, TRACK_CHUNK)
+    def run(k0: int, k1: int) -> None:
+        map_range(k0, k1, packed.ints, packed.floats, params, q_master, new_state(packed), outs)
 
-    def run(k0: int) -> None:
-        map_range(
-            k0,
-            min(n_rows, k0 + TRACK_CHUNK),
-            packed.ints,
-            packed.floats,
-            params,
-            q_master,
-            new_state(packed),
-            outs,
+    run_chunks(run, len(q_master), TRACK_CHUNK)
+
+
+def kernels_cached() -> bool:
+    """Whether the compiled pipeline is in numba's on-disk cache (its index file exists: a
+    good guess, not a guarantee, since another numba or CPU may have written it)."""
+    cache = getattr(map_range, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    return index is not None and Path(index).is_file()
+
+
+def compile_kernels() -> None:
+    """Compile (or load) the pipeline without mapping anything, for a first run that compiles
+    in a second process while the artifact builds (:mod:`hhm_cli.io.warmup`).
+
+    The kernel's types do not depend on the hands (everything is packed into flat arrays), so
+    the seed pair's hands with no pairs and one-entry codebooks give the same signature as
+    any real mapper."""
+    from hhm_cli.model.jointmap import JointMap
+    from hhm_cli.model.kinematics import build_hand
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
+
+    pair = load_pair(DEFAULT_PAIR_FILE)
+    master, slave = build_hand(pair.master), build_hand(pair.slave)
+    fingers = [
+        FingerRuntime(
+            role=role,
+            master_role=pair.finger_map[role],
+            slave=slave.finger(role),
+            master=master.finger(pair.finger_map[role]),
+            slave_cols=slave.slices[role],
+            master_cols=master.slices[pair.finger_map[role]],
+            orientation=np.eye(3),
+            pair_index=-1,
+            codebook_q=np.zeros((1, slave.finger(role).n_joints)),
+            codebook_tips_m=np.zeros((1, 3)),
         )
-
-    workers = min(int(numba.config.NUMBA_NUM_THREADS), len(starts))
-    if workers <= 1:
-        for k0 in starts:
-            run(k0)
-        return
-    for future in [_pool(workers).submit(run, k0) for k0 in starts]:
-        future.result()
+        for role in pair.slave.roles
+    ]
+    packed = pack(master, slave, JointMap.from_pair(pair, master, slave), [], fingers)
+    params = kernel_params(IkWeights(), 1, 1e-10, False, True)
+    q = np.zeros((0, packed.n_master))
+    map_range(
+        0, 0, packed.ints, packed.floats, params, q, new_state(packed), new_outputs(packed, 0)
+    )

@@ -58,10 +58,13 @@ import numba
 import numpy as np
 
 from hhm_cli.model.kinematics import FingerChain
+from hhm_cli.model.threads import run_chunks, workers
+from hhm_cli.model.weights import (  # noqa: F401 (re-exported: the solver's API)
+    DEFAULT_ORIENTATION_WEIGHT,
+    DEFAULT_POSTURE_WEIGHT,
+    IkWeights,
+)
 
-DEFAULT_ORIENTATION_WEIGHT = 1e-4
-"""The orientation weight everywhere (the solver's default and the pair files')."""
-DEFAULT_POSTURE_WEIGHT = 1e-4
 PRIORITY_WEIGHT = 1e8
 """Weight of ``|r_p|^2 / 2`` in the strict solver's merit (step acceptance), times the
 largest secondary weight when that exceeds 1: a step that moves the tip 1 um further from a
@@ -75,22 +78,10 @@ secondary objectives)."""
 DAMPING_FLOOR = 1e-9
 """``w_n`` of the robust damping (dimensionless; position residuals are divided by the reach)."""
 PARALLEL_MIN = 256
-"""From this many problems on, :func:`solve` spreads them over the cores (numba threads);
+"""From this many problems on, :func:`solve` spreads them over the cores (threads);
 below, a thread start-up costs more than it saves (one stream frame has 1-3)."""
 PARALLEL_CHUNK = 64
-"""Problems per parallel task."""
-
-
-@dataclass(frozen=True)
-class IkWeights:
-    """Weights of the secondary objectives, and whether position has strict priority."""
-
-    orientation: float = DEFAULT_ORIENTATION_WEIGHT
-    posture: float = DEFAULT_POSTURE_WEIGHT
-    strict: bool = False
-    """True: secondary objectives only in the position's null space (see the module
-    docstring); False: one weighted least-squares objective (soft priority), the default here
-    as in pair files (``mapping.priority``)."""
+"""Fewest problems per parallel task."""
 
 
 @dataclass(frozen=True)
@@ -663,17 +654,8 @@ def _secondary_step(jac, h2, g2, free, dq_p, mu, step, buffers, buffers3):
 @numba.njit(cache=True, nogil=True)
 def _solve_kernel(chain, goals, outs):
     """All problems on this thread (one frame of a stream: no thread start-up)."""
-    _solve_range(0, goals[5].shape[0], chain, goals, outs)
-
-
-@numba.njit(cache=True, parallel=True, nogil=True)
-def _solve_kernel_parallel(chain, goals, outs):
-    """All problems in chunks across the cores (a batch: problems are independent)."""
     n_prob = goals[5].shape[0]
-    n_chunks = (n_prob + PARALLEL_CHUNK - 1) // PARALLEL_CHUNK
-    for c in numba.prange(n_chunks):
-        k0 = c * PARALLEL_CHUNK
-        _solve_range(k0, min(n_prob, k0 + PARALLEL_CHUNK), chain, goals, outs)
+    _solve_range(n_prob - n_prob, n_prob, chain, goals, outs)  # a literal 0: another compile
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
@@ -909,6 +891,9 @@ def _arrays(chain: FingerChain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def chain_arrays(chain: FingerChain) -> tuple:
     """The ``chain`` tuple of the compiled solver: step arrays, coupling, limits, 1 / reach."""
     steps, tip_local, tip_rot, lo, hi = chain.kernel_arrays
+    # writeable copies: the chain's limits are read-only arrays, and numba compiles another
+    # copy of the whole solver for read-only arguments (the mapping's packed limits are not)
+    lo, hi = np.array(lo), np.array(hi)
     return (steps, chain.kernel_coupling, tip_local, tip_rot, lo, hi, 1.0 / chain.reach_m())
 
 
@@ -946,6 +931,7 @@ def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.nda
     return rot, pos, np.vstack([jac_p, jac_w])
 
 
+DEFAULT_WEIGHTS = IkWeights()
 _EMPTY_R = np.zeros((1, 3, 3))
 _EMPTY_Q = np.zeros((1, 1))
 
@@ -956,7 +942,7 @@ def solve(
     q_start: np.ndarray,
     target_rotation: np.ndarray | None = None,
     q_reference: np.ndarray | None = None,
-    weights: IkWeights = IkWeights(),
+    weights: IkWeights = DEFAULT_WEIGHTS,
     max_iterations: int = 60,
     tolerance_rad: float = 1e-10,
     box_half_m: float | None = None,
@@ -1001,10 +987,20 @@ def solve(
     its = np.empty(n_prob, dtype=np.int64)
     conv = np.empty(n_prob, dtype=np.bool_)
     cost = np.empty(n_prob)
-    kernel = _solve_kernel_parallel if n_prob >= PARALLEL_MIN else _solve_kernel
     box = float(box_half_m) if box_half_m is not None else 0.0
-    goals = (target_p, target_r, use_rot, q_ref, use_ref, q0)
-    goals += (float(weights.orientation), float(weights.posture), int(max_iterations))
-    goals += (float(tolerance_rad), box, bool(weights.strict))
-    kernel(chain_arrays(chain), goals, (q_out, err, its, conv, cost))
+    tail = (float(weights.orientation), float(weights.posture), int(max_iterations))
+    tail += (float(tolerance_rad), box, bool(weights.strict))
+    arrays = chain_arrays(chain)
+
+    def run(k0: int, k1: int) -> None:
+        rot = target_r[k0:k1] if use_rot else target_r
+        ref = q_ref[k0:k1] if use_ref else q_ref
+        goals = (target_p[k0:k1], rot, use_rot, ref, use_ref, q0[k0:k1], *tail)
+        outs = (q_out[k0:k1], err[k0:k1], its[k0:k1], conv[k0:k1], cost[k0:k1])
+        _solve_kernel(arrays, goals, outs)
+
+    # from PARALLEL_MIN problems on, chunks on all cores (below, a thread costs more than it
+    # saves; one stream frame has 1-3); problems are independent, so chunks change nothing
+    chunk = n_prob if n_prob < PARALLEL_MIN else max(PARALLEL_CHUNK, -(-n_prob // (4 * workers())))
+    run_chunks(run, n_prob, max(chunk, 1))
     return IkResult(q=q_out, position_error_m=err, iterations=its, converged=conv, cost=cost)

@@ -23,7 +23,6 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
 import pinocchio as pin
 
@@ -234,9 +233,13 @@ class FingerChain:
         if self.coupling is not None:
             q = self.expand(q)
         steps, tip = self._aligned_steps
-        if q.shape[0] <= SMALL_BATCH:  # few configurations: compiled loop, no array set-up
+        if q.shape[0] <= SMALL_BATCH and "numba" in sys.modules:
+            # few configurations: a compiled loop, no array set-up; only where numba is
+            # loaded anyway, so that commands that do not map (hand show) never load it
+            from hhm_cli.model.fk_small import tip_positions_small
+
             out = np.empty((q.shape[0], 3))
-            _tip_positions_small(steps, tip, np.ascontiguousarray(q), out)
+            tip_positions_small(steps, tip, np.ascontiguousarray(q), out)
             return out
         out = np.empty((q.shape[0], 3))
         for start in range(0, q.shape[0], chunk):
@@ -340,28 +343,8 @@ class FingerChain:
 
 
 SMALL_BATCH = 64
-"""Up to this many configurations, tip positions come from a compiled loop (the online
-mapper's single frames); above it, from the vectorised numpy recursion."""
-
-
-@numba.njit(cache=True)
-def _tip_positions_small(steps, tip_local, q, out):
-    """Tip positions of ``T = A_1 Rz(q_1) ... A_n Rz(q_n) B`` by the backward recursion."""
-    n = q.shape[1]
-    for k in range(q.shape[0]):
-        x, y, z = tip_local[0], tip_local[1], tip_local[2]
-        for i in range(n - 1, -1, -1):
-            c = np.cos(q[k, i])
-            s = np.sin(q[k, i])
-            xr = c * x - s * y
-            yr = s * x + c * y
-            x = steps[i, 0, 0] * xr + steps[i, 0, 1] * yr + steps[i, 0, 2] * z + steps[i, 0, 3]
-            y2 = steps[i, 1, 0] * xr + steps[i, 1, 1] * yr + steps[i, 1, 2] * z + steps[i, 1, 3]
-            z = steps[i, 2, 0] * xr + steps[i, 2, 1] * yr + steps[i, 2, 2] * z + steps[i, 2, 3]
-            y = y2
-        out[k, 0] = x
-        out[k, 1] = y
-        out[k, 2] = z
+"""Up to this many configurations, tip positions come from a compiled loop when numba is
+loaded (the online paths); above it, from the vectorised numpy recursion."""
 
 
 def _align_to_z(axis: np.ndarray) -> np.ndarray:

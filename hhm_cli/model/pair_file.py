@@ -26,8 +26,8 @@ from hhm_cli.model.hand_file import (
     load_hand,
     read_yaml_file,
 )
-from hhm_cli.model.ik import DEFAULT_ORIENTATION_WEIGHT, DEFAULT_POSTURE_WEIGHT
 from hhm_cli.model.kinematics import build_hand, joint_tip_directions, resolve_hand_joints
+from hhm_cli.model.weights import DEFAULT_ORIENTATION_WEIGHT, DEFAULT_POSTURE_WEIGHT
 
 BY_ORDER_MIN_COSINE = 0.5
 """The by-order default pairs slave joint i with master joint i only if they move their tips
