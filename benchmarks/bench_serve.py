@@ -81,6 +81,15 @@ def main() -> None:
                 seen.append(msg.seq)
 
         session.declare_subscriber("hhm/hand/slave/joints", on_sample)
+        windows: list[tuple[float, float]] = []  # the service's own p50, p99 per status
+
+        def on_status(sample) -> None:
+            doc = json.loads(bytes(sample.payload.to_bytes()))
+            if doc.get("latency_ms_p99") is not None and doc.get("input_rate_hz", 0) > 0:
+                with lock:
+                    windows.append((doc["latency_ms_p50"], doc["latency_ms_p99"]))
+
+        session.declare_subscriber("hhm/hand/status", on_status)
         pub = session.declare_publisher(
             "hhm/hand/master/joints", encoding=zenoh.Encoding(ZENOH_ENCODING["binary"])
         )
@@ -136,6 +145,13 @@ def main() -> None:
         print(
             f"send-to-receive latency of delivered frames: p50 {np.percentile(lat, 50):.2f} ms, "
             f"p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms"
+        )
+    if windows:
+        w = np.array(windows)
+        print(
+            f"added by the service (receive to published, its status; each over its last 2000 "
+            f"frames, {len(w)} reports): p50 median {np.median(w[:, 0]):.3f} ms, p99 median "
+            f"{np.median(w[:, 1]):.3f} ms, worst p99 {w[:, 1].max():.3f} ms (target <= 0.5 ms)"
         )
     print(
         f"service RSS {rss_start:.0f} -> {rss_end:.0f} MB (growth {rss_end - rss_start:+.1f} MB, "
