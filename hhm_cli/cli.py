@@ -453,16 +453,26 @@ def map_cmd(
             "followers of coupled joints computed from their drivers).",
         ),
     ] = False,
+    input_kind: Annotated[
+        str,
+        typer.Option(
+            "--input", help="joints (radians) or keypoints (MediaPipe/OpenXR, fitted first)."
+        ),
+    ] = "joints",
+    units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
+    from hhm_cli.errors import InputDataError
     from hhm_cli.io.batch import load_mapper, map_file, map_stream, map_stream_to_file
     from hhm_cli.io.csvio import open_stdin
 
+    if input_kind not in ("joints", "keypoints"):
+        _fail(InputDataError(f"--input {input_kind}: unknown (valid: joints, keypoints)"))
     to_file = output not in (None, "-")
     if to_file:  # before a build or a long batch, not after
         _run(lambda: check_writable(output))
-    source = _run(open_stdin) if file == "-" else None
+    source = _run(open_stdin) if file == "-" and input_kind == "joints" else None
     progress, update = _progress()
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))
@@ -470,7 +480,14 @@ def map_cmd(
     def on_bad(row) -> None:
         typer.echo(f"hhm: skipped {row.problem}", err=True)
 
-    if source is not None:
+    if input_kind == "keypoints":
+        from hhm_cli.io.batch import map_keypoint_file
+
+        target = output if to_file else sys.stdout
+        report = _run(
+            lambda: map_keypoint_file(mapper, file, target, units, with_gains, actuated_only)
+        )
+    elif source is not None:
         if to_file:
             report = _run(
                 lambda: map_stream_to_file(
@@ -641,6 +658,38 @@ def evaluate_pinches_cmd(
         f"step ratio {max(o.worst_step_ratio for o in outcomes):.2f}x, "
         f"k step {max(o.max_gain_step for o in outcomes):.3f}"
     )
+
+
+@app.command("fit")
+def fit_cmd(
+    keypoints: Annotated[
+        str, typer.Argument(help="Keypoint CSV (MediaPipe or OpenXR), or - for stdin.")
+    ],
+    output: CsvOutputOption = None,
+    master: MasterHandOption = None,
+    units: Annotated[str, typer.Option("--units", help="Unit of the keypoints: m or mm.")] = "m",
+    with_residuals: Annotated[
+        bool, typer.Option("--with-residuals", help="Add each finger's fit residual (m).")
+    ] = False,
+) -> None:
+    """Master joints from hand-tracking keypoints (radians, header of names): the palm by a
+    rigid fit, then each finger by bounded least squares, frame to frame."""
+    import numpy as np
+
+    from hhm_cli.io.csvio import write_joint_csv, write_rows
+    from hhm_cli.io.keypoint_csv import fit_keypoint_file, master_hand
+
+    names, q, residual, roles = _run(
+        lambda: fit_keypoint_file(keypoints, master_hand(master), units)
+    )
+    header, rows = list(names), q
+    if with_residuals:
+        header += [f"residual_{r}_m" for r in roles]
+        rows = np.hstack([q, residual])
+    if output is None:
+        write_rows(sys.stdout, header, rows)
+    else:
+        write_joint_csv(output, header, rows)
 
 
 @app.command("serve")

@@ -16,6 +16,7 @@ STAGE = {
     "__init__": 0,
     "model": 1,
     "build": 2,
+    "fitting": 2,
     "mapping": 3,
     "io": 4,
     "evaluation": 4,

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
+
 from hhm_cli.atomic import atomic_text
 from hhm_cli.io.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
 from hhm_cli.mapping.mapper import BatchResult, HybridMapper, MappingCounters
@@ -116,6 +118,34 @@ def map_file(
     """Map a whole CSV file in one batch; write a file atomically, or to a text stream."""
     bad: list[BadRow] | None = [] if skip_bad_rows else None
     q = read_joint_csv(input_path, mapper.master_joint_names, bad)
+    return map_joints(mapper, q, output, with_gains, actuated_only, bad or ())
+
+
+def map_keypoint_file(
+    mapper: HybridMapper,
+    input_path: str | Path,
+    output: str | Path | TextIO,
+    units: str = "m",
+    with_gains: bool = False,
+    actuated_only: bool = False,
+) -> MapReport:
+    """Fit the mapper's master to a keypoint CSV (:mod:`hhm_cli.io.keypoint_csv`), then map
+    the fitted joints in one batch, as :func:`map_file` does."""
+    from hhm_cli.io.keypoint_csv import fit_keypoint_file
+
+    _, q, _, _ = fit_keypoint_file(input_path, mapper.master, units)
+    return map_joints(mapper, q, output, with_gains, actuated_only, ())
+
+
+def map_joints(
+    mapper: HybridMapper,
+    q: np.ndarray,
+    output: str | Path | TextIO,
+    with_gains: bool,
+    actuated_only: bool,
+    skipped,
+) -> MapReport:
+    """Map (N, n) master joints in one batch and write them (a file atomically)."""
     before = copy.deepcopy(mapper.counters)
     result = mapper.map_batch(q)
     rows = mapper.output_joints(result.q_slave, actuated_only)
@@ -135,7 +165,7 @@ def map_file(
     else:
         output.write(",".join(header) + "\n")
         output.write("".join(format_row(r) + "\n" for r in rows))
-    return _report(mapper, before, bad or ())
+    return _report(mapper, before, skipped)
 
 
 def map_stream_to_file(

@@ -1,0 +1,157 @@
+"""Master joints from one frame of keypoints (issue 13, item 1).
+
+Convention (the master hand frame of docs/hands.md): the tracker's wrist is the hand frame's
+origin, and each finger's first keypoint (MediaPipe's MCP, the thumb's CMC; OpenXR's proximal
+joint, the thumb's metacarpal) is the origin of the finger's first joint. The remaining
+keypoints of a finger are the origins of its next distinct joints, then its tip: on the
+paradigmatic hand PIP, DIP and tip (the abduction and flexion axes of the MCP share an
+origin).
+
+1. **Palm.** The rigid transform that best maps the wrist and the finger bases onto the
+   model's (Kabsch, least squares): any rigid motion of the input gives the same joints.
+2. **Fingers.** Per finger, a bounded least-squares fit of its joints to its keypoints after
+   the palm transform (SciPy's trust-region reflective solver within the master limits),
+   started from the previous frame's answer in a stream. The fit's residual per finger is
+   reported.
+
+Not yet here (issue 13 stays open): the operator's segment lengths (``hhm calibrate``), a
+compiled fit (this one is SciPy's, a few milliseconds a frame), the wiring into ``map`` and
+``serve``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hhm_cli.errors import InputDataError
+from hhm_cli.fitting.layouts import ROLES, Layout
+from hhm_cli.model.kinematics import FingerChain, HandKinematics
+
+COINCIDENT_M = 1e-9
+"""Joint origins closer than this are one keypoint (an MCP's abduction and flexion)."""
+FLAT_PALM = 1e-3
+"""The palm points' second singular value below this fraction of the first: collinear."""
+SCALE_RANGE = (0.2, 5.0)
+"""Operator palm size / model palm size outside this: wrong units, not a hand."""
+TIP_WEIGHT = 2.0
+"""Weight of the tip against the other keypoints: a touch of two tips stays a touch."""
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """One fitted frame."""
+
+    q: np.ndarray
+    """(n,) master joints, within the master limits, in the master joint order."""
+    residual_m: dict[str, float]
+    """Per finger, the RMS distance of its keypoints to the fitted model's."""
+    transform_hand_in_input: np.ndarray
+    """(4, 4) the palm transform: input coordinates = R @ hand + t."""
+
+
+def model_points(chain: FingerChain, q: np.ndarray) -> np.ndarray:
+    """(k, 3) the finger's distinct joint origins, then its tip (hand frame, m)."""
+    pts = chain.joint_positions(q)
+    keep = [0]
+    for i in range(1, len(pts)):
+        if np.linalg.norm(pts[i] - pts[keep[-1]]) > COINCIDENT_M:
+            keep.append(i)
+    return pts[keep]
+
+
+def _kabsch(model: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """R, t minimising sum |R model_i + t - observed_i|^2 (a proper rotation)."""
+    mc, oc = model.mean(axis=0), observed.mean(axis=0)
+    h = (model - mc).T @ (observed - oc)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return rot, oc - rot @ mc
+
+
+class KeypointFitter:
+    """Fits the master hand's joints to frames of one layout; keeps the last answer as the
+    next frame's start (:meth:`reset` forgets it)."""
+
+    def __init__(self, master: HandKinematics, layout: Layout, unit_m: float = 1.0) -> None:
+        self.master = master
+        self.layout = layout
+        self.unit_m = unit_m
+        index = {name: i for i, name in enumerate(layout.names)}
+        self._wrist = index[layout.wrist]
+        self._fingers = []
+        home = np.clip(np.zeros(len(master.lower_rad)), master.lower_rad, master.upper_rad)
+        palm_model = [np.zeros(3)]
+        self._palm_rows = [self._wrist]
+        for role in ROLES:
+            chain = master.finger(role)
+            cols = master.slices[role]
+            n_points = len(model_points(chain, home[cols]))
+            names = layout.fingers[role][-n_points:]
+            if len(names) < n_points:
+                raise InputDataError(
+                    f"layout {layout.name}: finger '{role}' has {len(names)} keypoints, the "
+                    f"master's needs {n_points}"
+                )
+            rows = [index[n] for n in names]
+            self._fingers.append((role, chain, cols, rows, names))
+            palm_model.append(model_points(chain, home[cols])[0])
+            self._palm_rows.append(rows[0])
+        self._palm_model = np.array(palm_model)
+        self._palm_size = np.linalg.norm(self._palm_model - self._palm_model.mean(axis=0))
+        self._previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._previous = None
+
+    def fit(self, keypoints: np.ndarray, frame: int = 0) -> FitResult:
+        """Fit one frame: ``keypoints`` (P, 3) in the layout's name order, in its unit."""
+        from scipy.optimize import least_squares
+
+        pts = np.asarray(keypoints, dtype=float) * self.unit_m
+        bad = ~np.isfinite(pts).all(axis=1)
+        if bad.any():
+            name = self.layout.names[int(np.flatnonzero(bad)[0])]
+            raise InputDataError(f"frame {frame}: keypoint '{name}' is missing or not finite")
+        palm = pts[self._palm_rows]
+        spread = np.linalg.svd(palm - palm.mean(axis=0), compute_uv=False)
+        if spread[1] < FLAT_PALM * spread[0]:
+            raise InputDataError(
+                f"frame {frame}: the wrist and finger bases are nearly collinear (a degenerate "
+                f"palm: keypoint '{self.layout.wrist}' and the finger bases)"
+            )
+        scale = np.linalg.norm(palm - palm.mean(axis=0)) / self._palm_size
+        if not SCALE_RANGE[0] <= scale <= SCALE_RANGE[1]:
+            raise InputDataError(
+                f"frame {frame}: the hand is {scale:.3g} times the master's size (keypoint "
+                f"'{self.layout.wrist}' to the finger bases): wrong units? (valid: m, mm)"
+            )
+        rot, t = _kabsch(self._palm_model, palm)
+        in_hand = (pts - t) @ rot  # rot.T @ (p - t), row-wise
+        master = self.master
+        q = (
+            self._previous.copy()
+            if self._previous is not None
+            else 0.5 * (master.lower_rad + master.upper_rad)
+        )
+        residual = {}
+        for role, chain, cols, rows, _ in self._fingers:
+            target = in_hand[rows]
+            weights = np.ones(len(rows))
+            weights[-1] = TIP_WEIGHT
+
+            def fun(x, chain=chain, target=target, weights=weights):
+                return ((model_points(chain, x) - target) * weights[:, None]).reshape(-1)
+
+            lo, hi = chain.lower_rad, chain.upper_rad
+            x0 = np.clip(q[cols], lo + 1e-9, hi - 1e-9)
+            sol = least_squares(fun, x0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
+            q[cols] = sol.x
+            diff = model_points(chain, sol.x) - target
+            residual[role] = float(np.sqrt(np.mean(np.sum(diff * diff, axis=1))))
+        self._previous = q.copy()
+        transform = np.eye(4)
+        transform[:3, :3], transform[:3, 3] = rot, t
+        return FitResult(q=q, residual_m=residual, transform_hand_in_input=transform)

@@ -1,0 +1,83 @@
+"""Keypoint layouts: which named 3-D points a tracker gives, per finger from base to tip.
+
+A keypoint CSV has the columns ``<name>_x, <name>_y, <name>_z`` for every name of one layout
+(any column order; metres unless told otherwise); the layout is recognised from the header.
+
+- **MediaPipe Hands** (21 landmarks): ``wrist`` and, per finger, four points (thumb: CMC, MCP,
+  IP, tip; the others: MCP, PIP, DIP, tip).
+- **OpenXR** ``XR_EXT_hand_tracking`` (26 joints): ``palm``, ``wrist`` and, per finger, the
+  metacarpal, proximal, (intermediate,) distal and tip joints; the thumb has no intermediate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hhm_cli.errors import InputDataError
+
+ROLES = ("thumb", "index", "middle", "ring", "little")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One tracker's keypoints."""
+
+    name: str
+    wrist: str
+    fingers: dict[str, tuple[str, ...]]
+    """Per role, the keypoint names from the base of the finger to its tip."""
+    extra: tuple[str, ...] = ()
+    """Keypoints the layout has but the fit does not use (OpenXR's palm)."""
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        out = [self.wrist, *self.extra]
+        for role in ROLES:
+            out.extend(self.fingers[role])
+        return tuple(out)
+
+    def columns(self) -> tuple[str, ...]:
+        return tuple(f"{n}_{a}" for n in self.names for a in "xyz")
+
+
+def _mediapipe() -> Layout:
+    fingers = {"thumb": ("thumb_cmc", "thumb_mcp", "thumb_ip", "thumb_tip")}
+    for role, stem in (
+        ("index", "index_finger"),
+        ("middle", "middle_finger"),
+        ("ring", "ring_finger"),
+        ("little", "pinky"),
+    ):
+        fingers[role] = tuple(f"{stem}_{p}" for p in ("mcp", "pip", "dip", "tip"))
+    return Layout("mediapipe", "wrist", fingers)
+
+
+def _openxr() -> Layout:
+    fingers = {"thumb": tuple(f"thumb_{p}" for p in ("metacarpal", "proximal", "distal", "tip"))}
+    for role in ROLES[1:]:
+        parts = ("metacarpal", "proximal", "intermediate", "distal", "tip")
+        fingers[role] = tuple(f"{role}_{p}" for p in parts)
+    return Layout("openxr", "wrist", fingers, extra=("palm",))
+
+
+LAYOUTS: dict[str, Layout] = {lay.name: lay for lay in (_mediapipe(), _openxr())}
+UNITS = {"m": 1.0, "mm": 1e-3}
+
+
+def detect_layout(header: list[str], source: str) -> Layout:
+    """The layout whose columns the header has (extra columns, such as a time stamp, are
+    allowed); raise naming the missing columns of the closest layout."""
+    have = set(header)
+    best, missing = None, None
+    for layout in LAYOUTS.values():
+        lack = [c for c in layout.columns() if c not in have]
+        if not lack:
+            return layout
+        if missing is None or len(lack) < len(missing):
+            best, missing = layout, lack
+    assert best is not None and missing is not None
+    shown = ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else "")
+    raise InputDataError(
+        f"{source}: not a keypoint CSV of a known layout (valid: {', '.join(LAYOUTS)}); "
+        f"closest is {best.name}, which lacks {len(missing)} columns: {shown}"
+    )

@@ -1,0 +1,193 @@
+"""Hand-tracking keypoints to master joints (issue 13, the fit): each test checks the fit
+against the joints the keypoints were made from, by a forward kinematics other than the one
+the fit uses (numpy's recursion, not Pinocchio's)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hhm_cli.errors import InputDataError
+from hhm_cli.fitting.fit import KeypointFitter
+from hhm_cli.fitting.layouts import LAYOUTS, ROLES, detect_layout
+
+
+@pytest.fixture(scope="module")
+def master():
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand
+
+    return build_hand(load_hand("hands/paradigmatic.yaml"))
+
+
+def _origins(chain, q):
+    """Distinct joint origins then the tip, by the batch FK's numpy recursion."""
+    from hhm_cli.model import kinematics as k
+
+    steps, _ = chain._aligned_steps
+    cols = [steps[0, :, j][None] for j in range(3)]
+    pos = steps[0, :, 3][None]
+    qq = chain.expand(np.asarray(q, dtype=float)[None])
+    origins = []
+    for i in range(chain.n_model_joints):
+        if i > 0:
+            cols, pos = k._compose(cols, pos, steps[i])
+        origins.append(pos[0].copy())
+        c, s = np.cos(qq[:, i])[:, None], np.sin(qq[:, i])[:, None]
+        cols = [c * cols[0] + s * cols[1], c * cols[1] - s * cols[0], cols[2]]
+    keep = [origins[0]]
+    for p in origins[1:]:
+        if np.linalg.norm(p - keep[-1]) > 1e-9:
+            keep.append(p)
+    keep.append(chain.tip_positions(np.asarray(q, dtype=float)[None])[0])
+    return keep
+
+
+def keypoints_of(master, q, layout):
+    """(P, 3) keypoints of the master at q in the layout's order (wrist at the hand origin;
+    points the master has no joint for, such as OpenXR's palm and metacarpals, at the
+    origin: the fit does not read them)."""
+    pts = {layout.wrist: np.zeros(3)}
+    for role in ROLES:
+        points = _origins(master.finger(role), q[master.slices[role]])
+        for name, p in zip(layout.fingers[role][-len(points) :], points):
+            pts[name] = p
+    return np.array([pts.get(n, np.zeros(3)) for n in layout.names])
+
+
+@pytest.fixture(scope="module")
+def motion(master):
+    from hhm_cli.evaluation.motion import tips_to_tips
+
+    # the authors' motion, clipped into the master limits (the fit respects them)
+    return np.clip(tips_to_tips(801).q, master.lower_rad, master.upper_rad)[::16]
+
+
+@pytest.mark.parametrize("layout_name", ["mediapipe", "openxr"])
+def test_fit_gives_back_the_joints_under_any_rigid_motion(master, motion, layout_name):
+    """Keypoints from the FK of known joints, each frame moved by a random rigid transform:
+    the fit returns those joints (issue: within 1e-4 rad) and a near-zero residual."""
+    layout = LAYOUTS[layout_name]
+    fitter = KeypointFitter(master, layout)
+    rng = np.random.default_rng(21)
+    worst = 0.0
+    for q in motion:
+        rot, t = Rotation.random(random_state=rng).as_matrix(), rng.normal(0, 0.5, 3)
+        result = fitter.fit(keypoints_of(master, q, layout) @ rot.T + t)
+        worst = max(worst, np.abs(result.q - q).max())
+        assert max(result.residual_m.values()) < 1e-6
+        np.testing.assert_allclose(result.transform_hand_in_input[:3, :3], rot, atol=1e-9)
+    assert worst < 1e-4
+
+
+def test_fit_is_the_same_whatever_the_rigid_motion(master, motion):
+    """Two rigid motions of one frame, fitted from the same start: the same joints."""
+    layout = LAYOUTS["mediapipe"]
+    q = motion[10]
+    kp = keypoints_of(master, q, layout)
+    rng = np.random.default_rng(4)
+    answers = []
+    for _ in range(2):
+        rot, t = Rotation.random(random_state=rng).as_matrix(), rng.normal(0, 2.0, 3)
+        answers.append(KeypointFitter(master, layout).fit(kp @ rot.T + t).q)
+    np.testing.assert_allclose(answers[0], answers[1], atol=1e-9)
+
+
+def test_units_in_millimetres(master, motion):
+    layout = LAYOUTS["openxr"]
+    kp_mm = keypoints_of(master, motion[3], layout) * 1e3
+    q = KeypointFitter(master, layout, unit_m=1e-3).fit(kp_mm).q
+    assert np.abs(q - motion[3]).max() < 1e-4
+
+
+def test_layout_is_read_from_the_header_and_named_when_incomplete():
+    cols = list(LAYOUTS["mediapipe"].columns())
+    assert detect_layout(["t", *cols], "f.csv").name == "mediapipe"
+    assert detect_layout(list(LAYOUTS["openxr"].columns()), "f.csv").name == "openxr"
+    with pytest.raises(InputDataError, match=r"f\.csv: .*closest is mediapipe.*pinky_tip_z"):
+        detect_layout(cols[:-1], "f.csv")
+
+
+def test_bad_frames_are_named(master, motion):
+    layout = LAYOUTS["mediapipe"]
+    fitter = KeypointFitter(master, layout)
+    kp = keypoints_of(master, motion[0], layout)
+    missing = kp.copy()
+    missing[layout.names.index("ring_finger_dip")] = np.nan
+    with pytest.raises(InputDataError, match=r"frame 7: keypoint 'ring_finger_dip'"):
+        fitter.fit(missing, frame=7)
+    with pytest.raises(InputDataError, match=r"frame 2: .*times the master's size.*units"):
+        fitter.fit(kp * 1000.0, frame=2)
+    flat = kp.copy()
+    palm = [layout.wrist] + [layout.fingers[r][0] for r in ROLES]
+    for i, name in enumerate(palm):
+        flat[layout.names.index(name)] = [0.0, 0.0, 0.02 * i]
+    with pytest.raises(InputDataError, match=r"frame 0: .*collinear"):
+        fitter.fit(flat)
+
+
+def test_hhm_fit_writes_the_joints_and_refuses_bad_files(master, motion, tmp_path):
+    """`hhm fit` end to end: a MediaPipe CSV in millimetres in, the master joint CSV out; a
+    missing keypoint or a wrong header is one line and exit code 2."""
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    layout = LAYOUTS["mediapipe"]
+    frames = np.array([keypoints_of(master, q, layout) for q in motion[:6]]) * 1e3
+    src = tmp_path / "kp.csv"
+    lines = [",".join(layout.columns())]
+    lines += [",".join(f"{v:.9f}" for v in f.reshape(-1)) for f in frames]
+    src.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "q.csv"
+    result = CliRunner().invoke(app, ["fit", str(src), "--units", "mm", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    header = out.read_text().splitlines()[0].split(",")
+    assert tuple(header) == master.joint_names
+    q = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.abs(q - motion[:6]).max() < 1e-4
+
+    piped = CliRunner().invoke(app, ["fit", "-", "--units", "mm"], input="\n".join(lines) + "\n")
+    assert piped.exit_code == 0, piped.output
+    assert piped.stdout.splitlines()[0] == ",".join(master.joint_names)
+
+    fields = lines[3].split(",")  # frame 2
+    fields[5] = ""  # thumb_cmc_z
+    bad = [*lines[:3], ",".join(fields), *lines[4:]]
+    src.write_text("\n".join(bad) + "\n")
+    result = CliRunner().invoke(app, ["fit", str(src), "--units", "mm"])
+    assert result.exit_code == 2
+    assert "frame 2: keypoint 'thumb_cmc'" in result.output and "Traceback" not in result.output
+    src.write_text("wrist_x,wrist_y\n0,0\n")
+    result = CliRunner().invoke(app, ["fit", str(src)])
+    assert result.exit_code == 2 and "not a keypoint CSV" in result.output
+
+
+def test_hhm_map_takes_keypoints(master, motion, tmp_path, seed_build):
+    """`hhm map --input keypoints` equals `hhm map` of the joints the keypoints were made from
+    (issue: within 1e-4 rad), on the seed pair's artifact."""
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+    from hhm_cli.io.csvio import write_joint_csv
+
+    layout = LAYOUTS["openxr"]
+    rng = np.random.default_rng(8)
+    rot, t = Rotation.random(random_state=rng).as_matrix(), rng.normal(0, 0.3, 3)
+    frames = np.array([keypoints_of(master, q, layout) @ rot.T + t for q in motion])
+    src = tmp_path / "kp.csv"
+    lines = [",".join(layout.columns())]
+    lines += [",".join(f"{v:.12f}" for v in f.reshape(-1)) for f in frames]
+    src.write_text("\n".join(lines) + "\n")
+    joints = tmp_path / "q.csv"
+    write_joint_csv(joints, master.joint_names, motion)
+    runner, art = CliRunner(), str(seed_build.path)
+    by_kp = runner.invoke(app, ["map", str(src), "--input", "keypoints", "--artifact", art])
+    by_q = runner.invoke(app, ["map", str(joints), "--artifact", art])
+    assert by_kp.exit_code == 0 and by_q.exit_code == 0, by_kp.output + by_q.output
+    a = np.loadtxt(by_kp.stdout.splitlines()[1:], delimiter=",")
+    b = np.loadtxt(by_q.stdout.splitlines()[1:], delimiter=",")
+    assert np.abs(a - b).max() < 1e-4
+    bad = runner.invoke(app, ["map", str(src), "--input", "pixels", "--artifact", art])
+    assert bad.exit_code == 2 and "valid: joints, keypoints" in bad.output
