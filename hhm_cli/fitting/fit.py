@@ -10,13 +10,12 @@ origin).
 1. **Palm.** The rigid transform that best maps the wrist and the finger bases onto the
    model's (Kabsch, least squares): any rigid motion of the input gives the same joints.
 2. **Fingers.** Per finger, a bounded least-squares fit of its joints to its keypoints after
-   the palm transform (SciPy's trust-region reflective solver within the master limits),
-   started from the previous frame's answer in a stream. The fit's residual per finger is
-   reported.
+   the palm transform (:func:`hhm_cli.fitting.solver.fit_points`, compiled, within the master
+   limits), started from the previous frame's answer in a stream. The fit's residual per
+   finger is reported.
 
-Not yet here (issue 13 stays open): the operator's segment lengths (``hhm calibrate``), a
-compiled fit (this one is SciPy's, a few milliseconds a frame), the wiring into ``map`` and
-``serve``.
+Not yet here (issue 13 stays open): the operator's segment lengths (``hhm calibrate``), the
+wiring into ``serve``, streams that reject bad frames and map on.
 """
 
 from __future__ import annotations
@@ -27,6 +26,8 @@ import numpy as np
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.layouts import ROLES, Layout
+from hhm_cli.fitting.solver import fit_points
+from hhm_cli.model.ik import chain_arrays
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 
 COINCIDENT_M = 1e-9
@@ -37,6 +38,9 @@ SCALE_RANGE = (0.2, 5.0)
 """Operator palm size / model palm size outside this: wrong units, not a hand."""
 TIP_WEIGHT = 2.0
 """Weight of the tip against the other keypoints: a touch of two tips stays a touch."""
+MAX_ITERATIONS = 100
+TOLERANCE_RAD = 1e-12
+"""A finger's fit stops when its largest joint step is below this."""
 
 
 @dataclass(frozen=True)
@@ -51,14 +55,22 @@ class FitResult:
     """(4, 4) the palm transform: input coordinates = R @ hand + t."""
 
 
-def model_points(chain: FingerChain, q: np.ndarray) -> np.ndarray:
-    """(k, 3) the finger's distinct joint origins, then its tip (hand frame, m)."""
-    pts = chain.joint_positions(q)
+def point_joints(chain: FingerChain, q: np.ndarray) -> np.ndarray:
+    """The model joints whose origins are the finger's keypoints before the tip: the first,
+    then each whose origin differs from the last kept one (at ``q``; the origins of a
+    chain's joints coincide or not whatever the angles)."""
+    pts = chain.joint_positions(q)[:-1]
     keep = [0]
     for i in range(1, len(pts)):
         if np.linalg.norm(pts[i] - pts[keep[-1]]) > COINCIDENT_M:
             keep.append(i)
-    return pts[keep]
+    return np.array(keep, dtype=np.int64)
+
+
+def model_points(chain: FingerChain, q: np.ndarray) -> np.ndarray:
+    """(k, 3) the finger's distinct joint origins, then its tip (hand frame, m)."""
+    pts = chain.joint_positions(q)
+    return np.vstack([pts[point_joints(chain, q)], pts[-1:]])
 
 
 def _kabsch(model: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,8 +107,11 @@ class KeypointFitter:
                     f"layout {layout.name}: finger '{role}' has {len(names)} keypoints, the "
                     f"master's needs {n_points}"
                 )
-            rows = [index[n] for n in names]
-            self._fingers.append((role, chain, cols, rows, names))
+            rows = np.array([index[n] for n in names])
+            weights = np.ones(len(rows))
+            weights[-1] = TIP_WEIGHT
+            joints = point_joints(chain, home[cols])
+            self._fingers.append((role, chain_arrays(chain), joints, cols, rows, weights))
             palm_model.append(model_points(chain, home[cols])[0])
             self._palm_rows.append(rows[0])
         self._palm_model = np.array(palm_model)
@@ -108,8 +123,6 @@ class KeypointFitter:
 
     def fit(self, keypoints: np.ndarray, frame: int = 0) -> FitResult:
         """Fit one frame: ``keypoints`` (P, 3) in the layout's name order, in its unit."""
-        from scipy.optimize import least_squares
-
         pts = np.asarray(keypoints, dtype=float) * self.unit_m
         bad = ~np.isfinite(pts).all(axis=1)
         if bad.any():
@@ -137,20 +150,12 @@ class KeypointFitter:
             else 0.5 * (master.lower_rad + master.upper_rad)
         )
         residual = {}
-        for role, chain, cols, rows, _ in self._fingers:
-            target = in_hand[rows]
-            weights = np.ones(len(rows))
-            weights[-1] = TIP_WEIGHT
-
-            def fun(x, chain=chain, target=target, weights=weights):
-                return ((model_points(chain, x) - target) * weights[:, None]).reshape(-1)
-
-            lo, hi = chain.lower_rad, chain.upper_rad
-            x0 = np.clip(q[cols], lo + 1e-9, hi - 1e-9)
-            sol = least_squares(fun, x0, bounds=(lo, hi), xtol=1e-14, ftol=1e-14, gtol=1e-14)
-            q[cols] = sol.x
-            diff = model_points(chain, sol.x) - target
-            residual[role] = float(np.sqrt(np.mean(np.sum(diff * diff, axis=1))))
+        for role, arrays, joints, cols, rows, weights in self._fingers:
+            x = np.array(q[cols])
+            residual[role] = float(
+                fit_points(arrays, joints, in_hand[rows], weights, x, MAX_ITERATIONS, TOLERANCE_RAD)
+            )
+            q[cols] = x
         self._previous = q.copy()
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t

@@ -1,0 +1,72 @@
+"""Keypoint fit + map, single frames (issue 13: at least 1,500 frames/s on this machine).
+
+Run: ``python benchmarks/bench_fit.py [--repeats 3] [--layout mediapipe|openxr]``. The
+keypoints are the seed pair's master on the 801-frame motion (clipped into its limits), by
+its forward kinematics, moved by one random rigid transform; each frame is fitted
+(warm-started from the previous one, as a stream) and mapped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine, single_core, stats
+
+single_core()
+
+import numpy as np  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from hhm_cli.evaluation.motion import tips_to_tips  # noqa: E402
+from hhm_cli.fitting.fit import KeypointFitter, model_points  # noqa: E402
+from hhm_cli.fitting.layouts import LAYOUTS, ROLES  # noqa: E402
+from hhm_cli.io.batch import load_mapper  # noqa: E402
+
+TARGET = 1500
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--layout", default="mediapipe", choices=list(LAYOUTS))
+    args = parser.parse_args()
+    mapper = load_mapper()
+    master, layout = mapper.master, LAYOUTS[args.layout]
+    q = np.clip(tips_to_tips(801).q, master.lower_rad, master.upper_rad)
+    rot = Rotation.random(random_state=np.random.default_rng(0)).as_matrix()
+    frames = []
+    for row in q:
+        pts = {layout.wrist: np.zeros(3)}
+        for role in ROLES:
+            points = model_points(master.finger(role), row[master.slices[role]])
+            pts.update(zip(layout.fingers[role][-len(points) :], points))
+        frames.append(np.array([pts.get(n, np.zeros(3)) for n in layout.names]) @ rot.T)
+    fitter = KeypointFitter(master, layout)
+    fitter.fit(frames[0])
+    times = []
+    for _ in range(args.repeats):
+        fitter.reset()
+        mapper.reset()
+        for kp in frames:
+            t0 = time.perf_counter()
+            mapper.map(fitter.fit(kp).q)
+            times.append(time.perf_counter() - t0)
+    s = stats(np.array(times))
+    rate = 1.0 / np.mean(times)
+    verdict = "meets" if rate >= TARGET else "BELOW"
+    print(f"machine: {machine()}")
+    print(
+        f"command: python benchmarks/bench_fit.py --repeats {args.repeats} --layout {args.layout}"
+    )
+    print(
+        f"fit + map, 801 frames x {args.repeats}: mean {rate:,.0f} frames/s (target >= "
+        f"{TARGET:,}: {verdict}), p50 {s['median_ms']:.3f} ms, p99 {s['p99_ms']:.3f} ms"
+    )
+
+
+if __name__ == "__main__":
+    main()
