@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hhm_cli.model.ik import _pose, _spd_solve
+from hhm_cli.model.ik import _pose, _spd_solve, hold_joint
 
 
 @numba.njit(cache=True, nogil=True)
@@ -90,11 +90,7 @@ def fit_points(chain, point_joints, target, weights, q, max_iterations, toleranc
             hess[i, i] += damping * (1.0 + hess[i, i])
         for j in range(n):  # a joint at a bound that the step would push out is held
             if (q[j] <= lo[j] and grad[j] > 0.0) or (q[j] >= hi[j] and grad[j] < 0.0):
-                for m in range(n):
-                    hess[j, m] = 0.0
-                    hess[m, j] = 0.0
-                hess[j, j] = 1.0
-                grad[j] = 0.0
+                hold_joint(hess, grad, j)
         _spd_solve(hess, grad, chol, step)
         moved = 0.0
         for j in range(n):

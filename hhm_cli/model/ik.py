@@ -198,6 +198,17 @@ def _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, 
 
 
 @numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def hold_joint(hess, grad, j):
+    """Take joint j out of a Newton system ``hess step = -grad`` (its step becomes 0): a
+    joint at a bound that the step would push outward is held for that step."""
+    for m in range(hess.shape[0]):
+        hess[j, m] = 0.0
+        hess[m, j] = 0.0
+    hess[j, j] = 1.0
+    grad[j] = 0.0
+
+
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
 def _copy1(dst, src):
     """``dst[:] = src`` without the temporary a slice assignment may make."""
     for i in range(dst.shape[0]):
@@ -394,11 +405,7 @@ def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iter
         if blocked_any:
             for j in range(n):
                 if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
-                    for m in range(n):
-                        hess[j, m] = 0.0
-                        hess[m, j] = 0.0
-                    hess[j, j] = 1.0
-                    grad[j] = 0.0
+                    hold_joint(hess, grad, j)
             _spd_solve(hess, grad, chol, step)
         moved = 0.0
         for j in range(n):
