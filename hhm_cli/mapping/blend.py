@@ -1,22 +1,22 @@
 """One finger's hybrid solve, compiled: the orientation input, q_C, and the blend (Fig. 3).
 
-For each frame (row) in which the finger's gain k is above 0, this does in one compiled call
-what :mod:`hhm_cli.mapping.mapper` describes step by step:
+The building blocks that :mod:`hhm_cli.mapping.pipeline` calls, per frame, for each finger
+whose gain k is above 0 (:mod:`hhm_cli.mapping.mapper` describes the steps and the choices):
 
-1. the orientation input ``R_map = C R_M`` of eqs. (18)-(19) from the master finger's tip
-   rotation (its forward kinematics) and the finger's fixed ``C``;
-2. q_C, the slave IK of eq. (14) for the Cartesian input ``p_C`` alone (k = 1), from the
-   start the caller chose (the previous frame's q_C in a stream, the multi-start winner in a
-   batch), with the posture term toward the joint-mapped ``q_Q``;
+1. the orientation input ``R_map = C R_M`` of eqs. (18)-(19) (:func:`orientation_targets`
+   computes it for many frames at once, for ``hhm inspect``);
+2. q_C's start where there is no previous frame to track (:func:`_select_with`: the
+   multi-start), then q_C, the slave IK of eq. (14) for the Cartesian input ``p_C`` alone
+   (k = 1), with the posture term toward the joint-mapped ``q_Q``;
 3. where k < 1, the blend of eq. (16): the tip input ``(1 - k) p_Q + k p_C`` with
    ``p_Q = FK(q_Q)``, the orientation slerped from ``R_Q`` to ``R_map`` by k, solved from
-   ``(1 - k) q_Q + k q_C`` with the same posture term toward q_Q, so the problem becomes
-   q_C's as k -> 1 and has the answer q_Q at k = 0 (continuous at both ends of the band);
+   ``(1 - k) q_Q + k q_C`` (in a tracked stream: from its previous answer) with the same
+   posture term toward q_Q, so the problem becomes q_C's as k -> 1 and has the answer q_Q at
+   k = 0 (continuous at both ends of the band);
 4. the tip the answer reaches, for the residual and the thumb's miss.
 
-Why one call: the steps are a few microseconds each when compiled, while the Python and
-numpy glue around separate calls cost about 0.8 ms per frame, which a 1 kHz stream cannot
-afford. The batch path calls the same kernel over all its rows, spread over the cores.
+They allocate nothing (the caller's memory), so they are compiled without reference counting
+(see :mod:`hhm_cli.model.ik`).
 """
 
 from __future__ import annotations
