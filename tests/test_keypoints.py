@@ -162,6 +162,17 @@ def test_hhm_fit_writes_the_joints_and_refuses_bad_files(master, motion, tmp_pat
     src.write_text("wrist_x,wrist_y\n0,0\n")
     result = CliRunner().invoke(app, ["fit", str(src)])
     assert result.exit_code == 2 and "not a keypoint CSV" in result.output
+    fields = lines[2].split(",")
+    fields[7] = "abc"
+    src.write_text("\n".join([lines[0], lines[1], ",".join(fields)]) + "\n")
+    result = CliRunner().invoke(app, ["fit", str(src)])
+    assert result.exit_code == 2 and "line 3: column 'thumb_mcp_y' is 'abc'" in result.output
+    src.write_text("\n".join([lines[0], lines[1] + ",7"]) + "\n")
+    result = CliRunner().invoke(app, ["fit", str(src)])
+    assert result.exit_code == 2 and "line 2: 64 fields, the header has 63" in result.output
+    src.write_text("\n".join(lines[:2]) + "\n")
+    result = CliRunner().invoke(app, ["fit", str(src), "--units", "km"])
+    assert result.exit_code == 2 and "unknown unit 'km' (valid: m, mm)" in result.output
 
 
 def test_hhm_map_takes_keypoints(master, motion, tmp_path, seed_build):

@@ -178,3 +178,21 @@ def test_stream_frames_name_a_bad_joint(seed_mapper):
         seed_mapper.map(q)
     q[7] = 0.0
     assert np.isfinite(seed_mapper.map(q).q_slave).all()
+
+
+def test_compile_process_compiles_and_its_failure_is_reported():
+    """The first-run helper: the real compile process exits cleanly and leaves the pipeline
+    in numba's cache; a failing one gives back its last error line (the caller then compiles
+    itself), and one stopped early is killed."""
+    import sys
+
+    from hhm_cli.io.warmup import BackgroundCompile
+    from hhm_cli.mapping.pipeline import kernels_cached
+
+    assert BackgroundCompile().finish() is None
+    assert kernels_cached()
+    failing = BackgroundCompile([sys.executable, "-c", "raise SystemExit('no compiler here')"])
+    assert failing.finish() == "no compiler here"
+    slow = BackgroundCompile([sys.executable, "-c", "import time; time.sleep(60)"])
+    slow.stop()
+    assert slow._process.returncode is not None

@@ -55,22 +55,25 @@ class FitResult:
     """(4, 4) the palm transform: input coordinates = R @ hand + t."""
 
 
-def point_joints(chain: FingerChain, q: np.ndarray) -> np.ndarray:
-    """The model joints whose origins are the finger's keypoints before the tip: the first,
-    then each whose origin differs from the last kept one (at ``q``; the origins of a
-    chain's joints coincide or not whatever the angles)."""
-    pts = chain.joint_positions(q)[:-1]
+def _distinct(origins: np.ndarray) -> np.ndarray:
+    """Indices of the first origin and of each that differs from the last kept one."""
     keep = [0]
-    for i in range(1, len(pts)):
-        if np.linalg.norm(pts[i] - pts[keep[-1]]) > COINCIDENT_M:
+    for i in range(1, len(origins)):
+        if np.linalg.norm(origins[i] - origins[keep[-1]]) > COINCIDENT_M:
             keep.append(i)
     return np.array(keep, dtype=np.int64)
+
+
+def point_joints(chain: FingerChain, q: np.ndarray) -> np.ndarray:
+    """The model joints whose origins are the finger's keypoints before the tip (at ``q``;
+    the origins of a chain's joints coincide or not whatever the angles)."""
+    return _distinct(chain.joint_positions(q)[:-1])
 
 
 def model_points(chain: FingerChain, q: np.ndarray) -> np.ndarray:
     """(k, 3) the finger's distinct joint origins, then its tip (hand frame, m)."""
     pts = chain.joint_positions(q)
-    return np.vstack([pts[point_joints(chain, q)], pts[-1:]])
+    return np.vstack([pts[_distinct(pts[:-1])], pts[-1:]])
 
 
 def _kabsch(model: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

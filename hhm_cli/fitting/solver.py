@@ -8,7 +8,7 @@ joint), gathered onto the drivers through the coupling as in
 raises the cost is undone and damped harder; a joint at a bound that the step pushes outward
 is held for that step.
 
-Why compiled: SciPy's least squares took about 12 ms a frame for five fingers, two orders
+Why compiled: SciPy's least squares took 15 ms a frame for five fingers, two orders
 of magnitude more than the mapping it feeds.
 """
 

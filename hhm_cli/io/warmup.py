@@ -16,19 +16,16 @@ from collections.abc import Callable
 from typing import Any
 
 COMPILE_STAGE = "compiling the mapping kernels (first run on this machine)"
+COMPILE_CODE = "from hhm_cli.mapping import pipeline as p; p.compile_kernels()"
 
 
 class BackgroundCompile:
     """The compile process; :meth:`finish` waits for it, :meth:`stop` ends it early."""
 
-    def __init__(self) -> None:
+    def __init__(self, command: list[str] | None = None) -> None:
         self._log = tempfile.TemporaryFile()  # noqa: SIM115 (closed in finish or stop)
         self._process = subprocess.Popen(
-            [
-                sys.executable,
-                "-c",
-                "from hhm_cli.mapping import pipeline as p; p.compile_kernels()",
-            ],
+            command or [sys.executable, "-c", COMPILE_CODE],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=self._log,

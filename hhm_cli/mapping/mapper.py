@@ -50,7 +50,6 @@ from hhm_cli.model.pair_file import PairSpec, load_pair
 
 CODEBOOK = 1 << 14
 """Random in-limit configurations per slave finger whose tips seed the Cartesian IK."""
-LIMIT_TOL_RAD = pipeline.LIMIT_TOL_RAD
 
 
 @dataclass(frozen=True)
