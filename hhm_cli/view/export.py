@@ -11,15 +11,9 @@ import trimesh
 from hhm_cli.atomic import atomic_path
 from hhm_cli.build.artifact import Artifact
 from hhm_cli.errors import HhmError
+from hhm_cli.view.colours import pair_colour, rgb
 
 FORMATS: tuple[str, ...] = ("glb", "stl", "ply")
-
-_COLOURS = {
-    "index": (31, 119, 180),
-    "middle": (44, 160, 44),
-    "ring": (214, 39, 40),
-    "little": (148, 103, 189),
-}
 
 
 @dataclass(frozen=True)
@@ -31,13 +25,13 @@ def hull_meshes(artifact: Artifact, scaled: bool = True) -> dict[str, trimesh.Tr
     """Named meshes, metres: ``<side>_<finger>`` hulls and ``<side>_<finger>_scaled`` H_s."""
     meshes: dict[str, trimesh.Trimesh] = {}
     for pair in artifact.pairs:
-        rgb = _COLOURS.get(pair.finger, (127, 127, 127))
+        colour = rgb(pair_colour(pair.finger))
         for side_name, side in (("master", pair.master), ("slave", pair.slave)):
             hulls = [("", side.hull)] + ([("_scaled", side.scaled)] if scaled else [])
             for suffix, hull in hulls:
                 mesh = trimesh.Trimesh(hull.vertices_m, hull.faces, process=False)
                 alpha = 90 if suffix else 200
-                mesh.visual.face_colors = np.tile([*rgb, alpha], (len(hull.faces), 1))
+                mesh.visual.face_colors = np.tile([*colour, alpha], (len(hull.faces), 1))
                 meshes[f"{side_name}_{pair.finger}{suffix}"] = mesh
     return meshes
 

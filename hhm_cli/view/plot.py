@@ -23,10 +23,8 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from hhm_cli.atomic import save_figure
 from hhm_cli.build.artifact import Artifact, SideHull
 from hhm_cli.model.kinematics import HandKinematics
+from hhm_cli.view.colours import AXIS_COLOURS, pair_colour
 
-COLOURS = {"index": "#ff7f0e", "middle": "#9467bd", "ring": "#8c564b", "little": "#e377c2"}
-"""Pair colours: orange, purple, brown, pink (none of the axes' red, green, blue)."""
-AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
 AXIS_LENGTH_MM = 15.0
 MM = 1e3
 
@@ -76,7 +74,7 @@ def plot_hulls(
         pts = []
         for pair in artifact.pairs:
             side = pair.master if side_name == "master" else pair.slave
-            _draw_side(ax, side, COLOURS.get(pair.finger, "0.5"))
+            _draw_side(ax, side, pair_colour(pair.finger))
             pts.append(side.scaled.vertices_m * MM)
         if hands is not None:
             pts.append(_draw_hand(ax, hands[col]))
@@ -96,7 +94,7 @@ def plot_hulls(
         name = hands[col].hand.name if hands is not None else side_name
         ax.set_title(f"{side_name}: {name}", fontsize=11, pad=2)
     handles = [
-        Patch(facecolor=COLOURS.get(p.finger, "0.5"), alpha=0.6, label=f"thumb-{p.finger}")
+        Patch(facecolor=pair_colour(p.finger), alpha=0.6, label=f"thumb-{p.finger}")
         for p in artifact.pairs
     ]
     handles += [
