@@ -91,20 +91,45 @@ def fit_keypoint_file(
     """Fit every frame of a keypoint CSV to ``master`` (its kinematics) as a stream, each frame
     warm-started from the last: ``(master joint names, (N, n) joints, (N, 5) residuals in m,
     finger roles)``."""
+    from hhm_cli.fitting.layouts import ROLES
+
+    fitted = fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path))
+    return master.joint_names, fitted.q, fitted.residual_m, ROLES
+
+
+@dataclass(frozen=True)
+class FittedFrames:
+    """Every frame of a keypoint recording fitted to the master hand."""
+
+    q: np.ndarray
+    """(N, n) master joints."""
+    residual_m: np.ndarray
+    """(N, 5) per finger (:data:`hhm_cli.fitting.layouts.ROLES`), RMS keypoint distance."""
+    transform_hand_in_input: np.ndarray
+    """(N, 4, 4) each frame's palm transform: input coordinates (m) = R @ hand + t."""
+
+
+def fit_keypoint_frames(
+    frames: KeypointFrames, master, units: str = "m", source: str = "<keypoints>"
+) -> FittedFrames:
+    """Fit frames one after another, each warm-started from the last; a bad frame is one
+    line naming ``source``, the frame and the keypoint."""
     from hhm_cli.fitting.fit import KeypointFitter
     from hhm_cli.fitting.layouts import ROLES
 
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
-    frames = read_keypoint_csv(path)
     fitter = KeypointFitter(master, frames.layout, UNITS[units])
-    q = np.empty((len(frames.points), len(master.joint_names)))
-    residual = np.empty((len(frames.points), len(ROLES)))
+    n = len(frames.points)
+    q = np.empty((n, len(master.joint_names)))
+    residual = np.empty((n, len(ROLES)))
+    transforms = np.empty((n, 4, 4))
     for i, pts in enumerate(frames.points):
         try:
             result = fitter.fit(pts, frame=i)
         except InputDataError as exc:
-            raise InputDataError(f"{path}: {exc}") from None
+            raise InputDataError(f"{source}: {exc}") from None
         q[i] = result.q
         residual[i] = [result.residual_m[r] for r in ROLES]
-    return master.joint_names, q, residual, ROLES
+        transforms[i] = result.transform_hand_in_input
+    return FittedFrames(q, residual, transforms)
