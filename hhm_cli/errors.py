@@ -72,3 +72,7 @@ class RealtimeError(HhmError):
 
 class OutputError(HhmError):
     """An output file cannot be written (a missing permission, a folder in the way, no space)."""
+
+
+class ViewerError(HhmError):
+    """The viewer cannot serve (its port is taken) or cannot render (no headless browser)."""
