@@ -736,8 +736,17 @@ def serve_cmd(
             help="Publish the slave's independent joints only (default: every joint).",
         ),
     ] = False,
+    input_kind: Annotated[
+        str,
+        typer.Option(
+            "--input",
+            help="joints (hhm/<name>/master/joints) or keypoints (hhm/<name>/master/keypoints, "
+            "MediaPipe or OpenXR, fitted to the master first).",
+        ),
+    ] = "joints",
+    units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
 ) -> None:
-    """Serve the mapping live over Zenoh: master joints in, slave joints out."""
+    """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
     import threading
 
@@ -761,6 +770,8 @@ def serve_cmd(
             realtime_priority=realtime_priority,
             max_lag_s=DEFAULT_MAX_LAG_S if max_lag_ms is None else max_lag_ms * 1e-3,
             actuated_only=actuated_only,
+            input_kind=input_kind,
+            keypoint_units=units,
         )
     )
     stop = threading.Event()
@@ -769,7 +780,8 @@ def serve_cmd(
     _run(service.start)
     k = service.keys
     typer.echo(
-        f"hhm serve: ready: subscribed {k.master}, publishing {k.slave} ({encoding}), "
+        f"hhm serve: ready: subscribed {k.keypoints if input_kind == 'keypoints' else k.master}, "
+        f"publishing {k.slave} ({encoding}), "
         f"info {k.info}, status {k.status}, alive {k.alive}"
     )
     sys.stdout.flush()
@@ -790,7 +802,9 @@ def _client(name: str, connect: list[str] | None):
 
 @app.command("send")
 def send_cmd(
-    file: Annotated[str, typer.Argument(help="Master joint CSV, or - for stdin.")],
+    file: Annotated[
+        str, typer.Argument(help="Master joint or keypoint CSV, or - for stdin (joints).")
+    ],
     rate: Annotated[float, typer.Option("--rate", help="Frames per second (0: unpaced).")] = 100.0,
     encoding: Annotated[
         str, typer.Option("--encoding", help="binary, json or jointstate.")
@@ -799,8 +813,9 @@ def send_cmd(
     connect: Annotated[
         list[str] | None, typer.Option("--connect", help="Service endpoint (repeatable).")
     ] = None,
+    units: Annotated[str, typer.Option("--units", help="A keypoint CSV's unit: m or mm.")] = "m",
 ) -> None:
-    """Publish a master joint CSV as a stream to a running `hhm serve`."""
+    """Publish a master joint CSV, or a keypoint CSV, as a stream to a running `hhm serve`."""
     from hhm_cli.io.codecs import ENCODINGS
     from hhm_cli.io.csvio import JointCsvReader, open_stdin, read_joint_csv
     from hhm_cli.io.transport import fetch_info, send_rows
@@ -811,6 +826,9 @@ def send_cmd(
                 HhmError(f"unknown encoding '{encoding}' (valid: {', '.join(ENCODINGS)})")
             )
         )
+    if file != "-" and _run(lambda: _is_keypoint_csv(file)):
+        _send_keypoints(file, rate, encoding, name, connect, units)
+        return
     session, keys = _client(name, connect)
     try:
         info = _run(lambda: fetch_info(session, keys))
@@ -824,6 +842,36 @@ def send_cmd(
     finally:
         session.close()
     typer.echo(f"hhm send: {sent} frames to {keys.master}", err=True)
+
+
+def _is_keypoint_csv(file: str) -> bool:
+    from hhm_cli.io.keypoint_csv import is_keypoint_csv
+
+    return is_keypoint_csv(file)
+
+
+def _send_keypoints(file, rate, encoding, name, connect, units) -> None:
+    from hhm_cli.io.keypoint_csv import convert_units, read_keypoint_csv
+    from hhm_cli.io.transport import fetch_info, send_keypoints
+
+    frames = _run(lambda: read_keypoint_csv(file))
+    session, keys = _client(name, connect)
+    try:
+        info = _run(lambda: fetch_info(session, keys))
+        if info.get("input") != "keypoints":
+            _fail(
+                HhmError(
+                    f"{file}: keypoints, but the service on {keys.info} maps joints (start it "
+                    "with hhm serve --input keypoints)"
+                )
+            )
+        points = _run(
+            lambda: convert_units(frames.points, units, info.get("keypoint_units") or "m")
+        )
+        sent = _run(lambda: send_keypoints(session, keys, frames.layout, points, rate, encoding))
+    finally:
+        session.close()
+    typer.echo(f"hhm send: {sent} keypoint frames to {keys.keypoints}", err=True)
 
 
 @app.command("echo")

@@ -202,3 +202,143 @@ def test_hhm_map_takes_keypoints(master, motion, tmp_path, seed_build):
     assert np.abs(a - b).max() < 1e-4
     bad = runner.invoke(app, ["map", str(src), "--input", "pixels", "--artifact", art])
     assert bad.exit_code == 2 and "valid: joints, keypoints" in bad.output
+
+
+def _kp_csv(path, layout, frames):
+    rows = [",".join(layout.columns())]
+    rows += [",".join("" if not np.isfinite(v) else f"{v:.9f}" for v in f.ravel()) for f in frames]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build, tmp_path):
+    """`hhm serve --input keypoints`: keypoints (millimetres, moved rigidly) sent with `hhm
+    send` come out as the stream fit-then-map of the same frames; a frame with a lost keypoint
+    is rejected and counted, and the frames after it are mapped; a wrong-length message and a
+    joint message are rejected by kind."""
+    import json
+    import socket
+    import threading
+    import time
+
+    import zenoh
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+    from hhm_cli.io.codecs import decode
+    from hhm_cli.io.keypoint_codecs import KEYPOINT_ZENOH_ENCODING
+    from hhm_cli.io.transport import MappingService, open_session, zenoh_config
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    layout = LAYOUTS["openxr"]
+    rot = Rotation.random(random_state=21).as_matrix()
+    clean = np.array([keypoints_of(master, q, layout) for q in motion]) @ rot.T + [0.1, 0.2, 0.3]
+    frames = clean * 1e3
+    bad_row = 10
+    frames[bad_row, 7] = np.nan  # the tracker lost one keypoint in this frame
+    src = _kp_csv(tmp_path / "kp.csv", layout, frames)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    mapper = HybridMapper.from_files(seed_build.path)
+    svc = MappingService(
+        mapper,
+        str(seed_build.path),
+        name="kp",
+        listen=[endpoint],
+        log=lambda _t: None,
+        input_kind="keypoints",
+        keypoint_units="mm",
+    )
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    got = []
+    done = threading.Event()
+    good = len(frames) - 1
+
+    def on_sample(sample):
+        got.append(decode(bytes(sample.payload.to_bytes()), "binary"))
+        if len(got) >= good:
+            done.set()
+
+    try:
+        client.declare_subscriber(svc.keys.slave, on_sample)
+        time.sleep(0.3)
+        out = CliRunner().invoke(
+            app,
+            [
+                "send",
+                str(src),
+                "--units",
+                "mm",
+                "--rate",
+                "100",
+                "--name",
+                "kp",
+                "--connect",
+                endpoint,
+            ],
+        )
+        assert out.exit_code == 0, out.output
+        assert done.wait(timeout=30), f"received {len(got)} of {good}"
+        enc = zenoh.Encoding(KEYPOINT_ZENOH_ENCODING["json"])
+        client.put(
+            svc.keys.keypoints,
+            json.dumps({"seq": 999, "stamp_ns": 1, "keypoints": [[0, 0, 0]] * 5}).encode(),
+            encoding=enc,
+        )
+        client.put(svc.keys.keypoints, b"\x00" * 40, encoding=zenoh.Encoding("application/cdr"))
+        time.sleep(0.5)
+        status = svc.status()
+    finally:
+        client.close()
+        svc.stop()
+    assert status["rejected"].get("bad-keypoints") == 1
+    assert status["rejected"].get("wrong-length") == 1
+    assert status["rejected"].get("unknown-encoding") == 1
+    assert [m.seq for m in got] == [i for i in range(len(frames)) if i != bad_row]
+    # the same frames fitted and mapped as a stream, here
+    fitter = KeypointFitter(master, layout, 1e-3)
+    ref = HybridMapper.from_files(seed_build.path)
+    expected = []
+    from hhm_cli.io.keypoint_csv import read_keypoint_csv
+
+    for i, f in enumerate(read_keypoint_csv(src).points):  # what `send` read
+        if i != bad_row:
+            expected.append(ref.map(fitter.fit(f).q).q_slave)
+    assert np.abs(np.array([m.position for m in got]) - np.array(expected)).max() < 1e-9
+    # and the fit gave the motion back: the output is the joint mapping of those joints
+    assert (
+        np.abs(np.array(expected) - ref.map_batch(np.delete(motion, bad_row, 0)).q_slave).max()
+        < 1e-3
+    )
+
+
+def test_send_refuses_keypoints_to_a_joint_service(master, motion, seed_build, tmp_path):
+    import socket
+
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+    from hhm_cli.io.transport import MappingService
+
+    layout = LAYOUTS["mediapipe"]
+    src = _kp_csv(tmp_path / "kp.csv", layout, [keypoints_of(master, motion[0], layout)])
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    svc = MappingService(
+        HybridMapper.from_files(seed_build.path),
+        str(seed_build.path),
+        name="j",
+        listen=[endpoint],
+        log=lambda _t: None,
+    )
+    svc.start()
+    try:
+        out = CliRunner().invoke(app, ["send", str(src), "--name", "j", "--connect", endpoint])
+    finally:
+        svc.stop()
+    assert out.exit_code == 2 and "--input keypoints" in out.output

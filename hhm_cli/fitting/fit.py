@@ -124,6 +124,17 @@ class KeypointFitter:
     def reset(self) -> None:
         self._previous = None
 
+    def keypoints_of(self, q: np.ndarray) -> np.ndarray:
+        """(P, 3) the keypoints this fit reads, of the master at ``q``, in the hand frame and
+        the fitter's unit: the wrist at the hand origin, each finger's distinct joint origins
+        and tip on its layout names. Keypoints the fit does not read (OpenXR's palm and
+        metacarpals) are at the wrist. The fit of these gives ``q`` back (within limits)."""
+        q = np.asarray(q, dtype=float)
+        pts = np.zeros((len(self.layout.names), 3))
+        for role, _arrays, _joints, cols, rows, _weights in self._fingers:
+            pts[rows] = model_points(self.master.finger(role), q[cols])
+        return pts / self.unit_m
+
     def fit(self, keypoints: np.ndarray, frame: int = 0) -> FitResult:
         """Fit one frame: ``keypoints`` (P, 3) in the layout's name order, in its unit."""
         pts = np.asarray(keypoints, dtype=float) * self.unit_m

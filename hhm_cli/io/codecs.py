@@ -43,6 +43,7 @@ REJECT_KINDS: tuple[str, ...] = (
     "wrong-names",
     "non-finite",
     "out-of-order",
+    "bad-keypoints",
 )
 
 

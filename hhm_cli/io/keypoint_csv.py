@@ -74,6 +74,32 @@ def read_keypoint_csv(path: str | Path) -> KeypointFrames:
     return KeypointFrames(layout, out)
 
 
+def is_keypoint_csv(path: str | Path) -> bool:
+    """Whether a CSV's header has the columns of a keypoint layout (any ``<name>_x`` of
+    one): such a file is keypoints, and a wrong one is then named against its layout."""
+    from hhm_cli.fitting.layouts import LAYOUTS
+
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            header = next(csv.reader(fh), [])
+    except FileNotFoundError:
+        raise InputDataError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise InputDataError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise InputDataError(f"{path}: not UTF-8 text") from None
+    have = {h.strip() for h in header}
+    return any(have & set(layout.columns()) for layout in LAYOUTS.values())
+
+
+def convert_units(points: np.ndarray, from_units: str, to_units: str) -> np.ndarray:
+    """Keypoints from one unit to another (:data:`UNITS`), naming a bad unit."""
+    for u in (from_units, to_units):
+        if u not in UNITS:
+            raise InputDataError(f"unknown unit '{u}' (valid: {', '.join(UNITS)})")
+    return np.asarray(points) * (UNITS[from_units] / UNITS[to_units])
+
+
 def master_hand(master_file: str | Path | None = None):
     """The master's kinematics: a hand file's, or the seed pair's master."""
     from hhm_cli.model.hand_file import load_hand

@@ -36,7 +36,8 @@ import numpy as np
 import zenoh
 
 from hhm_cli import __version__
-from hhm_cli.errors import RealtimeError, TransportError
+from hhm_cli.errors import InputDataError, RealtimeError, TransportError
+from hhm_cli.fitting.layouts import LAYOUTS, UNITS
 from hhm_cli.io.codecs import (
     ENCODINGS,
     REJECT_KINDS,
@@ -47,6 +48,13 @@ from hhm_cli.io.codecs import (
     decode,
     encode,
     encoding_of,
+)
+from hhm_cli.io.keypoint_codecs import (
+    KEYPOINT_FORMS,
+    KEYPOINT_ZENOH_ENCODING,
+    KeypointMessage,
+    decode_keypoints,
+    encode_keypoints,
 )
 from hhm_cli.io.realtime import (
     check_priority,
@@ -66,6 +74,7 @@ only comes from a second path or publisher, and then only a few frames late."""
 REORDER_WINDOW_NS = 100_000_000
 """The same for streams ordered by stamp alone (JointState carries no seq): 100 ms."""
 DEFAULT_MAX_LAG_S = 2e-3
+INPUT_KINDS: tuple[str, ...] = ("joints", "keypoints")
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
 
 
@@ -78,6 +87,8 @@ class ServiceKeys:
     info: str
     alive: str
     status: str
+    keypoints: str
+    """Master hand-tracking keypoints (``hhm serve --input keypoints``)."""
 
     @classmethod
     def for_name(cls, name: str) -> ServiceKeys:
@@ -88,6 +99,7 @@ class ServiceKeys:
             f"{base}/info",
             f"{base}/alive",
             f"{base}/status",
+            f"{base}/master/keypoints",
         )
 
 
@@ -172,6 +184,8 @@ class MappingService:
         freeze_gc: bool = True,
         max_lag_s: float = DEFAULT_MAX_LAG_S,
         actuated_only: bool = False,
+        input_kind: str = "joints",
+        keypoint_units: str = "m",
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
 
@@ -185,6 +199,10 @@ class MappingService:
                 (37 ms here) cannot stall the stream.
             actuated_only: Publish the slave's independent joints only, not the followers
                 of its couplings too.
+            input_kind: ``joints`` (master joints on ``hhm/<name>/master/joints``) or
+                ``keypoints`` (hand-tracking keypoints on ``hhm/<name>/master/keypoints``,
+                fitted to the master hand frame by frame, warm-started, before the mapping).
+            keypoint_units: The unit keypoint messages carry (``m`` or ``mm``).
         """
         if output_encoding not in ENCODINGS:
             raise TransportError(
@@ -192,6 +210,20 @@ class MappingService:
             )
         if realtime_priority is not None:
             check_priority(realtime_priority)
+        if input_kind not in INPUT_KINDS:
+            raise TransportError(f"unknown input '{input_kind}' (valid: {', '.join(INPUT_KINDS)})")
+        if keypoint_units not in UNITS:
+            raise TransportError(f"unknown unit '{keypoint_units}' (valid: {', '.join(UNITS)})")
+        self.input_kind = input_kind
+        self.keypoint_units = keypoint_units
+        self._fitters: dict = {}
+        if input_kind == "keypoints":
+            from hhm_cli.fitting.fit import KeypointFitter
+
+            self._fitters = {
+                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units])
+                for name, layout in LAYOUTS.items()
+            }
         if not 0.0 <= max_lag_s <= 1.0:
             raise TransportError(f"max lag {max_lag_s * 1e3:g} ms is out of range (valid: 0-1000)")
         self.max_lag_s = max_lag_s
@@ -237,6 +269,14 @@ class MappingService:
                 decode(encode(sample, form), form)
             except TransportError as exc:
                 self._log(f"hhm serve: {form} input unavailable: {exc}")
+        home = np.clip(
+            np.zeros(len(self.mapper.master.lower_rad)),
+            self.mapper.master.lower_rad,
+            self.mapper.master.upper_rad,
+        )
+        for fitter in self._fitters.values():  # compile (or load) the fit before frame 0
+            fitter.fit(fitter.keypoints_of(home))
+            fitter.reset()
 
     def start(self) -> None:
         """Open the session and declare everything; returns once the service is ready."""
@@ -252,7 +292,8 @@ class MappingService:
             self._status_pub = session.declare_publisher(
                 self.keys.status, encoding=zenoh.Encoding.APPLICATION_JSON
             )
-            self._subscriber = session.declare_subscriber(self.keys.master, self._on_sample)
+            key = self.keys.keypoints if self.input_kind == "keypoints" else self.keys.master
+            self._subscriber = session.declare_subscriber(key, self._on_sample)
             self._queryable = session.declare_queryable(self.keys.info, self._on_query)
             self._token = session.liveliness().declare_token(self.keys.alive)
         except zenoh.ZError as exc:
@@ -309,8 +350,18 @@ class MappingService:
         self._in_times.append(now)
         try:
             form = encoding_of(str(sample.encoding))
-            message = decode(bytes(sample.payload.to_bytes()), form)
-            position = arrange(message, self.mapper.master_joint_names)
+            if self.input_kind == "keypoints":
+                if form not in KEYPOINT_FORMS:
+                    raise DecodeError(
+                        "unknown-encoding",
+                        f"'{sample.encoding}' for keypoints (accepted: "
+                        f"{', '.join(KEYPOINT_ZENOH_ENCODING.values())})",
+                    )
+                message = decode_keypoints(bytes(sample.payload.to_bytes()), form)
+                position = message
+            else:
+                message = decode(bytes(sample.payload.to_bytes()), form)
+                position = arrange(message, self.mapper.master_joint_names)
         except DecodeError as exc:
             self._reject(exc.kind, str(exc))
             return
@@ -321,7 +372,10 @@ class MappingService:
             if not self._in_order(message, now):
                 return
             self._last_input_t = now
-            frame = JointMessage(message.seq, message.stamp_ns, position)
+            if isinstance(position, KeypointMessage):
+                frame = position
+            else:
+                frame = JointMessage(message.seq, message.stamp_ns, position)
             self._waiting.append((frame, now, self._stream))
             self._drop_stale(now)
             self._lock.notify()
@@ -380,9 +434,19 @@ class MappingService:
                 message, received_t, frame_stream = self._waiting.popleft()
             if frame_stream != stream:
                 self.mapper.reset()
+                for fitter in self._fitters.values():
+                    fitter.reset()
                 stream = frame_stream
+            if isinstance(message, KeypointMessage):
+                try:
+                    q_master = self._fitters[message.layout.name].fit(message.points).q
+                except InputDataError as exc:  # a lost keypoint, a flat palm: this frame only
+                    self._reject("bad-keypoints", f"seq {message.seq}: {exc}")
+                    continue
+            else:
+                q_master = message.position
             try:
-                frame = self.mapper.map(message.position)
+                frame = self.mapper.map(q_master)
                 q_out = self.mapper.output_joints(frame.q_slave, self.actuated_only)
                 out = JointMessage(message.seq, message.stamp_ns, q_out, names)
                 self._publisher.put(encode(out, self.output_encoding))
@@ -440,11 +504,16 @@ class MappingService:
             "artifact": self.artifact_path,
             "artifact_input_sha256": artifact.input_sha256,
             "pair": artifact.pair_name,
+            "input": self.input_kind,
+            "keypoint_units": self.keypoint_units if self.input_kind == "keypoints" else None,
+            "keypoint_layouts": list(self._fitters) or None,
             "master_joint_names": list(self.mapper.master_joint_names),
             "slave_joint_names": list(self.output_names),
             "slave_actuated_joint_names": list(self.mapper.slave_joint_names),
             "pairs": list(self.mapper.pair_fingers),
-            "input_encodings": dict(ZENOH_ENCODING),
+            "input_encodings": dict(
+                KEYPOINT_ZENOH_ENCODING if self.input_kind == "keypoints" else ZENOH_ENCODING
+            ),
             "output_encoding": ZENOH_ENCODING[self.output_encoding],
             "keys": self.keys.__dict__,
             "counters": self.counters.as_dict(),
@@ -498,26 +567,51 @@ def send_rows(
     rate_hz: float,
     form: str = "binary",
 ) -> int:
-    """Publish master rows at ``rate_hz`` (0: as fast as possible); returns the count."""
-    publisher = session.declare_publisher(
-        keys.master, encoding=zenoh.Encoding(ZENOH_ENCODING[form])
-    )
+    """Publish master joint rows at ``rate_hz`` (0: as fast as possible); returns the count."""
+
+    def frame(seq: int, row) -> bytes:
+        return encode(JointMessage(seq, time.time_ns(), np.asarray(row, dtype=float), names), form)
+
     # Encode once before pacing: the first jointstate encode builds the rosbags type store
     # (about 0.1 s), and catching up after it would send a burst the service collapses.
     encode(JointMessage(0, 0, np.zeros(len(names)), names), form)
+    return _publish_paced(session, keys.master, ZENOH_ENCODING[form], frame, rows, rate_hz)
+
+
+def send_keypoints(
+    session: zenoh.Session,
+    keys: ServiceKeys,
+    layout,
+    frames,
+    rate_hz: float,
+    form: str = "binary",
+) -> int:
+    """Publish keypoint frames ((P, 3) each, the layout's order, the service's unit) at
+    ``rate_hz`` to ``hhm/<name>/master/keypoints``; returns the count."""
+
+    def frame(seq: int, points) -> bytes:
+        message = KeypointMessage(seq, time.time_ns(), layout, np.asarray(points, dtype=float))
+        return encode_keypoints(message, form)
+
+    encoding = KEYPOINT_ZENOH_ENCODING[form]
+    return _publish_paced(session, keys.keypoints, encoding, frame, frames, rate_hz)
+
+
+def _publish_paced(session, key: str, encoding: str, frame, items, rate_hz: float) -> int:
+    """The one paced publisher: item ``seq`` goes out at ``start + seq / rate_hz``."""
+    publisher = session.declare_publisher(key, encoding=zenoh.Encoding(encoding))
     deadline = time.monotonic() + 3.0  # let the route to the service's subscriber settle
     while not publisher.matching_status.matching and time.monotonic() < deadline:
         time.sleep(0.02)
     period = 1.0 / rate_hz if rate_hz > 0 else 0.0
     start = time.perf_counter()
     sent = 0
-    for seq, row in enumerate(rows):
+    for seq, item in enumerate(items):
         if period:
             delay = start + seq * period - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-        message = JointMessage(seq, time.time_ns(), np.asarray(row, dtype=float), names)
-        publisher.put(encode(message, form))
+        publisher.put(frame(seq, item))
         sent += 1
     publisher.undeclare()
     return sent

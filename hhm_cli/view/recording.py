@@ -8,13 +8,11 @@ neither is one line naming the file and what is missing.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hhm_cli.errors import InputDataError
 from hhm_cli.mapping.mapper import HybridMapper
 
 
@@ -37,36 +35,14 @@ class Recording:
         return len(self.q_master)
 
 
-def _header(path: Path) -> list[str]:
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as fh:
-            row = next(csv.reader(fh), None)
-    except FileNotFoundError:
-        raise InputDataError(f"{path}: file not found") from None
-    except OSError as exc:
-        raise InputDataError(f"{path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputDataError(f"{path}: not UTF-8 text") from None
-    if row is None:
-        raise InputDataError(f"{path}: empty (a CSV starts with a header)")
-    return [h.strip() for h in row]
-
-
-def _is_keypoints(header: list[str]) -> bool:
-    from hhm_cli.fitting.layouts import LAYOUTS
-
-    have = set(header)
-    return any(have & set(layout.columns()) for layout in LAYOUTS.values())
-
-
 def load_recording(path: str | Path, mapper: HybridMapper, units: str = "m") -> Recording:
     """Read, fit if needed, and map a whole CSV (the stream-equivalent batch path)."""
     from hhm_cli.io.csvio import read_joint_csv
+    from hhm_cli.io.keypoint_csv import is_keypoint_csv
 
     path = Path(path)
-    header = _header(path)
     keypoints = None
-    if _is_keypoints(header):
+    if is_keypoint_csv(path):
         from hhm_cli.io.keypoint_csv import UNITS, fit_keypoint_frames, read_keypoint_csv
 
         frames = read_keypoint_csv(path)

@@ -1,0 +1,128 @@
+"""Hand-tracking keypoint messages on the wire (``hhm serve --input keypoints``).
+
+Two forms, documented byte for byte in ``docs/serve.md``; both carry metres (a service started
+with ``--units mm`` reads millimetres):
+
+- ``binary`` (Zenoh encoding ``application/octet-stream;hhm/keypoints/v1``): the joint form's
+  32-byte header with magic ``HHMK`` and ``count`` = the number of keypoints, then
+  ``count * 3`` float64 (x, y, z per keypoint) in the layout's order. The count names the
+  layout: 21 MediaPipe Hands, 26 OpenXR ``XR_EXT_hand_tracking``.
+- ``json`` (``application/json``): ``{"seq", "stamp_ns", "keypoints": [[x, y, z], ...]}`` in
+  the layout's order, with either ``"layout": "mediapipe" | "openxr"`` or ``"names"`` (the
+  keypoint names, any order); without both, the count decides.
+
+A decoder returns a :class:`KeypointMessage` or raises :class:`DecodeError`. A missing or
+non-finite keypoint is not a decode error: it reaches the fit, which names the keypoint, and
+the service counts the frame as rejected (``bad-keypoints``).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from hhm_cli.errors import TransportError
+from hhm_cli.fitting.layouts import LAYOUTS, Layout
+from hhm_cli.io.codecs import SEQ_MAX, STAMP_MAX, STAMP_MIN, DecodeError, _integer
+
+KEYPOINT_FORMS: tuple[str, ...] = ("binary", "json")
+KEYPOINT_MAGIC = b"HHMK"
+KEYPOINT_VERSION = 1
+_HEADER = struct.Struct("<4sB3xQqI4x")  # as the joint form: magic, version, seq, stamp, count
+KEYPOINT_ZENOH_ENCODING = {
+    "binary": "application/octet-stream;hhm/keypoints/v1",
+    "json": "application/json",
+}
+_BY_COUNT = {len(layout.names): layout for layout in LAYOUTS.values()}
+
+
+@dataclass(frozen=True)
+class KeypointMessage:
+    """One frame of keypoints, in its layout's name order, in the sender's unit."""
+
+    seq: int
+    stamp_ns: int
+    layout: Layout
+    points: np.ndarray
+    """(P, 3); NaN where the tracker lost a keypoint."""
+
+
+def _layout_of_count(count: int) -> Layout:
+    if count not in _BY_COUNT:
+        known = ", ".join(f"{n} ({lay.name})" for n, lay in _BY_COUNT.items())
+        raise DecodeError("wrong-length", f"{count} keypoints, not a known layout ({known})")
+    return _BY_COUNT[count]
+
+
+def encode_keypoints(message: KeypointMessage, form: str) -> bytes:
+    pts = np.ascontiguousarray(message.points, dtype="<f8").reshape(-1, 3)
+    if form == "binary":
+        head = _HEADER.pack(
+            KEYPOINT_MAGIC, KEYPOINT_VERSION, message.seq, message.stamp_ns, len(pts)
+        )
+        return head + pts.tobytes()
+    if form == "json":
+        doc = {
+            "seq": message.seq,
+            "stamp_ns": message.stamp_ns,
+            "layout": message.layout.name,
+            "keypoints": [[None if not np.isfinite(v) else float(v) for v in p] for p in pts],
+        }
+        return json.dumps(doc).encode()
+    raise TransportError(f"unknown keypoint encoding '{form}' (valid: {', '.join(KEYPOINT_FORMS)})")
+
+
+def decode_keypoints(payload: bytes, form: str) -> KeypointMessage:
+    if form == "binary":
+        if len(payload) < _HEADER.size:
+            raise DecodeError("undecodable", f"{len(payload)} bytes, shorter than the header")
+        magic, version, seq, stamp, count = _HEADER.unpack_from(payload)
+        if magic != KEYPOINT_MAGIC or version != KEYPOINT_VERSION:
+            raise DecodeError("undecodable", f"not an hhm keypoints v{KEYPOINT_VERSION} message")
+        body = len(payload) - _HEADER.size
+        if body != 24 * count:
+            raise DecodeError(
+                "undecodable", f"header says {count} keypoints, body has {body} bytes"
+            )
+        layout = _layout_of_count(count)
+        pts = np.frombuffer(payload, dtype="<f8", offset=_HEADER.size, count=3 * count)
+        return KeypointMessage(seq, stamp, layout, pts.reshape(count, 3).astype(float))
+    if form == "json":
+        try:
+            doc = json.loads(payload)
+            seq = _integer(doc["seq"], "seq", 0, SEQ_MAX)
+            stamp = _integer(doc["stamp_ns"], "stamp_ns", STAMP_MIN, STAMP_MAX)
+            raw = doc["keypoints"]
+            pts = np.array([[np.nan if v is None else v for v in p] for p in raw], dtype=float)
+            names = doc.get("names")
+            layout_name = doc.get("layout")
+        except DecodeError:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, RecursionError) as exc:
+            raise DecodeError("undecodable", f"bad JSON keypoint message ({exc!r:.80})") from None
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise DecodeError("undecodable", "'keypoints' must be a list of [x, y, z]")
+        if names is not None:
+            if not isinstance(names, list) or len(names) != len(pts):
+                raise DecodeError("wrong-names", "'names' must list one name per keypoint")
+            for layout in LAYOUTS.values():
+                if set(names) == set(layout.names) and len(set(names)) == len(names):
+                    order = [names.index(n) for n in layout.names]
+                    return KeypointMessage(seq, stamp, layout, pts[order])
+            raise DecodeError("wrong-names", f"names are not one layout's ({', '.join(LAYOUTS)})")
+        if layout_name is not None:
+            if layout_name not in LAYOUTS:
+                raise DecodeError(
+                    "undecodable", f"layout '{layout_name}' unknown ({', '.join(LAYOUTS)})"
+                )
+            layout = LAYOUTS[layout_name]
+            if len(pts) != len(layout.names):
+                raise DecodeError(
+                    "wrong-length", f"{len(pts)} keypoints; {layout.name} has {len(layout.names)}"
+                )
+            return KeypointMessage(seq, stamp, layout, pts)
+        return KeypointMessage(seq, stamp, _layout_of_count(len(pts)), pts)
+    raise DecodeError("unknown-encoding", f"'{form}' (valid: {', '.join(KEYPOINT_FORMS)})")
