@@ -949,6 +949,33 @@ def compare_cmd(
         typer.echo(str(f))
 
 
+@app.command("calibrate")
+def calibrate_cmd(
+    file: Annotated[Path, typer.Argument(help="Keypoint CSV (MediaPipe or OpenXR columns).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Operator hand file (YAML).")],
+    master: Annotated[
+        Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
+    ] = None,
+    units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
+) -> None:
+    """Write a master hand file with the operator's segment lengths and finger bases."""
+    from hhm_cli.io.keypoint_csv import calibrate_file
+
+    result, path = _run(lambda: calibrate_file(file, output, master, units))
+    for role, ratios in result.segment_ratio.items():
+        shown = ", ".join(f"{r:.3f}" for r in ratios)
+        typer.echo(
+            f"hhm calibrate: {role}: segments x {shown}; base moved "
+            f"{result.base_shift_m[role] * 1e3:.1f} mm",
+            err=True,
+        )
+    typer.echo(
+        f"hhm calibrate: {result.frames_used} frames used, {result.frames_skipped} left out",
+        err=True,
+    )
+    typer.echo(str(path))
+
+
 @app.command("view")
 def view_cmd(
     file: Annotated[

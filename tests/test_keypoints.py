@@ -342,3 +342,95 @@ def test_send_refuses_keypoints_to_a_joint_service(master, motion, seed_build, t
     finally:
         svc.stop()
     assert out.exit_code == 2 and "--input keypoints" in out.output
+
+
+@pytest.mark.parametrize("scale", [0.8, 1.25])
+def test_calibrate_measures_the_operator_and_the_fit_gives_the_joints_back(
+    master, motion, scale, tmp_path
+):
+    """An operator whose hand is the master's scaled by `scale` (the palm uniformly, each
+    segment by its own factor around it): `hhm calibrate` recovers the scaled hand file's
+    numbers, and fitting with the operator's file gives back the joints within 1e-4 rad under
+    a random rigid motion. (A palm scaled unevenly has no one right orientation: the palm
+    frame is then the convention's best fit to the master's palm, as in the fit itself.)"""
+    import copy
+    from pathlib import Path
+
+    import yaml
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand
+
+    rng = np.random.default_rng(int(scale * 100))
+    doc = yaml.safe_load(Path("hands/paradigmatic.yaml").read_text())
+    operator = copy.deepcopy(doc)
+    for finger in operator["fingers"]:
+        base = finger["dh"]["base"]
+        base["translation"] = [v * scale for v in base["translation"]]
+        for row in finger["dh"]["joints"]:
+            g = scale * rng.uniform(0.9, 1.1)
+            row[1], row[2] = row[1] * g, row[2] * g
+    truth = tmp_path / "truth.yaml"
+    truth.write_text(yaml.safe_dump(operator))
+    op_hand = build_hand(load_hand(truth))
+    layout = LAYOUTS["mediapipe"]
+    rot = Rotation.random(random_state=5).as_matrix()
+    frames = np.array([keypoints_of(op_hand, q, layout) for q in motion]) @ rot.T + [0.2, 0, 0.1]
+    rows = [",".join(layout.columns())]
+    rows += [",".join(f"{v:.9f}" for v in f.ravel()) for f in frames * 1e3]
+    src = tmp_path / "kp.csv"
+    src.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "operator.yaml"
+    res = CliRunner().invoke(
+        app,
+        [
+            "calibrate",
+            str(src),
+            "--master",
+            "hands/paradigmatic.yaml",
+            "--units",
+            "mm",
+            "-o",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    got = yaml.safe_load(out.read_text())
+    for f_got, f_true in zip(got["fingers"], operator["fingers"]):
+        assert np.allclose(
+            f_got["dh"]["base"]["translation"], f_true["dh"]["base"]["translation"], atol=1e-3
+        )
+        assert np.allclose(
+            np.array(f_got["dh"]["joints"]), np.array(f_true["dh"]["joints"]), atol=1e-3
+        )
+    fitted = build_hand(load_hand(out))
+    fitter = KeypointFitter(fitted, layout)
+    q = np.array([fitter.fit(f).q for f in frames])
+    assert np.abs(q - motion).max() < 1e-4
+    # the master's own file does not fit the operator that well: the calibration mattered
+    plain = KeypointFitter(master, layout)
+    residual = max(max(plain.fit(f).residual_m.values()) for f in frames)
+    assert residual > 1e-3
+
+
+def test_calibrate_refuses_a_model_file_master(tmp_path, master, motion):
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    layout = LAYOUTS["mediapipe"]
+    src = _kp_csv(tmp_path / "kp.csv", layout, [keypoints_of(master, motion[0], layout)])
+    res = CliRunner().invoke(
+        app,
+        [
+            "calibrate",
+            str(src),
+            "--master",
+            "hands/allegro_right.yaml",
+            "-o",
+            str(tmp_path / "o.yaml"),
+        ],
+    )
+    assert res.exit_code == 2 and "DH" in res.output and not (tmp_path / "o.yaml").exists()

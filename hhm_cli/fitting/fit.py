@@ -14,8 +14,7 @@ origin).
    limits), started from the previous frame's answer in a stream. The fit's residual per
    finger is reported.
 
-Not yet here (issue 13 stays open): the operator's segment lengths (``hhm calibrate``), the
-wiring into ``serve``, streams that reject bad frames and map on.
+The operator's own segment lengths come from :mod:`hhm_cli.fitting.calibrate`.
 """
 
 from __future__ import annotations
@@ -123,6 +122,21 @@ class KeypointFitter:
 
     def reset(self) -> None:
         self._previous = None
+
+    @property
+    def finger_rows(self) -> dict[str, np.ndarray]:
+        """Per finger role, the layout rows of its keypoints, base to tip."""
+        return {role: rows for role, _a, _j, _c, rows, _w in self._fingers}
+
+    @property
+    def palm_rows(self) -> list[int]:
+        """The wrist's row, then each finger's first keypoint's (the palm points)."""
+        return list(self._palm_rows)
+
+    @property
+    def palm_model_m(self) -> np.ndarray:
+        """The palm points of the model at home, hand frame (wrist at the origin)."""
+        return self._palm_model.copy()
 
     def keypoints_of(self, q: np.ndarray) -> np.ndarray:
         """(P, 3) the keypoints this fit reads, of the master at ``q``, in the hand frame and

@@ -159,3 +159,28 @@ def fit_keypoint_frames(
         residual[i] = [result.residual_m[r] for r in ROLES]
         transforms[i] = result.transform_hand_in_input
     return FittedFrames(q, residual, transforms)
+
+
+def calibrate_file(
+    path: str | Path, output: str | Path, master_file: str | Path | None = None, units: str = "m"
+):
+    """``hhm calibrate``: the operator hand file from a keypoint CSV; returns the
+    :class:`~hhm_cli.fitting.calibrate.Calibration` and the written path."""
+    from hhm_cli.atomic import check_writable
+    from hhm_cli.fitting.calibrate import calibrate, write_calibration
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
+
+    if units not in UNITS:
+        raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
+    check_writable(output)
+    hand = (
+        load_hand(master_file) if master_file is not None else load_pair(DEFAULT_PAIR_FILE).master
+    )
+    frames = read_keypoint_csv(path)
+    try:
+        result = calibrate(hand, build_hand(hand), frames.points, frames.layout, UNITS[units])
+    except InputDataError as exc:
+        raise InputDataError(f"{path}: {exc}") from None
+    return result, write_calibration(result, str(path), output)
