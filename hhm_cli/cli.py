@@ -485,7 +485,9 @@ def map_cmd(
 
         target = output if to_file else sys.stdout
         report = _run(
-            lambda: map_keypoint_file(mapper, file, target, units, with_gains, actuated_only)
+            lambda: map_keypoint_file(
+                mapper, file, target, units, with_gains, actuated_only, skip_bad_rows, on_bad
+            )
         )
     elif source is not None:
         if to_file:

@@ -434,3 +434,83 @@ def test_calibrate_refuses_a_model_file_master(tmp_path, master, motion):
         ],
     )
     assert res.exit_code == 2 and "DH" in res.output and not (tmp_path / "o.yaml").exists()
+
+
+def test_map_keypoints_streams_row_by_row_and_skips_a_lost_keypoint(
+    master, motion, seed_build, tmp_path
+):
+    """`hhm map --input keypoints -` answers each row before the next is written; with
+    --skip-bad-rows a frame with a lost keypoint is reported with its line, counted, and the
+    frames after it are mapped (the fit warm-starts from the last good frame); --with-gains
+    adds each finger's fit residual. Without --skip-bad-rows that frame stops the run, exit 2."""
+    import subprocess
+    import sys
+
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    layout = LAYOUTS["mediapipe"]
+    frames = np.array([keypoints_of(master, q, layout) for q in motion[:8]])
+    frames[3, 5] = np.nan  # a lost keypoint in the 4th data row (line 5)
+    lines = [",".join(layout.columns())]
+    lines += [
+        ",".join("" if not np.isfinite(v) else f"{v:.12f}" for v in f.ravel()) for f in frames
+    ]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hhm_cli",
+        "map",
+        "-",
+        "--input",
+        "keypoints",
+        "--artifact",
+        str(seed_build.path),
+        "--skip-bad-rows",
+        "--with-gains",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        bufsize=1,
+    )
+    import threading
+
+    watchdog = threading.Timer(180, proc.kill)  # a buffered output would hang the reads
+    watchdog.start()
+    proc.stdin.write(lines[0] + "\n" + lines[1] + "\n")
+    proc.stdin.flush()
+    header = proc.stdout.readline().strip().split(",")
+    first = proc.stdout.readline()  # arrives while the rest of the input is still unwritten
+    assert first.count(",") == len(header) - 1
+    for line in lines[2:]:
+        proc.stdin.write(line + "\n")
+    proc.stdin.close()
+    rest = proc.stdout.read().splitlines()
+    err = proc.stderr.read()
+    watchdog.cancel()
+    assert proc.wait(timeout=60) == 0, err
+    assert "line 5" in err and "skipped 1 bad rows" in err
+    rows = [first.strip(), *rest]
+    assert len(rows) == 7
+    res_cols = [header.index(f"fit_residual_{r}_m") for r in ROLES]
+    out = np.array(
+        [
+            [float(c) if c not in ("none",) and not c.isalpha() else np.nan for c in r.split(",")]
+            for r in rows
+        ]
+    )
+    assert np.nanmax(out[:, res_cols]) < 1e-6  # clean keypoints fit exactly
+    ref = HybridMapper.from_files(seed_build.path)
+    good = np.delete(motion[:8], 3, axis=0)
+    names = ref.output_joint_names()
+    cols = [header.index(n) for n in names]
+    expected = np.array([ref.output_joints(ref.map(q).q_slave) for q in good])
+    assert np.abs(out[:, cols] - expected).max() < 1e-4
+    strict = subprocess.run(
+        cmd[:-2], input="\n".join(lines) + "\n", capture_output=True, text=True, timeout=60
+    )
+    assert strict.returncode == 2
+    assert "<stdin>: line 5" in strict.stderr and "keypoint" in strict.stderr

@@ -16,6 +16,7 @@ from typing import TextIO
 import numpy as np
 
 from hhm_cli.atomic import atomic_text
+from hhm_cli.errors import InputDataError
 from hhm_cli.io.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
 from hhm_cli.mapping.mapper import BatchResult, HybridMapper, MappingCounters
 
@@ -128,13 +129,102 @@ def map_keypoint_file(
     units: str = "m",
     with_gains: bool = False,
     actuated_only: bool = False,
+    skip_bad_rows: bool = False,
+    on_bad_row: Callable[[BadRow], None] | None = None,
 ) -> MapReport:
-    """Fit the mapper's master to a keypoint CSV (:mod:`hhm_cli.io.keypoint_csv`), then map
-    the fitted joints in one batch, as :func:`map_file` does."""
-    from hhm_cli.io.keypoint_csv import fit_keypoint_file
+    """Fit and map a keypoint CSV (a file, or standard input for ``-``) row by row, as a
+    stream: each output row is flushed as soon as its frame is mapped, so the command sits
+    in a live pipeline. A file output appears whole or not at all."""
+    from hhm_cli.io.keypoint_csv import open_keypoint_source
 
-    _, q, _, _ = fit_keypoint_file(input_path, mapper.master, units)
-    return map_joints(mapper, q, output, with_gains, actuated_only, ())
+    stream, source = open_keypoint_source(input_path)
+    try:
+        if isinstance(output, (str, Path)):
+            with atomic_text(output) as sink:
+                return map_keypoint_stream(
+                    mapper,
+                    stream,
+                    sink,
+                    source,
+                    units,
+                    with_gains,
+                    actuated_only,
+                    skip_bad_rows,
+                    on_bad_row,
+                )
+        return map_keypoint_stream(
+            mapper,
+            stream,
+            output,
+            source,
+            units,
+            with_gains,
+            actuated_only,
+            skip_bad_rows,
+            on_bad_row,
+        )
+    finally:
+        if source != "<stdin>":
+            stream.close()
+
+
+def map_keypoint_stream(
+    mapper: HybridMapper,
+    stream,
+    sink: TextIO,
+    source: str = "<stdin>",
+    units: str = "m",
+    with_gains: bool = False,
+    actuated_only: bool = False,
+    skip_bad_rows: bool = False,
+    on_bad_row: Callable[[BadRow], None] | None = None,
+) -> MapReport:
+    """Keypoint rows in, slave rows out, one at a time: each frame is fitted to the master
+    (warm-started from the last good one), then mapped. A frame the fit cannot use (a lost
+    keypoint, a flat palm, a hand 1000x off) stops the run naming its line, or with
+    ``skip_bad_rows`` is reported, counted and skipped, and the next frame is mapped. With
+    ``with_gains`` each row also carries k per pair, the thumb's pair, and each finger's fit
+    residual (``fit_residual_<finger>_m``)."""
+    from hhm_cli.fitting.fit import KeypointFitter
+    from hhm_cli.fitting.layouts import ROLES, UNITS
+    from hhm_cli.io.keypoint_csv import KeypointCsvReader
+
+    if units not in UNITS:
+        raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
+    reader = KeypointCsvReader(stream, source)
+    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units])
+    header = output_header(mapper, with_gains, actuated_only)
+    if with_gains:
+        header += [f"fit_residual_{r}_m" for r in ROLES]
+    sink.write(",".join(header) + "\n")
+    sink.flush()
+    bad: list[BadRow] = []
+    before = copy.deepcopy(mapper.counters)
+    mapper.reset()
+
+    def skip(row: BadRow) -> None:
+        bad.append(row)
+        if on_bad_row is not None:
+            on_bad_row(row)
+
+    for row in reader.rows(bad if skip_bad_rows else None, on_bad_row):
+        try:
+            fitted = fitter.fit(row.points, frame=row.line)
+        except InputDataError as exc:
+            problem = f"{source}: line {row.line}: {str(exc).removeprefix(f'frame {row.line}: ')}"
+            if not skip_bad_rows:
+                raise InputDataError(problem) from None
+            skip(BadRow(row.line, problem))
+            continue
+        frame = mapper.map(fitted.q)
+        line_out = format_row(mapper.output_joints(frame.q_slave, actuated_only))
+        if with_gains:
+            k = ",".join(f"{frame.k[p]:.12g}" for p in mapper.pair_fingers)
+            res = ",".join(f"{fitted.residual_m[r]:.6g}" for r in ROLES)
+            line_out += f",{k},{frame.thumb_pair or 'none'},{res}"
+        sink.write(line_out + "\n")
+        sink.flush()
+    return _report(mapper, before, bad)
 
 
 def map_joints(

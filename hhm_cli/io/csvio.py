@@ -74,6 +74,35 @@ def _text_lines(stream: Iterable[bytes | str], source: str) -> Iterator[str]:
         yield line.removeprefix("\ufeff") if number == 1 else line
 
 
+class CsvRecords:
+    """CSV records of a line stream, with the csv module's errors as one line naming the
+    file and line (shared by the joint and the keypoint readers)."""
+
+    def __init__(self, stream: Iterable[bytes | str], source: str) -> None:
+        self.source = source
+        self._reader = csv.reader(_text_lines(stream, source))
+
+    @property
+    def line_num(self) -> int:
+        return self._reader.line_num
+
+    def next(self) -> list[str] | None:
+        """The next record, or None at the end; unreadable text raises naming the line."""
+        try:
+            return next(self._reader)
+        except StopIteration:
+            return None
+        except csv.Error as exc:
+            line = self._reader.line_num
+            if "field larger" in str(exc):
+                problem = f"a cell longer than {MAX_CELL_CHARS} characters"
+            elif "NUL" in str(exc):
+                problem = "a NUL byte (binary data, not a CSV)"
+            else:
+                problem = f"not CSV ({exc})"
+            raise InputDataError(f"{self.source}: line {line}: {problem}") from None
+
+
 class JointCsvReader:
     """Reads a joint CSV row by row, reordering columns to ``expected`` names.
 
@@ -84,8 +113,8 @@ class JointCsvReader:
     def __init__(self, stream: Iterable[bytes | str], source: str, expected: Sequence[str]) -> None:
         self.source = source
         self.expected = tuple(expected)
-        self._reader = csv.reader(_text_lines(stream, source))
-        header = self._next()
+        self._records = CsvRecords(stream, source)
+        header = self._records.next()
         if header is None:
             raise InputDataError(f"{source}: empty file (expected a header of joint names)")
         header = [h.strip() for h in header]
@@ -106,22 +135,6 @@ class JointCsvReader:
         if dupes:
             raise InputDataError(f"{source}: line 1: column '{dupes[0]}' appears twice")
         self._order = [header.index(n) for n in self.expected]
-
-    def _next(self) -> list[str] | None:
-        """The next record, or None at the end; unreadable text raises naming the line."""
-        try:
-            return next(self._reader)
-        except StopIteration:
-            return None
-        except csv.Error as exc:
-            line = self._reader.line_num
-            if "field larger" in str(exc):
-                problem = f"a cell longer than {MAX_CELL_CHARS} characters"
-            elif "NUL" in str(exc):
-                problem = "a NUL byte (binary data, not a CSV)"
-            else:
-                problem = f"not CSV ({exc})"
-            raise InputDataError(f"{self.source}: line {line}: {problem}") from None
 
     def parse(self, cells: list[str], line: int) -> np.ndarray:
         """Values of one row in the expected order; raises naming line and column."""
@@ -153,8 +166,8 @@ class JointCsvReader:
     ) -> Iterator[JointRow]:
         """Yield rows; with ``bad`` given, bad rows are recorded there (and passed to
         ``on_bad`` as they occur) and skipped; without it the first bad row raises."""
-        while (cells := self._next()) is not None:
-            line = self._reader.line_num
+        while (cells := self._records.next()) is not None:
+            line = self._records.line_num
             if not cells or all(not c.strip() for c in cells):
                 continue
             try:

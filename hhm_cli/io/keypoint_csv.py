@@ -27,40 +27,40 @@ class KeypointFrames:
     """(N, P, 3) in the file's unit, keypoints in ``layout.names`` order; NaN where empty."""
 
 
-def read_keypoint_csv(path: str | Path) -> KeypointFrames:
-    """Read a whole keypoint CSV, or standard input for ``-`` (one line on any error: file,
-    line and column)."""
-    source = str(path)
-    try:
-        if source == "-":  # standard input, read whole (a stream fit comes with issue 13)
-            import io
+@dataclass(frozen=True)
+class KeypointRow:
+    """One data row: its line in the file and its keypoints, (P, 3), NaN where empty."""
 
-            from hhm_cli.io.csvio import open_stdin
+    line: int
+    points: np.ndarray
 
-            text = open_stdin().read().decode("utf-8-sig")
-            rows = list(csv.reader(io.StringIO(text)))
-            source = "<stdin>"
-        else:
-            with open(path, newline="", encoding="utf-8-sig") as fh:
-                rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise InputDataError(f"{source}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputDataError(f"{source}: not UTF-8 text") from None
-    if not rows:
-        raise InputDataError(f"{source}: empty (a keypoint CSV starts with a header)")
-    header = [h.strip() for h in rows[0]]
-    layout = detect_layout(header, source)
-    where = {name: i for i, name in enumerate(header)}
-    cols = [where[c] for c in layout.columns()]
-    out = np.empty((len(rows) - 1, len(layout.names), 3))
-    for r, row in enumerate(rows[1:]):
-        if len(row) != len(header):
+
+class KeypointCsvReader:
+    """Reads a keypoint CSV row by row (the layout from its header); lines as bytes (a file
+    opened ``rb``, standard input) or text."""
+
+    def __init__(self, stream, source: str) -> None:
+        from hhm_cli.io.csvio import CsvRecords
+
+        self.source = source
+        self._records = CsvRecords(stream, source)
+        header = self._records.next()
+        if header is None:
+            raise InputDataError(f"{source}: empty (a keypoint CSV starts with a header)")
+        self.header = [h.strip() for h in header]
+        self.layout = detect_layout(self.header, source)
+        where = {name: i for i, name in enumerate(self.header)}
+        self._cols = [where[c] for c in self.layout.columns()]
+
+    def parse(self, cells: list[str], line: int) -> np.ndarray:
+        if len(cells) != len(self.header):
             raise InputDataError(
-                f"{source}: line {r + 2}: {len(row)} fields, the header has {len(header)}"
+                f"{self.source}: line {line}: {len(cells)} fields, the header has "
+                f"{len(self.header)}"
             )
-        for k, c in enumerate(cols):
-            cell = row[c].strip()
+        out = np.empty((len(self.layout.names), 3))
+        for k, c in enumerate(self._cols):
+            cell = cells[c].strip()
             if cell == "":
                 value = np.nan
             else:
@@ -68,10 +68,59 @@ def read_keypoint_csv(path: str | Path) -> KeypointFrames:
                     value = float(cell)
                 except ValueError:
                     raise InputDataError(
-                        f"{source}: line {r + 2}: column '{header[c]}' is {cell!r}, not a number"
+                        f"{self.source}: line {line}: column '{self.header[c]}' is {cell!r}, "
+                        "not a number"
                     ) from None
-            out[r, k // 3, k % 3] = value
-    return KeypointFrames(layout, out)
+            out[k // 3, k % 3] = value
+        return out
+
+    def rows(self, bad=None, on_bad=None):
+        """Yield :class:`KeypointRow`; with ``bad`` (a list), unreadable rows are recorded
+        there (and passed to ``on_bad``) and skipped; without it the first one raises."""
+        from hhm_cli.io.csvio import BadRow
+
+        while (cells := self._records.next()) is not None:
+            line = self._records.line_num
+            if not cells or all(not c.strip() for c in cells):
+                continue
+            try:
+                yield KeypointRow(line, self.parse(cells, line))
+            except InputDataError as exc:
+                if bad is None:
+                    raise
+                row = BadRow(line, str(exc))
+                bad.append(row)
+                if on_bad is not None:
+                    on_bad(row)
+
+
+def open_keypoint_source(path: str | Path):
+    """``(line stream, source name)`` of a keypoint CSV file, or of standard input for ``-``."""
+    source = str(path)
+    if source == "-":
+        from hhm_cli.io.csvio import open_stdin
+
+        return open_stdin(), "<stdin>"
+    try:
+        return open(path, "rb"), source  # the caller closes it
+    except FileNotFoundError:
+        raise InputDataError(f"{source}: file not found") from None
+    except OSError as exc:
+        raise InputDataError(f"{source}: cannot read ({exc.strerror})") from None
+
+
+def read_keypoint_csv(path: str | Path) -> KeypointFrames:
+    """Read a whole keypoint CSV, or standard input for ``-`` (one line on any error: file,
+    line and column)."""
+    stream, source = open_keypoint_source(path)
+    try:
+        reader = KeypointCsvReader(stream, source)
+        points = [row.points for row in reader.rows()]
+    finally:
+        if source != "<stdin>":
+            stream.close()
+    shape = (0, len(reader.layout.names), 3)
+    return KeypointFrames(reader.layout, np.array(points) if points else np.empty(shape))
 
 
 def is_keypoint_csv(path: str | Path) -> bool:
