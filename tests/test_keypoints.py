@@ -514,3 +514,89 @@ def test_map_keypoints_streams_row_by_row_and_skips_a_lost_keypoint(
     )
     assert strict.returncode == 2
     assert "<stdin>: line 5" in strict.stderr and "keypoint" in strict.stderr
+
+
+def test_a_master_says_which_tracked_finger_drives_each_of_its_fingers(tmp_path, motion):
+    """A three-finger master whose 'middle' is driven by the tracker's ring finger
+    (`tracked_as: ring`): its joints come back from the ring keypoints, while the tracker's
+    own middle keypoints, thrown far away, are not read. A bad or doubled `tracked_as` is one
+    line naming the key and the valid choices."""
+    import copy
+    from pathlib import Path
+
+    import yaml
+
+    from hhm_cli.errors import HandFileError
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand
+
+    doc = yaml.safe_load(Path("hands/paradigmatic.yaml").read_text())
+    doc["fingers"] = [f for f in doc["fingers"] if f["role"] in ("thumb", "index", "middle")]
+    doc["fingers"][2]["tracked_as"] = "ring"
+    path = tmp_path / "three.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    hand = build_hand(load_hand(path))
+    layout = LAYOUTS["mediapipe"]
+    full = build_hand(load_hand("hands/paradigmatic.yaml"))
+    cols = [full.joint_names.index(n) for n in hand.joint_names]
+    q = motion[:, cols]
+    frames = []
+    for qi in q:
+        pts = {layout.wrist: np.zeros(3)}
+        for role, tracked in (("thumb", "thumb"), ("index", "index"), ("middle", "ring")):
+            points = _origins(hand.finger(role), qi[hand.slices[role]])
+            for name, p in zip(layout.fingers[tracked][-len(points) :], points):
+                pts[name] = p
+        far = {n: np.full(3, 5.0) for n in layout.fingers["middle"]}
+        frames.append([pts.get(n, far.get(n, np.zeros(3))) for n in layout.names])
+    fitter = KeypointFitter(hand, layout)
+    assert fitter.roles == ("thumb", "index", "middle")
+    got = np.array([fitter.fit(np.array(f)).q for f in frames])
+    assert np.abs(got - q).max() < 1e-4
+    for value, needle in (("pinky", "tracked_as"), ("index", "drives two fingers")):
+        bad = copy.deepcopy(doc)
+        bad["fingers"][2]["tracked_as"] = value
+        path.write_text(yaml.safe_dump(bad))
+        with pytest.raises(HandFileError, match=needle):
+            load_hand(path)
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_a_30hz_stream_with_dropped_and_lost_frames_recovers(master, seed_mapper, seed):
+    """Keypoints of the authors' motion as a 30 Hz stream (every other frame), with 5 % of
+    frames never sent and 5 % missing a keypoint (random, per seed; nothing was tuned on
+    them): every frame that is mapped equals the uninterrupted stream's output for that frame
+    within 1e-6 rad, so no output jumps beyond what the motion between the frames explains."""
+    import io
+
+    from hhm_cli.evaluation.motion import tips_to_tips
+    from hhm_cli.io.batch import map_keypoint_stream
+
+    q = np.clip(tips_to_tips(801).q, master.lower_rad, master.upper_rad)[::2]
+    layout = LAYOUTS["mediapipe"]
+    frames = np.array([keypoints_of(master, x, layout) for x in q])
+    rng = np.random.default_rng(seed)
+    drop = rng.random(len(q)) < 0.05
+    lost = ~drop & (rng.random(len(q)) < 0.05)
+    drop[0] = lost[0] = False
+
+    def stream(rows, lost_rows):
+        text = [",".join(layout.columns())]
+        for i in rows:
+            f = frames[i].copy()
+            if i in lost_rows:
+                f[rng.integers(len(f))] = np.nan
+            text.append(",".join("" if not np.isfinite(v) else f"{v:.12f}" for v in f.ravel()))
+        out = io.StringIO()
+        report = map_keypoint_stream(
+            seed_mapper, io.StringIO("\n".join(text) + "\n"), out, skip_bad_rows=True
+        )
+        rows_out = out.getvalue().splitlines()[1:]
+        return np.array([[float(c) for c in r.split(",")] for r in rows_out]), report
+
+    full, _ = stream(range(len(q)), set())
+    sent = [i for i in range(len(q)) if not drop[i]]
+    got, report = stream(sent, set(np.flatnonzero(lost)))
+    assert len(report.skipped) == lost.sum() > 0 and drop.sum() > 0
+    mapped = [i for i in sent if not lost[i]]
+    assert np.abs(got - full[mapped]).max() < 1e-6

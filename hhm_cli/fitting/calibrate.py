@@ -26,7 +26,7 @@ import yaml
 
 from hhm_cli.errors import HandFileError, InputDataError
 from hhm_cli.fitting.fit import KeypointFitter, model_points
-from hhm_cli.fitting.layouts import ROLES, Layout
+from hhm_cli.fitting.layouts import Layout
 from hhm_cli.model.hand_file import DhChain, Hand
 from hhm_cli.model.kinematics import HandKinematics
 
@@ -92,17 +92,18 @@ def calibrate(
     palm_rows = fitter.palm_rows
     palm_model = fitter.palm_model_m
     wrist = palm_rows[0]
-    base_obs: dict[str, list[np.ndarray]] = {r: [] for r in ROLES}
+    roles = fitter.roles
+    base_obs: dict[str, list[np.ndarray]] = {r: [] for r in roles}
     for frame in pts:
         rot = _kabsch_rotation(palm_model, frame[palm_rows])
-        for role in ROLES:
+        for role in roles:
             base_obs[role].append(rot.T @ (frame[rows[role][0]] - frame[wrist]))
     doc = yaml.safe_load(hand.path.read_text(encoding="utf-8"))
     to_file = 1.0 / LENGTH_UNITS[hand.length_unit]
     ratios: dict[str, tuple[float, ...]] = {}
     shifts: dict[str, float] = {}
     by_role = {f["role"]: f for f in doc["fingers"]}
-    for role in ROLES:
+    for role in roles:
         chain = master.finger(role)
         cols = master.slices[role]
         model_pts = model_points(chain, home[cols])

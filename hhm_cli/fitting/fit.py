@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hhm_cli.errors import InputDataError
-from hhm_cli.fitting.layouts import ROLES, Layout
+from hhm_cli.fitting.layouts import Layout
 from hhm_cli.fitting.solver import fit_points
 from hhm_cli.model.ik import chain_arrays
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
@@ -99,15 +99,16 @@ class KeypointFitter:
         home = np.clip(np.zeros(len(master.lower_rad)), master.lower_rad, master.upper_rad)
         palm_model = [np.zeros(3)]
         self._palm_rows = [self._wrist]
-        for role in ROLES:
+        for finger in master.hand.fingers:
+            role, tracked = finger.role, finger.tracker_finger
             chain = master.finger(role)
             cols = master.slices[role]
             n_points = len(model_points(chain, home[cols]))
-            names = layout.fingers[role][-n_points:]
+            names = layout.fingers[tracked][-n_points:]
             if len(names) < n_points:
                 raise InputDataError(
-                    f"layout {layout.name}: finger '{role}' has {len(names)} keypoints, the "
-                    f"master's needs {n_points}"
+                    f"layout {layout.name}: finger '{tracked}' has {len(names)} keypoints, the "
+                    f"master's '{role}' needs {n_points}"
                 )
             rows = np.array([index[n] for n in names])
             weights = np.ones(len(rows))
@@ -122,6 +123,11 @@ class KeypointFitter:
 
     def reset(self) -> None:
         self._previous = None
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """The master fingers fitted, in the hand's order (the residuals' keys)."""
+        return tuple(role for role, *_ in self._fingers)
 
     @property
     def finger_rows(self) -> dict[str, np.ndarray]:

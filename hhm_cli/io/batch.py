@@ -186,7 +186,7 @@ def map_keypoint_stream(
     ``with_gains`` each row also carries k per pair, the thumb's pair, and each finger's fit
     residual (``fit_residual_<finger>_m``)."""
     from hhm_cli.fitting.fit import KeypointFitter
-    from hhm_cli.fitting.layouts import ROLES, UNITS
+    from hhm_cli.fitting.layouts import UNITS
     from hhm_cli.io.keypoint_csv import KeypointCsvReader
 
     if units not in UNITS:
@@ -195,7 +195,7 @@ def map_keypoint_stream(
     fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units])
     header = output_header(mapper, with_gains, actuated_only)
     if with_gains:
-        header += [f"fit_residual_{r}_m" for r in ROLES]
+        header += [f"fit_residual_{r}_m" for r in fitter.roles]
     sink.write(",".join(header) + "\n")
     sink.flush()
     bad: list[BadRow] = []
@@ -220,7 +220,7 @@ def map_keypoint_stream(
         line_out = format_row(mapper.output_joints(frame.q_slave, actuated_only))
         if with_gains:
             k = ",".join(f"{frame.k[p]:.12g}" for p in mapper.pair_fingers)
-            res = ",".join(f"{fitted.residual_m[r]:.6g}" for r in ROLES)
+            res = ",".join(f"{fitted.residual_m[r]:.6g}" for r in fitter.roles)
             line_out += f",{k},{frame.thumb_pair or 'none'},{res}"
         sink.write(line_out + "\n")
         sink.flush()

@@ -166,10 +166,8 @@ def fit_keypoint_file(
     """Fit every frame of a keypoint CSV to ``master`` (its kinematics) as a stream, each frame
     warm-started from the last: ``(master joint names, (N, n) joints, (N, 5) residuals in m,
     finger roles)``."""
-    from hhm_cli.fitting.layouts import ROLES
-
     fitted = fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path))
-    return master.joint_names, fitted.q, fitted.residual_m, ROLES
+    return master.joint_names, fitted.q, fitted.residual_m, fitted.roles
 
 
 @dataclass(frozen=True)
@@ -179,9 +177,10 @@ class FittedFrames:
     q: np.ndarray
     """(N, n) master joints."""
     residual_m: np.ndarray
-    """(N, 5) per finger (:data:`hhm_cli.fitting.layouts.ROLES`), RMS keypoint distance."""
+    """(N, F) per master finger (``roles``), RMS keypoint distance."""
     transform_hand_in_input: np.ndarray
     """(N, 4, 4) each frame's palm transform: input coordinates (m) = R @ hand + t."""
+    roles: tuple[str, ...] = ()
 
 
 def fit_keypoint_frames(
@@ -190,14 +189,13 @@ def fit_keypoint_frames(
     """Fit frames one after another, each warm-started from the last; a bad frame is one
     line naming ``source``, the frame and the keypoint."""
     from hhm_cli.fitting.fit import KeypointFitter
-    from hhm_cli.fitting.layouts import ROLES
 
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
     fitter = KeypointFitter(master, frames.layout, UNITS[units])
     n = len(frames.points)
     q = np.empty((n, len(master.joint_names)))
-    residual = np.empty((n, len(ROLES)))
+    residual = np.empty((n, len(fitter.roles)))
     transforms = np.empty((n, 4, 4))
     for i, pts in enumerate(frames.points):
         try:
@@ -205,9 +203,9 @@ def fit_keypoint_frames(
         except InputDataError as exc:
             raise InputDataError(f"{source}: {exc}") from None
         q[i] = result.q
-        residual[i] = [result.residual_m[r] for r in ROLES]
+        residual[i] = [result.residual_m[r] for r in fitter.roles]
         transforms[i] = result.transform_hand_in_input
-    return FittedFrames(q, residual, transforms)
+    return FittedFrames(q, residual, transforms, fitter.roles)
 
 
 def calibrate_file(

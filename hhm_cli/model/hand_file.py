@@ -116,6 +116,13 @@ class Finger:
     chain: DhChain | ModelChain
     joints: tuple[Joint, ...]
     planes: PlaneNormals | None
+    tracked_as: str | None = None
+    """Which hand-tracking finger (thumb, index, middle, ring, little) drives this finger when
+    the hand is a master fitted to keypoints (:mod:`hhm_cli.fitting`); None: its own role."""
+
+    @property
+    def tracker_finger(self) -> str:
+        return self.tracked_as or self.role
 
 
 @dataclass(frozen=True)
@@ -376,7 +383,9 @@ def load_hand(path: str | Path) -> Hand:
     sources: list[Path] = [path]
     for i, raw in enumerate(doc["fingers"]):
         key = f"fingers[{i}]"
-        spec = ctx.mapping(raw, key, required=("role",), optional=("dh", "model", "planes"))
+        spec = ctx.mapping(
+            raw, key, required=("role",), optional=("dh", "model", "planes", "tracked_as")
+        )
         role = ctx.choice(spec["role"], join_key(key, "role"), ROLES)
         if any(f.role == role for f in fingers):
             raise ctx.fail(join_key(key, "role"), f"role '{role}' appears twice")
@@ -390,7 +399,16 @@ def load_hand(path: str | Path) -> Hand:
             joints = ()
             if chain.model_path not in sources:
                 sources.append(chain.model_path)
-        fingers.append(Finger(role=role, chain=chain, joints=joints, planes=planes))
+        tracked = None
+        if "tracked_as" in spec:
+            tracked = ctx.choice(spec["tracked_as"], join_key(key, "tracked_as"), ROLES)
+            if any(f.tracker_finger == tracked for f in fingers):
+                raise ctx.fail(
+                    join_key(key, "tracked_as"), f"tracker finger '{tracked}' drives two fingers"
+                )
+        fingers.append(
+            Finger(role=role, chain=chain, joints=joints, planes=planes, tracked_as=tracked)
+        )
 
     if "thumb" not in {f.role for f in fingers}:
         raise ctx.fail("fingers", "a hand needs a finger with role 'thumb'")
