@@ -681,17 +681,24 @@ def fit_cmd(
     from hhm_cli.io.csvio import write_joint_csv, write_rows
     from hhm_cli.io.keypoint_csv import fit_keypoint_file, master_hand
 
-    names, q, residual, roles = _run(
-        lambda: fit_keypoint_file(keypoints, master_hand(master), units)
-    )
-    header, rows = list(names), q
+    hand = _run(lambda: master_hand(master))
+    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units))
+    header, rows = list(hand.joint_names), fitted.q
     if with_residuals:
-        header += [f"residual_{r}_m" for r in roles]
-        rows = np.hstack([q, residual])
+        header += [f"residual_{r}_m" for r in fitted.roles]
+        rows = np.hstack([fitted.q, fitted.residual_m])
     if output is None:
         write_rows(sys.stdout, header, rows)
     else:
         write_joint_csv(output, header, rows)
+    text = f"hhm fit: {len(fitted.q)} frames"
+    if fitted.frames_out_of_limits:
+        joints = ", ".join(f"{k}: {v}" for k, v in sorted(fitted.out_of_limits_by_joint.items()))
+        text += (
+            f"; {fitted.frames_out_of_limits} frames' keypoints asked for master joints beyond "
+            f"the model limits (fitted at the limits; {joints})"
+        )
+    typer.echo(text, err=True)
 
 
 @app.command("serve")

@@ -600,3 +600,32 @@ def test_a_30hz_stream_with_dropped_and_lost_frames_recovers(master, seed_mapper
     assert len(report.skipped) == lost.sum() > 0 and drop.sum() > 0
     mapped = [i for i in sent if not lost[i]]
     assert np.abs(got - full[mapped]).max() < 1e-6
+
+
+def test_keypoints_past_the_limits_are_counted_as_joint_input_is(master, seed_mapper):
+    """The authors' motion bends thumb_2 and little_3 past the master's limits. Its keypoints,
+    fitted within the limits, are counted frame for frame and joint for joint as the joint
+    input beyond the limits is (compared against the joint path's own count); the motion
+    clipped into the limits gives no count at all (no false excursions at a limit)."""
+    import io
+
+    from hhm_cli.evaluation.motion import tips_to_tips
+    from hhm_cli.io.batch import map_joints, map_keypoint_stream
+
+    q = tips_to_tips(801).q
+    layout = LAYOUTS["mediapipe"]
+
+    def keypoint_report(motion_q):
+        frames = [keypoints_of(master, x, layout) for x in motion_q]
+        rows = [",".join(layout.columns())]
+        rows += [",".join(f"{v:.12f}" for v in f.ravel()) for f in frames]
+        return map_keypoint_stream(seed_mapper, io.StringIO("\n".join(rows) + "\n"), io.StringIO())
+
+    joints = map_joints(seed_mapper, q, io.StringIO(), False, False, ())
+    fitted = keypoint_report(q)
+    assert joints.frames_out_of_limits == 32
+    assert fitted.frames_out_of_limits == joints.frames_out_of_limits
+    assert fitted.out_of_limits_by_joint == joints.out_of_limits_by_joint
+    assert "fitted at the limits" in fitted.summary()
+    clipped = keypoint_report(np.clip(q, master.lower_rad, master.upper_rad))
+    assert clipped.frames_out_of_limits == 0

@@ -52,6 +52,9 @@ class FitResult:
     """Per finger, the RMS distance of its keypoints to the fitted model's."""
     transform_hand_in_input: np.ndarray
     """(4, 4) the palm transform: input coordinates = R @ hand + t."""
+    excursions: tuple[str, ...] = ()
+    """Master joints the keypoints push past a limit: the fit holds them at it (the frame's
+    excursions, counted as joint input beyond the limits is)."""
 
 
 def _distinct(origins: np.ndarray) -> np.ndarray:
@@ -184,13 +187,22 @@ class KeypointFitter:
             else 0.5 * (master.lower_rad + master.upper_rad)
         )
         residual = {}
+        held = np.zeros(len(q), dtype=np.int64)
         for role, arrays, joints, cols, rows, weights in self._fingers:
             x = np.array(q[cols])
+            h = np.zeros(len(x), dtype=np.int64)
             residual[role] = float(
-                fit_points(arrays, joints, in_hand[rows], weights, x, MAX_ITERATIONS, TOLERANCE_RAD)
+                fit_points(
+                    arrays, joints, in_hand[rows], weights, x, MAX_ITERATIONS, TOLERANCE_RAD, h
+                )
             )
             q[cols] = x
+            held[cols] = h
         self._previous = q.copy()
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t
-        return FitResult(q=q, residual_m=residual, transform_hand_in_input=transform)
+        names = master.joint_names
+        excursions = tuple(names[j] for j in np.flatnonzero(held))
+        return FitResult(
+            q=q, residual_m=residual, transform_hand_in_input=transform, excursions=excursions
+        )

@@ -56,11 +56,18 @@ def _evaluate(chain, point_joints, target, weights, q, work, pts, jac, res):
     return cost
 
 
+EXCURSION_GRADIENT = 1e-9
+"""m^2/rad: a held joint's cost gradient above this is an excursion (about 20 um of residual
+through a 5 cm lever); clean keypoints at a limit give ~1e-16."""
+
+
 @numba.njit(cache=True, nogil=True)
-def fit_points(chain, point_joints, target, weights, q, max_iterations, tolerance):
+def fit_points(chain, point_joints, target, weights, q, max_iterations, tolerance, held):
     """Fit ``q`` (in place, within ``chain``'s limits) so the finger's points meet ``target``
     ((k + 1, 3): the origins of ``point_joints``, then the tip); returns the RMS distance
-    (unweighted)."""
+    (unweighted). ``held[j]`` is set to 1 where the answer holds joint j at a limit that the
+    keypoints push it past (the cost's gradient points out of the range by more than
+    :data:`EXCURSION_GRADIENT`), else 0: the keypoints' excursions beyond the limits."""
     lo, hi = chain[4], chain[5]
     n_model = chain[0].shape[0]
     n = q.shape[0]
@@ -117,6 +124,13 @@ def fit_points(chain, point_joints, target, weights, q, max_iterations, toleranc
             damping *= 10.0
             if damping > 1e8:
                 break
+    for i in range(n):
+        g = 0.0
+        for row in range(3 * k):
+            g += jac[row, i] * res[row]
+        at_lo = q[i] <= lo[i] and g > EXCURSION_GRADIENT
+        at_hi = q[i] >= hi[i] and g < -EXCURSION_GRADIENT
+        held[i] = 1 if (at_lo or at_hi) else 0
     total = 0.0
     for m in range(k):
         for a in range(3):

@@ -30,6 +30,8 @@ class MapReport:
     frames_out_of_limits: int = 0
     out_of_limits_by_joint: dict[str, int] = field(default_factory=dict)
     ik_not_converged: int = 0
+    input_kind: str = "joints"
+    """``keypoints``: the limits were asked past by the keypoints, and fitted at them."""
 
     def summary(self) -> str:
         text = f"mapped {self.frames} frames"
@@ -37,10 +39,16 @@ class MapReport:
             text += f", skipped {len(self.skipped)} bad rows"
         if self.frames_out_of_limits:
             joints = ", ".join(f"{k}: {v}" for k, v in sorted(self.out_of_limits_by_joint.items()))
-            text += (
-                f"; {self.frames_out_of_limits} frames had master joints outside the model "
-                f"limits (mapped as given; {joints})"
-            )
+            if self.input_kind == "keypoints":
+                text += (
+                    f"; {self.frames_out_of_limits} frames' keypoints asked for master joints "
+                    f"beyond the model limits (fitted at the limits; {joints})"
+                )
+            else:
+                text += (
+                    f"; {self.frames_out_of_limits} frames had master joints outside the model "
+                    f"limits (mapped as given; {joints})"
+                )
         if self.ik_not_converged:
             text += (
                 f"; {self.ik_not_converged} IK solves stopped at the iteration limit before "
@@ -96,7 +104,9 @@ def _gain_cells(mapper: HybridMapper, result: BatchResult, i: int) -> str:
     return ",".join(f"{v:.12g}" for v in result.k[i]) + f",{name}"
 
 
-def _report(mapper: HybridMapper, before: MappingCounters, skipped) -> MapReport:
+def _report(
+    mapper: HybridMapper, before: MappingCounters, skipped, input_kind: str = "joints"
+) -> MapReport:
     """The run's report from the mapper's own counters (the one place frames are counted)."""
     run = mapper.counters.since(before)
     return MapReport(
@@ -105,6 +115,7 @@ def _report(mapper: HybridMapper, before: MappingCounters, skipped) -> MapReport
         frames_out_of_limits=run.frames_out_of_limits,
         out_of_limits_by_joint=dict(run.by_joint),
         ik_not_converged=run.ik_not_converged,
+        input_kind=input_kind,
     )
 
 
@@ -216,6 +227,7 @@ def map_keypoint_stream(
                 raise InputDataError(problem) from None
             skip(BadRow(row.line, problem))
             continue
+        mapper.counters.record(fitted.excursions)  # the fitted joints are within the limits
         frame = mapper.map(fitted.q)
         line_out = format_row(mapper.output_joints(frame.q_slave, actuated_only))
         if with_gains:
@@ -224,7 +236,7 @@ def map_keypoint_stream(
             line_out += f",{k},{frame.thumb_pair or 'none'},{res}"
         sink.write(line_out + "\n")
         sink.flush()
-    return _report(mapper, before, bad)
+    return _report(mapper, before, bad, "keypoints")
 
 
 def map_joints(

@@ -160,14 +160,10 @@ def master_hand(master_file: str | Path | None = None):
     return build_hand(load_pair(DEFAULT_PAIR_FILE).master)
 
 
-def fit_keypoint_file(
-    path: str | Path, master, units: str = "m"
-) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, tuple[str, ...]]:
+def fit_keypoint_file(path: str | Path, master, units: str = "m") -> FittedFrames:
     """Fit every frame of a keypoint CSV to ``master`` (its kinematics) as a stream, each frame
-    warm-started from the last: ``(master joint names, (N, n) joints, (N, 5) residuals in m,
-    finger roles)``."""
-    fitted = fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path))
-    return master.joint_names, fitted.q, fitted.residual_m, fitted.roles
+    warm-started from the last (:class:`FittedFrames`)."""
+    return fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path))
 
 
 @dataclass(frozen=True)
@@ -181,6 +177,9 @@ class FittedFrames:
     transform_hand_in_input: np.ndarray
     """(N, 4, 4) each frame's palm transform: input coordinates (m) = R @ hand + t."""
     roles: tuple[str, ...] = ()
+    out_of_limits_by_joint: dict[str, int] | None = None
+    """Per master joint, the frames whose keypoints asked for it past a limit."""
+    frames_out_of_limits: int = 0
 
 
 def fit_keypoint_frames(
@@ -197,6 +196,8 @@ def fit_keypoint_frames(
     q = np.empty((n, len(master.joint_names)))
     residual = np.empty((n, len(fitter.roles)))
     transforms = np.empty((n, 4, 4))
+    by_joint: dict[str, int] = {}
+    beyond = 0
     for i, pts in enumerate(frames.points):
         try:
             result = fitter.fit(pts, frame=i)
@@ -205,7 +206,10 @@ def fit_keypoint_frames(
         q[i] = result.q
         residual[i] = [result.residual_m[r] for r in fitter.roles]
         transforms[i] = result.transform_hand_in_input
-    return FittedFrames(q, residual, transforms, fitter.roles)
+        beyond += bool(result.excursions)
+        for name in result.excursions:
+            by_joint[name] = by_joint.get(name, 0) + 1
+    return FittedFrames(q, residual, transforms, fitter.roles, by_joint, beyond)
 
 
 def calibrate_file(

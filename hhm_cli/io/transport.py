@@ -439,10 +439,12 @@ class MappingService:
                 stream = frame_stream
             if isinstance(message, KeypointMessage):
                 try:
-                    q_master = self._fitters[message.layout.name].fit(message.points).q
+                    fitted = self._fitters[message.layout.name].fit(message.points)
                 except InputDataError as exc:  # a lost keypoint, a flat palm: this frame only
                     self._reject("bad-keypoints", f"seq {message.seq}: {exc}")
                     continue
+                self.mapper.counters.record(fitted.excursions)
+                q_master = fitted.q
             else:
                 q_master = message.position
             try:
@@ -518,6 +520,7 @@ class MappingService:
             "keys": self.keys.__dict__,
             "counters": self.counters.as_dict(),
             "ik_not_converged": self.mapper.counters.ik_not_converged,
+            "master_out_of_limits": self.mapper.counters.frames_out_of_limits,
             "max_lag_ms": self.max_lag_s * 1e3,
             "process": {
                 "realtime_priority": realtime_priority(),

@@ -116,6 +116,14 @@ class MappingCounters:
     """Cartesian solves that hit the iteration limit (their result is still within limits)."""
     by_joint: dict[str, int] = field(default_factory=dict)
 
+    def record(self, out_of_limits: tuple[str, ...]) -> None:
+        """Count one frame whose master joints ``out_of_limits`` were outside the limits
+        (given so, or, for keypoint input, asked for by the keypoints and fitted at them)."""
+        if out_of_limits:
+            self.frames_out_of_limits += 1
+            for n in out_of_limits:
+                self.by_joint[n] = self.by_joint.get(n, 0) + 1
+
     def since(self, earlier: MappingCounters) -> MappingCounters:
         """The counts added after ``earlier`` (a copy taken with :func:`copy.deepcopy`)."""
         return MappingCounters(
@@ -301,9 +309,7 @@ class HybridMapper:
         out_of_limits: tuple[str, ...] = ()
         if bad[0].any():
             out_of_limits = tuple(n for n, b in zip(self.master_joint_names, bad[0]) if b)
-            c.frames_out_of_limits += 1
-            for n in out_of_limits:
-                c.by_joint[n] = c.by_joint.get(n, 0) + 1
+            c.record(out_of_limits)
         tp = int(thumb[0])
         return FrameResult(
             q_slave=q_out[0].copy(),
