@@ -629,3 +629,25 @@ def test_keypoints_past_the_limits_are_counted_as_joint_input_is(master, seed_ma
     assert "fitted at the limits" in fitted.summary()
     clipped = keypoint_report(np.clip(q, master.lower_rad, master.upper_rad))
     assert clipped.frames_out_of_limits == 0
+
+
+def test_the_optional_temporal_prior_leaves_clean_keypoints_exact_and_steadies_noisy_ones(
+    master, motion
+):
+    """With the prior on, clean keypoints still come back exactly (the noise it weighs is
+    estimated from the fit's residuals, ~0 here); on a hand held still under 2 mm noise, the
+    fitted joints scatter less than without it."""
+    layout = LAYOUTS["openxr"]
+    frames = np.array([keypoints_of(master, q, layout) for q in motion])
+    smooth = KeypointFitter(master, layout, process_noise_rad=0.01)
+    q = np.array([smooth.fit(f).q for f in frames])
+    assert np.abs(q - motion).max() < 1e-4
+    still = keypoints_of(master, motion[len(motion) // 2], layout)
+    rng = np.random.default_rng(77)
+    noisy = still + rng.normal(0.0, 0.002, (300, *still.shape))
+    spread = {}
+    for label, noise in (("plain", 0.0), ("prior", 0.01)):
+        fitter = KeypointFitter(master, layout, process_noise_rad=noise)
+        got = np.array([fitter.fit(f).q for f in noisy])[50:]
+        spread[label] = float(np.median(got.std(axis=0)))
+    assert spread["prior"] < 0.7 * spread["plain"], spread

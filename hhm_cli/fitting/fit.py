@@ -35,6 +35,17 @@ FLAT_PALM = 1e-3
 """The palm points' second singular value below this fraction of the first: collinear."""
 SCALE_RANGE = (0.2, 5.0)
 """Operator palm size / model palm size outside this: wrong units, not a hand."""
+PROCESS_NOISE_RAD = 0.0
+"""How far a joint is expected to move between two frames (rad), against which the optional
+temporal prior weighs the keypoints' noise; 0 (the default) fits every frame on its own.
+Off by default because no value carried over between motions: chosen on generated pinch
+motions (seeds 9001-9003, 2 mm noise), 0.005 rad lagged the authors' faster motion by up to
+41 mm at its contacts (docs/keypoints.md has the table). A per-frame prior depends on the
+frame rate and the speed of the motion."""
+VELOCITY_GAIN = 1.0
+"""The prior predicts the joints at the previous frame plus this share of the last step."""
+NOISE_RATE = 0.1
+"""The keypoint noise estimate follows the fit's residuals with this rate per frame."""
 TIP_WEIGHT = 2.0
 """Weight of the tip against the other keypoints: a touch of two tips stays a touch."""
 MAX_ITERATIONS = 100
@@ -92,7 +103,13 @@ class KeypointFitter:
     """Fits the master hand's joints to frames of one layout; keeps the last answer as the
     next frame's start (:meth:`reset` forgets it)."""
 
-    def __init__(self, master: HandKinematics, layout: Layout, unit_m: float = 1.0) -> None:
+    def __init__(
+        self,
+        master: HandKinematics,
+        layout: Layout,
+        unit_m: float = 1.0,
+        process_noise_rad: float | None = None,
+    ) -> None:
         self.master = master
         self.layout = layout
         self.unit_m = unit_m
@@ -123,9 +140,24 @@ class KeypointFitter:
         self._palm_model = np.array(palm_model)
         self._palm_size = np.linalg.norm(self._palm_model - self._palm_model.mean(axis=0))
         self._previous: np.ndarray | None = None
+        self.process_noise_rad = (
+            PROCESS_NOISE_RAD if process_noise_rad is None else process_noise_rad
+        )
+        self._noise2: dict[str, float] = {}
+        self._before: np.ndarray | None = None
 
     def reset(self) -> None:
         self._previous = None
+        self._before = None
+        self._noise2 = {}
+
+    def _prior_weight(self, role: str) -> float:
+        """sigma_m^2 / sigma_q^2: the keypoint noise variance (estimated from the fit's own
+        residuals, so clean keypoints get ~0 and are fitted exactly) over the joints' expected
+        change per frame (:data:`PROCESS_NOISE_RAD`): a maximum a posteriori fit."""
+        if self._previous is None or self.process_noise_rad <= 0:
+            return 0.0
+        return self._noise2.get("hand", 0.0) / self.process_noise_rad**2
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -190,14 +222,36 @@ class KeypointFitter:
         held = np.zeros(len(q), dtype=np.int64)
         for role, arrays, joints, cols, rows, weights in self._fingers:
             x = np.array(q[cols])
+            prior = np.array(q[cols])
+            if self._before is not None:  # constant velocity: where the joints are heading
+                prior += VELOCITY_GAIN * (prior - self._before[cols])
+                prior = np.clip(prior, master.lower_rad[cols], master.upper_rad[cols])
             h = np.zeros(len(x), dtype=np.int64)
-            residual[role] = float(
+            w = self._prior_weight(role)
+            r = float(
                 fit_points(
-                    arrays, joints, in_hand[rows], weights, x, MAX_ITERATIONS, TOLERANCE_RAD, h
+                    arrays,
+                    joints,
+                    in_hand[rows],
+                    weights,
+                    x,
+                    MAX_ITERATIONS,
+                    TOLERANCE_RAD,
+                    h,
+                    prior,
+                    w,
                 )
             )
+            residual[role] = r
             q[cols] = x
             held[cols] = h
+        # The noise estimate: the median finger's residual, so that a finger held at a limit
+        # (missing its keypoints because the hand left the model's range, not because of
+        # noise) does not count; per coordinate, followed at NOISE_RATE.
+        sample = float(np.median([r * r for r in residual.values()])) / 3.0
+        old = self._noise2.get("hand")
+        self._noise2["hand"] = sample if old is None else old + NOISE_RATE * (sample - old)
+        self._before = self._previous
         self._previous = q.copy()
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t

@@ -62,12 +62,27 @@ through a 5 cm lever); clean keypoints at a limit give ~1e-16."""
 
 
 @numba.njit(cache=True, nogil=True)
-def fit_points(chain, point_joints, target, weights, q, max_iterations, tolerance, held):
+def _prior_cost(q, prior, weight):
+    if weight == 0.0:
+        return 0.0
+    c = 0.0
+    for i in range(q.shape[0]):
+        d = q[i] - prior[i]
+        c += d * d
+    return weight * c
+
+
+@numba.njit(cache=True, nogil=True)
+def fit_points(
+    chain, point_joints, target, weights, q, max_iterations, tolerance, held, prior, prior_weight
+):
     """Fit ``q`` (in place, within ``chain``'s limits) so the finger's points meet ``target``
     ((k + 1, 3): the origins of ``point_joints``, then the tip); returns the RMS distance
-    (unweighted). ``held[j]`` is set to 1 where the answer holds joint j at a limit that the
-    keypoints push it past (the cost's gradient points out of the range by more than
-    :data:`EXCURSION_GRADIENT`), else 0: the keypoints' excursions beyond the limits."""
+    (unweighted). ``prior_weight * |q - prior|^2`` is added to the cost (m^2; 0: none), a
+    pull toward where the previous frames put the joints. ``held[j]`` is set to 1 where the
+    answer holds joint j at a limit that the keypoints push it past (the cost's gradient points
+    out of the range by more than :data:`EXCURSION_GRADIENT`), else 0: the keypoints'
+    excursions beyond the limits."""
     lo, hi = chain[4], chain[5]
     n_model = chain[0].shape[0]
     n = q.shape[0]
@@ -81,18 +96,20 @@ def fit_points(chain, point_joints, target, weights, q, max_iterations, toleranc
     for j in range(n):
         q[j] = min(max(q[j], lo[j]), hi[j])
     cost = _evaluate(chain, point_joints, target, weights, q, work, pts, jac, res)
+    cost += _prior_cost(q, prior, prior_weight)
     damping = 1e-9
     for _ in range(max_iterations):
         for i in range(n):
             g = 0.0
             for row in range(3 * k):
                 g += jac[row, i] * res[row]
-            grad[i] = g
+            grad[i] = g + prior_weight * (q[i] - prior[i])
             for j in range(n):
                 h = 0.0
                 for row in range(3 * k):
                     h += jac[row, i] * jac[row, j]
                 hess[i, j] = h
+            hess[i, i] += prior_weight
         for i in range(n):
             hess[i, i] += damping * (1.0 + hess[i, i])
         for j in range(n):  # a joint at a bound that the step would push out is held
@@ -105,7 +122,7 @@ def fit_points(chain, point_joints, target, weights, q, max_iterations, toleranc
             moved = max(moved, abs(q_new[j] - q[j]))
         new_cost = _evaluate(
             chain, point_joints, target, weights, q_new, work, pts_new, jac_new, res_new
-        )
+        ) + _prior_cost(q_new, prior, prior_weight)
         if new_cost <= cost:
             cost = new_cost
             for j in range(n):
@@ -124,7 +141,7 @@ def fit_points(chain, point_joints, target, weights, q, max_iterations, toleranc
             damping *= 10.0
             if damping > 1e8:
                 break
-    for i in range(n):
+    for i in range(n):  # the keypoints' own pull (the prior's is not an excursion)
         g = 0.0
         for row in range(3 * k):
             g += jac[row, i] * res[row]
