@@ -497,3 +497,47 @@ def test_controls_seek_pause_and_pose(seed_build, seed_mapper):
         assert np.abs(shown.q_slave - fresh.q_slave).max() < 1e-6
     finally:
         viewer.stop()
+
+
+def test_view_connects_to_a_running_service(seed_build):
+    """`hhm view --connect EP --name N` as a library call: it asks the service for its
+    artifact, uses that file, draws the frames the service maps, and reports what it drew."""
+    from hhm_cli.io.transport import MappingService, open_session, send_rows, zenoh_config
+    from hhm_cli.mapping.mapper import HybridMapper
+    from hhm_cli.view.launch import ViewOptions, view
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    mapper = HybridMapper.from_files(seed_build.path)
+    service = MappingService(mapper, str(seed_build.path), name="v", listen=[endpoint])
+    service.start()
+    stop = threading.Event()
+    lines: list[str] = []
+    result: dict = {}
+
+    def run() -> None:
+        opts = ViewOptions(connect=(endpoint,), name="v", port=0, fps=30.0)
+        result["report"] = view(opts, lines.append, stop)
+
+    viewer = threading.Thread(target=run)
+    viewer.start()
+    session = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        deadline = time.monotonic() + 120
+        while not any(ln.startswith("hhm view: http") for ln in lines):
+            assert viewer.is_alive() and time.monotonic() < deadline, lines
+            time.sleep(0.1)
+        q = np.loadtxt(REFERENCE_MOTION, delimiter=",", skiprows=1)[:60]
+        keys = service.keys
+        send_rows(session, keys, mapper.master_joint_names, q, 30.0)
+        time.sleep(0.5)
+    finally:
+        stop.set()
+        viewer.join(timeout=30)
+        session.close()
+        service.stop()
+    assert not any("note" in ln for ln in lines), lines  # the service's own artifact
+    report = result["report"]
+    m = re.match(r"(\d+) frames shown of (\d+) due", report.keep_up)
+    assert m and 0 < int(m.group(1)) <= 60, report.keep_up

@@ -7,6 +7,7 @@ From a file the frames are mapped in one ``map_batch``; from a stream (stdin) ro
 
 from __future__ import annotations
 
+import contextlib
 import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -149,31 +150,20 @@ def map_keypoint_file(
     from hhm_cli.io.keypoint_csv import open_keypoint_source
 
     stream, source = open_keypoint_source(input_path)
+    to_file = isinstance(output, (str, Path))
     try:
-        if isinstance(output, (str, Path)):
-            with atomic_text(output) as sink:
-                return map_keypoint_stream(
-                    mapper,
-                    stream,
-                    sink,
-                    source,
-                    units,
-                    with_gains,
-                    actuated_only,
-                    skip_bad_rows,
-                    on_bad_row,
-                )
-        return map_keypoint_stream(
-            mapper,
-            stream,
-            output,
-            source,
-            units,
-            with_gains,
-            actuated_only,
-            skip_bad_rows,
-            on_bad_row,
-        )
+        with atomic_text(output) if to_file else contextlib.nullcontext(output) as sink:
+            return map_keypoint_stream(
+                mapper,
+                stream,
+                sink,
+                source,
+                units,
+                with_gains,
+                actuated_only,
+                skip_bad_rows,
+                on_bad_row,
+            )
     finally:
         if source != "<stdin>":
             stream.close()

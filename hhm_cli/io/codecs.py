@@ -118,17 +118,30 @@ def encode(message: JointMessage, form: str) -> bytes:
     raise TransportError(f"unknown encoding '{form}' (valid: {', '.join(ENCODINGS)})")
 
 
+def binary_header(
+    payload: bytes, magic: bytes, version: int, what: str, item_bytes: int
+) -> tuple[int, int, int]:
+    """``(seq, stamp_ns, count)`` of an hhm binary message (the joint and the keypoint forms
+    share this header); DecodeError when the size, magic or version do not fit."""
+    if len(payload) < _HEADER.size:
+        raise DecodeError("undecodable", f"{len(payload)} bytes, shorter than the header")
+    got_magic, got_version, seq, stamp, count = _HEADER.unpack_from(payload)
+    if got_magic != magic or got_version != version:
+        raise DecodeError("undecodable", f"not an hhm {what} v{version} message")
+    body = len(payload) - _HEADER.size
+    if body != item_bytes * count:
+        raise DecodeError("undecodable", f"header says {count} {what}, body has {body} bytes")
+    return seq, stamp, count
+
+
+BINARY_HEADER = _HEADER
+"""The 32-byte header every hhm binary form starts with (docs/serve.md)."""
+
+
 def decode(payload: bytes, form: str) -> JointMessage:
     """Parse a payload in ``form``; raises :class:`DecodeError` for anything unusable."""
     if form == "binary":
-        if len(payload) < _HEADER.size:
-            raise DecodeError("undecodable", f"{len(payload)} bytes, shorter than the header")
-        magic, version, seq, stamp, count = _HEADER.unpack_from(payload)
-        if magic != BINARY_MAGIC or version != BINARY_VERSION:
-            raise DecodeError("undecodable", f"not an hhm joints v{BINARY_VERSION} message")
-        body = len(payload) - _HEADER.size
-        if body != 8 * count:
-            raise DecodeError("undecodable", f"header says {count} joints, body has {body} bytes")
+        seq, stamp, count = binary_header(payload, BINARY_MAGIC, BINARY_VERSION, "joints", 8)
         position = np.frombuffer(payload, dtype="<f8", offset=_HEADER.size, count=count)
         return _checked(JointMessage(seq, stamp, position.astype(float)))
     if form == "json":

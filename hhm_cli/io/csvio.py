@@ -86,6 +86,31 @@ class CsvRecords:
     def line_num(self) -> int:
         return self._reader.line_num
 
+    def parsed(
+        self,
+        parse: Callable[[list[str], int], object],
+        bad: list[BadRow] | None = None,
+        on_bad: Callable[[BadRow], None] | None = None,
+    ) -> Iterator[tuple[int, object]]:
+        """``(line, parse(cells, line))`` for every non-blank record. With ``bad`` given, a
+        record whose parse raises InputDataError is recorded there (and passed to ``on_bad``
+        as it occurs) and skipped; without it the first such record raises."""
+        while (cells := self.next()) is not None:
+            line = self.line_num
+            if not cells or all(not c.strip() for c in cells):
+                continue
+            try:
+                value = parse(cells, line)
+            except InputDataError as exc:
+                if bad is None:
+                    raise
+                row = BadRow(line, str(exc))
+                bad.append(row)
+                if on_bad is not None:
+                    on_bad(row)
+                continue
+            yield line, value
+
     def next(self) -> list[str] | None:
         """The next record, or None at the end; unreadable text raises naming the line."""
         try:
@@ -166,19 +191,8 @@ class JointCsvReader:
     ) -> Iterator[JointRow]:
         """Yield rows; with ``bad`` given, bad rows are recorded there (and passed to
         ``on_bad`` as they occur) and skipped; without it the first bad row raises."""
-        while (cells := self._records.next()) is not None:
-            line = self._records.line_num
-            if not cells or all(not c.strip() for c in cells):
-                continue
-            try:
-                yield JointRow(line, self.parse(cells, line))
-            except InputDataError as exc:
-                if bad is None:
-                    raise
-                row = BadRow(line, str(exc))
-                bad.append(row)
-                if on_bad is not None:
-                    on_bad(row)
+        for line, values in self._records.parsed(self.parse, bad, on_bad):
+            yield JointRow(line, values)
 
 
 def read_joint_csv(

@@ -19,19 +19,25 @@ the service counts the frame as rejected (``bad-keypoints``).
 from __future__ import annotations
 
 import json
-import struct
 from dataclasses import dataclass
 
 import numpy as np
 
 from hhm_cli.errors import TransportError
 from hhm_cli.fitting.layouts import LAYOUTS, Layout
-from hhm_cli.io.codecs import SEQ_MAX, STAMP_MAX, STAMP_MIN, DecodeError, _integer
+from hhm_cli.io.codecs import (
+    BINARY_HEADER,
+    SEQ_MAX,
+    STAMP_MAX,
+    STAMP_MIN,
+    DecodeError,
+    _integer,
+    binary_header,
+)
 
 KEYPOINT_FORMS: tuple[str, ...] = ("binary", "json")
 KEYPOINT_MAGIC = b"HHMK"
 KEYPOINT_VERSION = 1
-_HEADER = struct.Struct("<4sB3xQqI4x")  # as the joint form: magic, version, seq, stamp, count
 KEYPOINT_ZENOH_ENCODING = {
     "binary": "application/octet-stream;hhm/keypoints/v1",
     "json": "application/json",
@@ -60,7 +66,7 @@ def _layout_of_count(count: int) -> Layout:
 def encode_keypoints(message: KeypointMessage, form: str) -> bytes:
     pts = np.ascontiguousarray(message.points, dtype="<f8").reshape(-1, 3)
     if form == "binary":
-        head = _HEADER.pack(
+        head = BINARY_HEADER.pack(
             KEYPOINT_MAGIC, KEYPOINT_VERSION, message.seq, message.stamp_ns, len(pts)
         )
         return head + pts.tobytes()
@@ -77,18 +83,11 @@ def encode_keypoints(message: KeypointMessage, form: str) -> bytes:
 
 def decode_keypoints(payload: bytes, form: str) -> KeypointMessage:
     if form == "binary":
-        if len(payload) < _HEADER.size:
-            raise DecodeError("undecodable", f"{len(payload)} bytes, shorter than the header")
-        magic, version, seq, stamp, count = _HEADER.unpack_from(payload)
-        if magic != KEYPOINT_MAGIC or version != KEYPOINT_VERSION:
-            raise DecodeError("undecodable", f"not an hhm keypoints v{KEYPOINT_VERSION} message")
-        body = len(payload) - _HEADER.size
-        if body != 24 * count:
-            raise DecodeError(
-                "undecodable", f"header says {count} keypoints, body has {body} bytes"
-            )
+        seq, stamp, count = binary_header(
+            payload, KEYPOINT_MAGIC, KEYPOINT_VERSION, "keypoints", 24
+        )
         layout = _layout_of_count(count)
-        pts = np.frombuffer(payload, dtype="<f8", offset=_HEADER.size, count=3 * count)
+        pts = np.frombuffer(payload, dtype="<f8", offset=BINARY_HEADER.size, count=3 * count)
         return KeypointMessage(seq, stamp, layout, pts.reshape(count, 3).astype(float))
     if form == "json":
         try:

@@ -77,21 +77,8 @@ class KeypointCsvReader:
     def rows(self, bad=None, on_bad=None):
         """Yield :class:`KeypointRow`; with ``bad`` (a list), unreadable rows are recorded
         there (and passed to ``on_bad``) and skipped; without it the first one raises."""
-        from hhm_cli.io.csvio import BadRow
-
-        while (cells := self._records.next()) is not None:
-            line = self._records.line_num
-            if not cells or all(not c.strip() for c in cells):
-                continue
-            try:
-                yield KeypointRow(line, self.parse(cells, line))
-            except InputDataError as exc:
-                if bad is None:
-                    raise
-                row = BadRow(line, str(exc))
-                bad.append(row)
-                if on_bad is not None:
-                    on_bad(row)
+        for line, points in self._records.parsed(self.parse, bad, on_bad):
+            yield KeypointRow(line, points)
 
 
 def open_keypoint_source(path: str | Path):
