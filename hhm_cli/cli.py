@@ -1016,7 +1016,9 @@ def view_cmd(
     hide: Annotated[
         list[str] | None,
         typer.Option(
-            "--hide", help="Start with a layer hidden: hulls, scaled, frames, tips, trails."
+            "--hide",
+            help="Start with a layer hidden (repeatable): links, meshes, hulls, scaled, "
+            "frames, tips, trails.",
         ),
     ] = None,
 ) -> None:

@@ -255,8 +255,9 @@ def test_viewer_in_a_real_browser(seed_build, tmp_path):
         assert match, line
         url, nodes = match.group(1), int(match.group(3))
         pairs = len(seed_build.artifact.pairs)
-        # per pair and hand: H, H_s, {G}; per hand: links, joints, tip frames, trails, label
-        assert nodes >= 6 * pairs + 2 * 5
+        # per pair and hand: H, H_s, {G}; per hand: links, joints, tip frames, trails, label,
+        # and a palm plate where the finger bases span one (no meshes: both are DH hands)
+        assert 6 * pairs + 2 * 5 <= nodes <= 6 * pairs + 2 * 6, nodes
         shot = tmp_path / "page.png"
         subprocess.run(
             [

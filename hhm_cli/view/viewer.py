@@ -245,6 +245,13 @@ class HandViewer:
             self.stop()
             raise ViewerError(f"cannot serve on {host}:{port} (taken); choose another with --port")
         self.host, self.port = host, self.server.get_port()
+        try:
+            self._setup(mapper, recording, fps, rate_hz, trail_frames)
+        except BaseException:  # a server half set up is stopped, not left serving
+            self.stop()
+            raise
+
+    def _setup(self, mapper, recording, fps, rate_hz, trail_frames) -> None:
         self.mapper = mapper
         self.recording = recording
         self.fps = fps
