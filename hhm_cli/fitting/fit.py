@@ -145,18 +145,17 @@ class KeypointFitter:
         )
         self._noise2: dict[str, float] = {}
         self._before: np.ndarray | None = None
+        self._held = np.zeros(len(master.lower_rad), dtype=np.int64)
 
     def reset(self) -> None:
         self._previous = None
         self._before = None
         self._noise2 = {}
 
-    def _prior_weight(self, role: str) -> float:
+    def _prior_weight(self) -> float:
         """sigma_m^2 / sigma_q^2: the keypoint noise variance (estimated from the fit's own
         residuals, so clean keypoints get ~0 and are fitted exactly) over the joints' expected
         change per frame (:data:`PROCESS_NOISE_RAD`): a maximum a posteriori fit."""
-        if self._previous is None or self.process_noise_rad <= 0:
-            return 0.0
         return self._noise2.get("hand", 0.0) / self.process_noise_rad**2
 
     @property
@@ -219,15 +218,18 @@ class KeypointFitter:
             else 0.5 * (master.lower_rad + master.upper_rad)
         )
         residual = {}
-        held = np.zeros(len(q), dtype=np.int64)
+        held = self._held
+        smooth = self.process_noise_rad > 0 and self._previous is not None
+        w = self._prior_weight() if smooth else 0.0
         for role, arrays, joints, cols, rows, weights in self._fingers:
-            x = np.array(q[cols])
-            prior = np.array(q[cols])
-            if self._before is not None:  # constant velocity: where the joints are heading
-                prior += VELOCITY_GAIN * (prior - self._before[cols])
-                prior = np.clip(prior, master.lower_rad[cols], master.upper_rad[cols])
-            h = np.zeros(len(x), dtype=np.int64)
-            w = self._prior_weight(role)
+            x = q[cols]  # a view: the solver moves these joints of q in place
+            prior = x  # unused at weight 0
+            if smooth:
+                prior = x.copy()
+                if self._before is not None:  # constant velocity: where the joints head
+                    prior += VELOCITY_GAIN * (x - self._before[cols])
+                    prior = np.clip(prior, master.lower_rad[cols], master.upper_rad[cols])
+            h = held[cols]
             r = float(
                 fit_points(
                     arrays,
@@ -243,15 +245,14 @@ class KeypointFitter:
                 )
             )
             residual[role] = r
-            q[cols] = x
-            held[cols] = h
-        # The noise estimate: the median finger's residual, so that a finger held at a limit
-        # (missing its keypoints because the hand left the model's range, not because of
-        # noise) does not count; per coordinate, followed at NOISE_RATE.
-        sample = float(np.median([r * r for r in residual.values()])) / 3.0
-        old = self._noise2.get("hand")
-        self._noise2["hand"] = sample if old is None else old + NOISE_RATE * (sample - old)
-        self._before = self._previous
+        if self.process_noise_rad > 0:
+            # The noise estimate: the median finger's residual, so that a finger held at a
+            # limit (missing its keypoints because the hand left the model's range, not
+            # because of noise) does not count; per coordinate, followed at NOISE_RATE.
+            sample = float(np.median([r * r for r in residual.values()])) / 3.0
+            old = self._noise2.get("hand")
+            self._noise2["hand"] = sample if old is None else old + NOISE_RATE * (sample - old)
+            self._before = self._previous
         self._previous = q.copy()
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t
