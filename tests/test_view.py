@@ -542,3 +542,22 @@ def test_view_connects_to_a_running_service(seed_build):
     report = result["report"]
     m = re.match(r"(\d+) frames shown of (\d+) due", report.keep_up)
     assert m and 0 < int(m.group(1)) <= 60, report.keep_up
+
+
+@pytest.mark.parametrize("hand_file", ["g1_dex3_right.yaml", "ability_right.yaml"])
+def test_a_whole_robot_model_draws_only_its_hand(hand_file):
+    """The G1 and the Ability come inside whole-robot models (a humanoid; a two-armed
+    robot). Only the hand is drawn: every mesh drawn lies within 30 cm of the hand frame's
+    origin at home, while the model itself has geometry farther away."""
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand, load_model_file
+    from hhm_cli.view.meshes import _geometry_model, hand_meshes, mesh_points_at_home
+
+    hand = build_hand(load_hand(HANDS / hand_file))
+    found = hand_meshes(hand)
+    assert found.meshes
+    pts = mesh_points_at_home(hand, found.meshes)
+    assert np.linalg.norm(pts, axis=1).max() < 0.3
+    path = hand.hand.fingers[0].chain.model_path
+    full = load_model_file(path)
+    assert len(_geometry_model(full, path).geometryObjects) > len(found.meshes)

@@ -3,8 +3,10 @@ configuration of the hand, for the viewer.
 
 Pinocchio reads the visual geometry of each model file the hand's chains use (mesh files,
 boxes, cylinders, spheres, capsules). A geometry hangs off a joint of the full model: if that
-joint belongs to a finger chain, the geometry moves with it; otherwise (the palm, a wrist,
-joints no chain uses) it stays where it is at the model's neutral configuration. Poses are in
+joint belongs to a finger chain, the geometry moves with it; if it is the joint the chains'
+base hangs from (the palm), it stays where it is at the model's neutral configuration; any
+other (the rest of a whole-robot model, such as the G1's torso or the other hand) is not the
+hand's and is not drawn. Poses are in
 the hand frame, through each chain's ``transform_model_in_hand``.
 
 Meshes are optional decoration: a model whose mesh files are not there (the Shadow URDF
@@ -83,9 +85,11 @@ def hand_meshes(hand: HandKinematics) -> HandMeshes:
     import pinocchio as pin
 
     chains = {}
+    bases: dict[Path, set[str | None]] = {}
     for finger, chain in zip(hand.hand.fingers, hand.fingers):
         if isinstance(finger.chain, ModelChain):
             chains.setdefault(finger.chain.model_path, []).append(chain)
+            bases.setdefault(finger.chain.model_path, set()).add(finger.chain.base_frame)
     out: list[LinkMesh] = []
     problems: list[str] = []
     for path, members in chains.items():
@@ -99,6 +103,11 @@ def hand_meshes(hand: HandKinematics) -> HandMeshes:
         for chain in members:
             for i in range(1, chain.model.njoints):
                 owner[chain.model.names[i]] = (chain, i)
+        # The hand's own fixed parts hang off the joint its fingers' base hangs from (the
+        # palm); the rest of a whole-robot model (a torso, the other hand) is not drawn.
+        base_joints = {
+            0 if b is None else full.frames[full.getFrameId(b)].parentJoint for b in bases[path]
+        }
         data = full.createData()
         pin.forwardKinematics(full, data, pin.neutral(full))
         world_in_hand = members[0].transform_model_in_hand
@@ -109,6 +118,8 @@ def hand_meshes(hand: HandKinematics) -> HandMeshes:
                 skipped += 1
                 continue
             name = full.names[obj.parentJoint]
+            if name not in owner and obj.parentJoint not in base_joints:
+                continue
             if name in owner:
                 chain, joint = owner[name]
                 out.append(LinkMesh(obj.name, *tri, chain.role, joint, obj.placement.homogeneous))
@@ -118,6 +129,15 @@ def hand_meshes(hand: HandKinematics) -> HandMeshes:
         if skipped:
             problems.append(f"{path.name}: {skipped} geometries of a kind not drawn")
     return HandMeshes(tuple(out), "; ".join(problems) or None)
+
+
+def mesh_points_at_home(hand: HandKinematics, meshes: tuple[LinkMesh, ...]) -> np.ndarray:
+    """(K, 3) every mesh vertex with the hand at home, hand frame (for the hand's extent)."""
+    if not meshes:
+        return np.empty((0, 3))
+    home = np.clip(np.zeros(len(hand.lower_rad)), hand.lower_rad, hand.upper_rad)
+    poses = mesh_poses(hand, meshes, home)
+    return np.vstack([m.vertices_m @ p[:3, :3].T + p[:3, 3] for m, p in zip(meshes, poses)])
 
 
 def mesh_poses(hand: HandKinematics, meshes: tuple[LinkMesh, ...], q: np.ndarray) -> np.ndarray:

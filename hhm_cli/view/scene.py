@@ -233,14 +233,22 @@ class HandFigure:
         return quat_from_matrix(rot), self.to_scene(side.centroid_m)
 
 
-def side_by_side(master: HandKinematics, slave: HandKinematics) -> tuple[HandFigure, HandFigure]:
-    """The two hands upright, master left, slave right, their home poses a gap apart."""
+def side_by_side(
+    master: HandKinematics,
+    slave: HandKinematics,
+    extra_in_hand_m: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[HandFigure, HandFigure]:
+    """The two hands upright, master left, slave right, their home poses a gap apart;
+    ``extra_in_hand_m`` (per hand, (K, 3) points in its hand frame, such as its meshes at
+    home) count toward each hand's extent."""
     figures = []
     widths = []
-    for hand in (master, slave):
+    for k, hand in enumerate((master, slave)):
         rot = _upright(hand)
         fig = HandFigure(hand, rot, np.zeros(3))
-        home = np.concatenate([fig.points(hand_home(hand))[i] for i in range(len(fig.roles))])
+        home = np.concatenate(fig.points(hand_home(hand)))
+        if extra_in_hand_m is not None and len(extra_in_hand_m[k]):
+            home = np.vstack([home, fig.to_scene(extra_in_hand_m[k])])
         centre = (home.max(axis=0) + home.min(axis=0)) / 2
         widths.append(float(home[:, 0].max() - home[:, 0].min()) + 2 * fig.radius_m)
         figures.append((rot, -centre))

@@ -95,14 +95,13 @@ class _HandNodes:
     """One hand's moving nodes: capsule links and joints, the model's own meshes (if it has
     them), tip frames, tip trails."""
 
-    def __init__(self, scene, prefix: str, figure: HandFigure, colour, trail_frames: int):
+    def __init__(
+        self, scene, prefix: str, figure: HandFigure, colour, trail_frames: int, found
+    ) -> None:
         import trimesh
-
-        from hhm_cli.view.meshes import hand_meshes
 
         self.figure = figure
         home = hand_home(figure.hand)
-        found = hand_meshes(figure.hand)
         self.mesh_note = found.note
         self.mesh_parts = found.meshes
         self.meshes = []
@@ -257,7 +256,15 @@ class HandViewer:
         self.fps = fps
         self.playback = Playback(recording.frames, rate_hz) if recording is not None else None
         self.pairs = mapper.pair_fingers
-        self.master_fig, self.slave_fig = side_by_side(mapper.master, mapper.slave)
+        from hhm_cli.view.meshes import hand_meshes, mesh_points_at_home
+
+        self._found = (hand_meshes(mapper.master), hand_meshes(mapper.slave))
+        extents = tuple(
+            mesh_points_at_home(hand, found.meshes)
+            for hand, found in zip((mapper.master, mapper.slave), self._found)
+        )
+        self.master_fig, self.slave_fig = side_by_side(mapper.master, mapper.slave, extents)
+        self._extents = extents
         self._lock = threading.Lock()
         self._requests: dict[str, object] = {}
         self._k_drawn = np.full(len(self.pairs), -1.0)
@@ -297,8 +304,12 @@ class HandViewer:
         scene.configure_default_lights(True, cast_shadow=False)
         scene.add_light_hemisphere("/lights/sky", intensity=1.2)
         scene.add_light_directional("/lights/key", intensity=1.5, position=(-1.0, -2.0, 3.0))
-        self.master = _HandNodes(scene, "/master", self.master_fig, MASTER_COLOUR, trail_frames)
-        self.slave = _HandNodes(scene, "/slave", self.slave_fig, SLAVE_COLOUR, trail_frames)
+        self.master = _HandNodes(
+            scene, "/master", self.master_fig, MASTER_COLOUR, trail_frames, self._found[0]
+        )
+        self.slave = _HandNodes(
+            scene, "/slave", self.slave_fig, SLAVE_COLOUR, trail_frames, self._found[1]
+        )
         self.nodes += self.master.names + self.slave.names
         self.notes = [
             f"{side} meshes not drawn: {nodes.mesh_note}"
@@ -339,8 +350,8 @@ class HandViewer:
                     )
                 )
         top = max(
-            np.concatenate(self.master_fig.points(hand_home(self.mapper.master)))[:, 2].max(),
-            np.concatenate(self.slave_fig.points(hand_home(self.mapper.slave)))[:, 2].max(),
+            float(np.vstack([*fig.points(hand_home(fig.hand)), fig.to_scene(extra)])[:, 2].max())
+            for fig, extra in zip((self.master_fig, self.slave_fig), self._extents)
         )
         for name, fig in (("master", self.master_fig), ("slave", self.slave_fig)):
             scene.add_label(
@@ -359,9 +370,24 @@ class HandViewer:
                 point_size=1.2 * self.master_fig.radius_m,
                 point_shape="circle",
             )
-        span = abs(self.slave_fig.offset_m[0] - self.master_fig.offset_m[0])
-        self.server.initial_camera.position = (0.0, -1.05 * span, 0.45 * span)
-        self.server.initial_camera.look_at = (0.0, 0.0, 0.35 * top)
+        # The camera in front of both hands, far enough to see all of them (skeletons and
+        # meshes) whatever their sizes: about a 50 degree view of the larger of the width
+        # and the height, from in front of the nearest point.
+        everything = np.vstack(
+            [
+                np.vstack([*fig.points(hand_home(fig.hand)), fig.to_scene(extra)])
+                for fig, extra in zip((self.master_fig, self.slave_fig), self._extents)
+            ]
+        )
+        low, high = everything.min(axis=0), everything.max(axis=0)
+        size = float(max(high[0] - low[0], high[2] - low[2]))
+        centre = (low + high) / 2
+        self.server.initial_camera.position = (
+            centre[0],
+            low[1] - 0.85 * size,
+            centre[2] + 0.3 * size,
+        )
+        self.server.initial_camera.look_at = tuple(centre)
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
 
     # -------------------------------------------------------------- controls
