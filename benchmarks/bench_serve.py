@@ -48,9 +48,18 @@ def main() -> None:
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--realtime-priority", type=int, default=None)
     parser.add_argument("--max-lag-ms", type=float, default=None, help="default: the service's")
+    parser.add_argument(
+        "--input",
+        choices=("joints", "keypoints"),
+        default="joints",
+        help="keypoints: send MediaPipe keypoints of the motion (the master's FK, within its "
+        "limits) to `hhm serve --input keypoints` instead of joints",
+    )
     args = parser.parse_args()
-    load_mapper()  # build or reuse the default artifact before timing anything
+    mapper = load_mapper()  # build or reuse the default artifact before timing anything
     serve_options = []
+    if args.input == "keypoints":
+        serve_options += ["--input", "keypoints"]
     if args.realtime_priority is not None:
         serve_options += ["--realtime-priority", str(args.realtime_priority)]
         set_realtime_priority(max(1, args.realtime_priority - 1))
@@ -90,11 +99,38 @@ def main() -> None:
                     windows.append((doc["latency_ms_p50"], doc["latency_ms_p99"]))
 
         session.declare_subscriber("hhm/hand/status", on_status)
-        pub = session.declare_publisher(
-            "hhm/hand/master/joints", encoding=zenoh.Encoding(ZENOH_ENCODING["binary"])
-        )
+        if args.input == "keypoints":
+            from hhm_cli.fitting.fit import KeypointFitter
+            from hhm_cli.fitting.layouts import LAYOUTS
+            from hhm_cli.io.keypoint_codecs import (
+                KEYPOINT_ZENOH_ENCODING,
+                KeypointMessage,
+                encode_keypoints,
+            )
+
+            layout = LAYOUTS["mediapipe"]
+            maker = KeypointFitter(mapper.master, layout)
+            m = mapper.master
+            motion = np.array(
+                [
+                    maker.keypoints_of(q)
+                    for q in np.clip(tips_to_tips(801).q, m.lower_rad, m.upper_rad)
+                ]
+            )
+            key, enc = "hhm/hand/master/keypoints", KEYPOINT_ZENOH_ENCODING["binary"]
+
+            def payload(seq: int, row) -> bytes:
+                message = KeypointMessage(seq, time.time_ns(), layout, row)
+                return encode_keypoints(message, "binary")
+        else:
+            motion = tips_to_tips(801).q
+            key, enc = "hhm/hand/master/joints", ZENOH_ENCODING["binary"]
+
+            def payload(seq: int, row) -> bytes:
+                return encode(JointMessage(seq, time.time_ns(), row), "binary")
+
+        pub = session.declare_publisher(key, encoding=zenoh.Encoding(enc))
         time.sleep(1.0)
-        motion = tips_to_tips(801).q
         # warm-up: one pass at the target rate, then measure memory from here
         rss_start = rss_mb(serve.pid)
         period = 1.0 / args.rate
@@ -110,8 +146,7 @@ def main() -> None:
             delay = next_t - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-            row = motion[seq % len(motion)]
-            pub.put(encode(JointMessage(seq, time.time_ns(), row), "binary"))
+            pub.put(payload(seq, motion[seq % len(motion)]))
             sent_at[seq] = now = time.perf_counter()
             next_t = max(next_t + period, now + 0.5 * period)
         time.sleep(1.0)
@@ -127,7 +162,10 @@ def main() -> None:
     lat = np.array(latencies)
     counters = info["counters"]
     print(f"machine: {machine()}")
-    print(f"{n_frames} frames at {args.rate:g} Hz over {send_s:.1f} s (the motion in a loop)")
+    print(
+        f"{n_frames} {args.input} frames at {args.rate:g} Hz over {send_s:.1f} s (the motion in "
+        "a loop)"
+    )
     print(
         f"service options: {' '.join(serve_options) or 'none'}; info says max lag "
         f"{info['max_lag_ms']:g} ms, {info['process']}"

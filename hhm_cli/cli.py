@@ -735,7 +735,8 @@ def serve_cmd(
         typer.Option(
             "--max-lag-ms",
             help="How long a frame may wait while a newer one waits too before it is dropped "
-            "as stale (0: keep only the newest). Default 2 ms.",
+            "as stale (0: keep only the newest). Default: 2 ms or two input periods, whichever "
+            "is longer.",
         ),
     ] = None,
     actuated_only: Annotated[
@@ -760,7 +761,7 @@ def serve_cmd(
     import threading
 
     from hhm_cli.io.batch import load_mapper
-    from hhm_cli.io.transport import DEFAULT_ENDPOINT, DEFAULT_MAX_LAG_S, MappingService
+    from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService
 
     progress, update = _progress()
     with progress:
@@ -777,7 +778,7 @@ def serve_cmd(
             output_encoding=encoding,
             multicast=multicast,
             realtime_priority=realtime_priority,
-            max_lag_s=DEFAULT_MAX_LAG_S if max_lag_ms is None else max_lag_ms * 1e-3,
+            max_lag_s=None if max_lag_ms is None else max_lag_ms * 1e-3,
             actuated_only=actuated_only,
             input_kind=input_kind,
             keypoint_units=units,

@@ -663,3 +663,30 @@ def test_after_10000_random_payloads_and_a_restart_a_good_frame_is_mapped(
     assert _wait(lambda: len(received) >= mapped_before + 2, timeout=10)
     assert [m.seq for m in received[-2:]] == [0, 1]
     assert svc.counters.internal_errors == 0
+
+
+def test_default_lag_allowance_is_two_input_periods_or_2_ms(seed_mapper, seed_build):
+    """The default allowance is the longer of 2 ms and two input periods (the same two frames
+    at 100 Hz as at 1 kHz); an explicit --max-lag-ms is taken as given. Checked on the waiting
+    line itself with arrival times set by hand."""
+    from hhm_cli.io.codecs import JointMessage as Msg
+
+    def drops(svc, period_s, waited_s):
+        svc._period_s = period_s
+        svc._waiting.clear()
+        svc.counters.dropped_stale = 0
+        frame = Msg(0, 0, np.zeros(len(seed_mapper.master_joint_names)))
+        now = 100.0
+        svc._waiting.extend([(frame, now - waited_s, 0), (frame, now, 0)])
+        svc._drop_stale(now)
+        return svc.counters.dropped_stale
+
+    default = MappingService(seed_mapper, str(seed_build.path))
+    assert drops(default, 0.010, 0.015) == 0  # 100 Hz: 15 ms < 2 periods (20 ms)
+    assert drops(default, 0.010, 0.021) == 1
+    assert drops(default, 0.001, 0.0019) == 0  # 1 kHz: 2 ms, as before
+    assert drops(default, 0.001, 0.0021) == 1
+    fixed = MappingService(seed_mapper, str(seed_build.path), max_lag_s=2e-3)
+    assert drops(fixed, 0.010, 0.0021) == 1  # given explicitly: 2 ms whatever the rate
+    strict = MappingService(seed_mapper, str(seed_build.path), max_lag_s=0.0)
+    assert drops(strict, 0.010, 0.0) == 1

@@ -4,8 +4,9 @@ The service opens an embedded Zenoh peer (no router needed; loopback by default,
 scouting off unless asked), subscribes to the master joints and publishes the mapped slave
 joints. The subscriber callback only decodes and validates; a worker thread maps, oldest
 waiting frame first. The latest master frame wins once the service is behind: a waiting frame
-is dropped (counted as stale) when a newer one waits too and it has waited ``max_lag_s`` (2 ms
-by default; 0 keeps only the newest), so lag never grows past that. Frames that reach the
+is dropped (counted as stale) when a newer one waits too and it has waited ``max_lag_s`` (by
+default 2 ms or two input periods, whichever is longer; 0 keeps only the newest), so lag never
+grows past that. Frames that reach the
 service bunched together by the network or the scheduler, a few tenths of a millisecond apart,
 are all mapped instead of all but one lost. Bad input never stops the service:
 each kind of rejection is counted, logged at most once a second, and nothing is published for
@@ -74,6 +75,11 @@ only comes from a second path or publisher, and then only a few frames late."""
 REORDER_WINDOW_NS = 100_000_000
 """The same for streams ordered by stamp alone (JointState carries no seq): 100 ms."""
 DEFAULT_MAX_LAG_S = 2e-3
+LAG_PERIODS = 2.0
+"""With the default allowance, a frame may also wait this many input periods: at 1 kHz that is
+the same 2 ms; at 100 Hz a worker held up for one frame time (this 2-core machine stalls a
+thread for 10 ms now and then) does not drop a frame, and lag still stays within two frames."""
+PERIOD_RATE = 0.05
 INPUT_KINDS: tuple[str, ...] = ("joints", "keypoints")
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
 
@@ -182,7 +188,7 @@ class MappingService:
         log: Callable[[str], None] | None = None,
         realtime_priority: int | None = None,
         freeze_gc: bool = True,
-        max_lag_s: float = DEFAULT_MAX_LAG_S,
+        max_lag_s: float | None = None,
         actuated_only: bool = False,
         input_kind: str = "joints",
         keypoint_units: str = "m",
@@ -192,7 +198,9 @@ class MappingService:
         Args:
             max_lag_s: How long a frame may wait while a newer one waits too before it is
                 dropped as stale; 0 keeps only the newest (strict latest wins). It bounds the
-                lag a backlog can add.
+                lag a backlog can add. None (the default): :data:`DEFAULT_MAX_LAG_S` or
+                :data:`LAG_PERIODS` input periods, whichever is longer, so that the allowance
+                is the same number of frames at 100 Hz as at 1 kHz.
             realtime_priority: Run the process's threads under ``SCHED_FIFO`` at this
                 priority (:mod:`hhm_cli.io.realtime` says why); None leaves scheduling alone.
             freeze_gc: Freeze the heap once started, so that a full garbage collection
@@ -224,9 +232,13 @@ class MappingService:
                 name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units])
                 for name, layout in LAYOUTS.items()
             }
+        self._lag_periods = LAG_PERIODS if max_lag_s is None else 0.0
+        max_lag_s = DEFAULT_MAX_LAG_S if max_lag_s is None else max_lag_s
         if not 0.0 <= max_lag_s <= 1.0:
             raise TransportError(f"max lag {max_lag_s * 1e3:g} ms is out of range (valid: 0-1000)")
         self.max_lag_s = max_lag_s
+        self._period_s = 0.0
+        """The input period, followed at PERIOD_RATE (0 until two frames have arrived)."""
         self.actuated_only = actuated_only
         self.output_names = mapper.output_joint_names(actuated_only)
         self.realtime_priority = realtime_priority
@@ -371,6 +383,13 @@ class MappingService:
         with self._lock:
             if not self._in_order(message, now):
                 return
+            if self._last_input_t is not None and now - self._last_input_t <= STALE_AFTER_S:
+                dt = now - self._last_input_t
+                self._period_s = (
+                    dt
+                    if self._period_s == 0.0
+                    else (self._period_s + PERIOD_RATE * (dt - self._period_s))
+                )
             self._last_input_t = now
             if isinstance(position, KeypointMessage):
                 frame = position
@@ -415,9 +434,8 @@ class MappingService:
     def _drop_stale(self, now: float) -> None:
         """Drop waiting frames a newer one has made stale (call with the lock held)."""
         waiting = self._waiting
-        while len(waiting) > 1 and (
-            now - waiting[0][1] >= self.max_lag_s or len(waiting) > MAX_WAITING
-        ):
+        allowance = max(self.max_lag_s, self._lag_periods * self._period_s)
+        while len(waiting) > 1 and (now - waiting[0][1] >= allowance or len(waiting) > MAX_WAITING):
             waiting.popleft()
             self.counters.dropped_stale += 1
 
@@ -522,6 +540,8 @@ class MappingService:
             "ik_not_converged": self.mapper.counters.ik_not_converged,
             "master_out_of_limits": self.mapper.counters.frames_out_of_limits,
             "max_lag_ms": self.max_lag_s * 1e3,
+            "max_lag_periods": self._lag_periods,
+            "input_period_ms": self._period_s * 1e3,
             "process": {
                 "realtime_priority": realtime_priority(),
                 "gc_frozen_objects": gc.get_freeze_count(),
