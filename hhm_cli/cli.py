@@ -460,6 +460,14 @@ def map_cmd(
         ),
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
+    fit_prior: Annotated[
+        float,
+        typer.Option(
+            "--fit-prior",
+            help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
+            "(0: off; docs/keypoints.md).",
+        ),
+    ] = 0.0,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -486,7 +494,15 @@ def map_cmd(
         target = output if to_file else sys.stdout
         report = _run(
             lambda: map_keypoint_file(
-                mapper, file, target, units, with_gains, actuated_only, skip_bad_rows, on_bad
+                mapper,
+                file,
+                target,
+                units,
+                with_gains,
+                actuated_only,
+                skip_bad_rows,
+                on_bad,
+                fit_prior,
             )
         )
     elif source is not None:
@@ -673,6 +689,14 @@ def fit_cmd(
     with_residuals: Annotated[
         bool, typer.Option("--with-residuals", help="Add each finger's fit residual (m).")
     ] = False,
+    fit_prior: Annotated[
+        float,
+        typer.Option(
+            "--fit-prior",
+            help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
+            "(0: off; docs/keypoints.md).",
+        ),
+    ] = 0.0,
 ) -> None:
     """Master joints from hand-tracking keypoints (radians, header of names): the palm by a
     rigid fit, then each finger by bounded least squares, frame to frame."""
@@ -682,7 +706,7 @@ def fit_cmd(
     from hhm_cli.io.keypoint_csv import fit_keypoint_file, master_hand
 
     hand = _run(lambda: master_hand(master))
-    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units))
+    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, fit_prior))
     header, rows = list(hand.joint_names), fitted.q
     if with_residuals:
         header += [f"residual_{r}_m" for r in fitted.roles]
@@ -755,6 +779,14 @@ def serve_cmd(
         ),
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
+    fit_prior: Annotated[
+        float,
+        typer.Option(
+            "--fit-prior",
+            help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
+            "(0: off; docs/keypoints.md).",
+        ),
+    ] = 0.0,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
@@ -782,6 +814,7 @@ def serve_cmd(
             actuated_only=actuated_only,
             input_kind=input_kind,
             keypoint_units=units,
+            fit_prior_rad=fit_prior,
         )
     )
     stop = threading.Event()

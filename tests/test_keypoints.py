@@ -651,3 +651,22 @@ def test_the_optional_temporal_prior_leaves_clean_keypoints_exact_and_steadies_n
         got = np.array([fitter.fit(f).q for f in noisy])[50:]
         spread[label] = float(np.median(got.std(axis=0)))
     assert spread["prior"] < 0.7 * spread["plain"], spread
+
+
+def test_fit_prior_from_the_command_line(master, motion, tmp_path):
+    """`--fit-prior` reaches the fit: clean keypoints still come back within 1e-4 rad with
+    it on; a negative or absurd value is one line and exit 2."""
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    layout = LAYOUTS["mediapipe"]
+    src = _kp_csv(tmp_path / "kp.csv", layout, [keypoints_of(master, q, layout) for q in motion])
+    out = tmp_path / "q.csv"
+    res = CliRunner().invoke(app, ["fit", str(src), "--fit-prior", "0.01", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    q = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.abs(q - motion).max() < 1e-4
+    for bad in ("-1", "5"):
+        res = CliRunner().invoke(app, ["fit", str(src), "--fit-prior", bad])
+        assert res.exit_code == 2 and "fit prior" in res.output, res.output

@@ -140,9 +140,12 @@ class KeypointFitter:
         self._palm_model = np.array(palm_model)
         self._palm_size = np.linalg.norm(self._palm_model - self._palm_model.mean(axis=0))
         self._previous: np.ndarray | None = None
-        self.process_noise_rad = (
-            PROCESS_NOISE_RAD if process_noise_rad is None else process_noise_rad
-        )
+        noise = PROCESS_NOISE_RAD if process_noise_rad is None else float(process_noise_rad)
+        if not (np.isfinite(noise) and 0.0 <= noise <= 1.0):
+            raise InputDataError(
+                f"fit prior {noise:g} rad per frame: expected 0 (off) to 1 rad per frame"
+            )
+        self.process_noise_rad = noise
         self._noise2: dict[str, float] = {}
         self._before: np.ndarray | None = None
         self._held = np.zeros(len(master.lower_rad), dtype=np.int64)

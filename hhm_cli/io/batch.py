@@ -143,6 +143,7 @@ def map_keypoint_file(
     actuated_only: bool = False,
     skip_bad_rows: bool = False,
     on_bad_row: Callable[[BadRow], None] | None = None,
+    fit_prior_rad: float = 0.0,
 ) -> MapReport:
     """Fit and map a keypoint CSV (a file, or standard input for ``-``) row by row, as a
     stream: each output row is flushed as soon as its frame is mapped, so the command sits
@@ -163,6 +164,7 @@ def map_keypoint_file(
                 actuated_only,
                 skip_bad_rows,
                 on_bad_row,
+                fit_prior_rad,
             )
     finally:
         if source != "<stdin>":
@@ -179,13 +181,15 @@ def map_keypoint_stream(
     actuated_only: bool = False,
     skip_bad_rows: bool = False,
     on_bad_row: Callable[[BadRow], None] | None = None,
+    fit_prior_rad: float = 0.0,
 ) -> MapReport:
     """Keypoint rows in, slave rows out, one at a time: each frame is fitted to the master
     (warm-started from the last good one), then mapped. A frame the fit cannot use (a lost
     keypoint, a flat palm, a hand 1000x off) stops the run naming its line, or with
     ``skip_bad_rows`` is reported, counted and skipped, and the next frame is mapped. With
     ``with_gains`` each row also carries k per pair, the thumb's pair, and each finger's fit
-    residual (``fit_residual_<finger>_m``)."""
+    residual (``fit_residual_<finger>_m``). ``fit_prior_rad`` > 0 turns on the fit's temporal
+    prior (:data:`hhm_cli.fitting.fit.PROCESS_NOISE_RAD` says why it is off by default)."""
     from hhm_cli.fitting.fit import KeypointFitter
     from hhm_cli.fitting.layouts import UNITS
     from hhm_cli.io.keypoint_csv import KeypointCsvReader
@@ -193,7 +197,7 @@ def map_keypoint_stream(
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
     reader = KeypointCsvReader(stream, source)
-    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units])
+    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units], fit_prior_rad)
     header = output_header(mapper, with_gains, actuated_only)
     if with_gains:
         header += [f"fit_residual_{r}_m" for r in fitter.roles]

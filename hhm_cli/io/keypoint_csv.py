@@ -147,10 +147,12 @@ def master_hand(master_file: str | Path | None = None):
     return build_hand(load_pair(DEFAULT_PAIR_FILE).master)
 
 
-def fit_keypoint_file(path: str | Path, master, units: str = "m") -> FittedFrames:
+def fit_keypoint_file(
+    path: str | Path, master, units: str = "m", fit_prior_rad: float = 0.0
+) -> FittedFrames:
     """Fit every frame of a keypoint CSV to ``master`` (its kinematics) as a stream, each frame
     warm-started from the last (:class:`FittedFrames`)."""
-    return fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path))
+    return fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path), fit_prior_rad)
 
 
 @dataclass(frozen=True)
@@ -170,7 +172,11 @@ class FittedFrames:
 
 
 def fit_keypoint_frames(
-    frames: KeypointFrames, master, units: str = "m", source: str = "<keypoints>"
+    frames: KeypointFrames,
+    master,
+    units: str = "m",
+    source: str = "<keypoints>",
+    fit_prior_rad: float = 0.0,
 ) -> FittedFrames:
     """Fit frames one after another, each warm-started from the last; a bad frame is one
     line naming ``source``, the frame and the keypoint."""
@@ -178,7 +184,7 @@ def fit_keypoint_frames(
 
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
-    fitter = KeypointFitter(master, frames.layout, UNITS[units])
+    fitter = KeypointFitter(master, frames.layout, UNITS[units], fit_prior_rad)
     n = len(frames.points)
     q = np.empty((n, len(master.joint_names)))
     residual = np.empty((n, len(fitter.roles)))

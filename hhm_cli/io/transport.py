@@ -192,6 +192,7 @@ class MappingService:
         actuated_only: bool = False,
         input_kind: str = "joints",
         keypoint_units: str = "m",
+        fit_prior_rad: float = 0.0,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
 
@@ -211,6 +212,7 @@ class MappingService:
                 ``keypoints`` (hand-tracking keypoints on ``hhm/<name>/master/keypoints``,
                 fitted to the master hand frame by frame, warm-started, before the mapping).
             keypoint_units: The unit keypoint messages carry (``m`` or ``mm``).
+            fit_prior_rad: The keypoint fit's temporal prior (rad per frame; 0: off).
         """
         if output_encoding not in ENCODINGS:
             raise TransportError(
@@ -229,7 +231,7 @@ class MappingService:
             from hhm_cli.fitting.fit import KeypointFitter
 
             self._fitters = {
-                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units])
+                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units], fit_prior_rad)
                 for name, layout in LAYOUTS.items()
             }
         self._lag_periods = LAG_PERIODS if max_lag_s is None else 0.0
