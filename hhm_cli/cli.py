@@ -33,6 +33,17 @@ app.add_typer(pair_app, name="pair")
 T = TypeVar("T")
 
 
+FitPriorOption = Annotated[
+    float,
+    typer.Option(
+        "--fit-prior",
+        help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
+        "(0: off; docs/keypoints.md).",
+    ),
+]
+"""The keypoint fit's temporal prior, one option for fit, map and serve."""
+
+
 def _run(fn: Callable[[], T]) -> T:
     """Call ``fn``; turn a user mistake into one line on stderr and exit 2."""
     try:
@@ -460,14 +471,7 @@ def map_cmd(
         ),
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
-    fit_prior: Annotated[
-        float,
-        typer.Option(
-            "--fit-prior",
-            help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
-            "(0: off; docs/keypoints.md).",
-        ),
-    ] = 0.0,
+    fit_prior: FitPriorOption = 0.0,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -689,14 +693,7 @@ def fit_cmd(
     with_residuals: Annotated[
         bool, typer.Option("--with-residuals", help="Add each finger's fit residual (m).")
     ] = False,
-    fit_prior: Annotated[
-        float,
-        typer.Option(
-            "--fit-prior",
-            help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
-            "(0: off; docs/keypoints.md).",
-        ),
-    ] = 0.0,
+    fit_prior: FitPriorOption = 0.0,
 ) -> None:
     """Master joints from hand-tracking keypoints (radians, header of names): the palm by a
     rigid fit, then each finger by bounded least squares, frame to frame."""
@@ -779,14 +776,7 @@ def serve_cmd(
         ),
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
-    fit_prior: Annotated[
-        float,
-        typer.Option(
-            "--fit-prior",
-            help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
-            "(0: off; docs/keypoints.md).",
-        ),
-    ] = 0.0,
+    fit_prior: FitPriorOption = 0.0,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal

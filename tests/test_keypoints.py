@@ -670,3 +670,48 @@ def test_fit_prior_from_the_command_line(master, motion, tmp_path):
     for bad in ("-1", "5"):
         res = CliRunner().invoke(app, ["fit", str(src), "--fit-prior", bad])
         assert res.exit_code == 2 and "fit prior" in res.output, res.output
+
+
+def test_keypoint_messages_round_trip_and_name_what_is_wrong():
+    """Binary and JSON keypoint messages give back the frame; JSON with names in any order is
+    put back in the layout's order; a NaN (lost keypoint) survives as NaN; a wrong size, an
+    unknown layout, names of no layout and a count of no layout are each rejected by kind."""
+    import json
+
+    from hhm_cli.io.codecs import DecodeError
+    from hhm_cli.io.keypoint_codecs import KeypointMessage, decode_keypoints, encode_keypoints
+
+    layout = LAYOUTS["openxr"]
+    pts = np.random.default_rng(4).normal(size=(len(layout.names), 3))
+    pts[3] = np.nan
+    msg = KeypointMessage(7, 123, layout, pts)
+    for form in ("binary", "json"):
+        back = decode_keypoints(encode_keypoints(msg, form), form)
+        assert (back.seq, back.stamp_ns, back.layout.name) == (7, 123, "openxr")
+        assert np.array_equal(np.isnan(back.points), np.isnan(pts))
+        assert np.allclose(back.points[~np.isnan(pts)], pts[~np.isnan(pts)])
+    order = np.random.default_rng(5).permutation(len(layout.names))
+    doc = {
+        "seq": 1,
+        "stamp_ns": 2,
+        "names": [layout.names[i] for i in order],
+        "keypoints": [[None if np.isnan(v) else float(v) for v in pts[i]] for i in order],
+    }
+    back = decode_keypoints(json.dumps(doc).encode(), "json")
+    ok = ~np.isnan(pts)
+    assert np.allclose(back.points[ok], pts[ok])
+    binary = encode_keypoints(msg, "binary")
+    bad = [
+        (binary[:-8], "binary", "undecodable"),
+        (json.dumps({**doc, "names": None, "layout": "leap"}).encode(), "json", "undecodable"),
+        (json.dumps({**doc, "names": ["a"] * len(order)}).encode(), "json", "wrong-names"),
+        (
+            json.dumps({"seq": 1, "stamp_ns": 2, "keypoints": [[0, 0, 0]] * 7}).encode(),
+            "json",
+            "wrong-length",
+        ),
+    ]
+    for payload, form, kind in bad:
+        with pytest.raises(DecodeError) as err:
+            decode_keypoints(payload, form)
+        assert err.value.kind == kind

@@ -561,3 +561,65 @@ def test_a_whole_robot_model_draws_only_its_hand(hand_file):
     path = hand.hand.fingers[0].chain.model_path
     full = load_model_file(path)
     assert len(_geometry_model(full, path).geometryObjects) > len(found.meshes)
+
+
+def test_view_option_errors_before_anything_loads(tmp_path, monkeypatch):
+    """Options that cannot work are refused before a build, a server or a browser starts:
+    a CSV with --connect, --once without a CSV, a port out of range, a non-positive rate,
+    and --screenshot with no Chromium on PATH (the Debian package named)."""
+    import hhm_cli.view.browser as browser
+    from hhm_cli.view.launch import ViewOptions, view
+    from hhm_cli.view.viewer import HandViewer
+
+    csv = tmp_path / "m.csv"
+    for opts, needle in (
+        (ViewOptions(file=csv, connect=("tcp/127.0.0.1:1",)), "not both"),
+        (ViewOptions(once=True), "--once"),
+        (ViewOptions(port=70000), "65535"),
+    ):
+        with pytest.raises(InputDataError, match=needle):
+            view(opts, lambda _l: None, threading.Event())
+    with pytest.raises(ViewerError, match="positive"):
+        HandViewer(None, port=0, fps=0.0)  # refused before the mapper is looked at
+    import hhm_cli.io.batch as batch
+
+    def no_load(*_a, **_k):
+        raise AssertionError("the mapper was loaded before the options were checked")
+
+    monkeypatch.setattr(batch, "load_mapper", no_load)
+    monkeypatch.setattr(browser.shutil, "which", lambda _name: None)
+    with pytest.raises(ViewerError, match="apt-get install chromium"):
+        view(ViewOptions(screenshot=tmp_path / "s.png"), lambda _l: None, threading.Event())
+    assert not (tmp_path / "s.png").exists()
+
+
+def test_a_browser_that_dies_is_one_line(monkeypatch):
+    """A browser that exits before it connects is named in one ViewerError (the render does
+    not wait out its timeout), and its profile folder is removed."""
+    import hhm_cli.view.browser as browser
+
+    class Server:
+        def get_host(self):
+            return "127.0.0.1"
+
+        def get_port(self):
+            return 9
+
+        def get_clients(self):
+            return {}
+
+    profiles = []
+    real_mkdtemp = browser.tempfile.mkdtemp
+
+    def mkdtemp(**kw):
+        profiles.append(real_mkdtemp(**kw))
+        return profiles[-1]
+
+    false = shutil.which("false")  # exits at once, as a browser that cannot start does
+    monkeypatch.setattr(browser.shutil, "which", lambda _name: false)
+    monkeypatch.setattr(browser.tempfile, "mkdtemp", mkdtemp)
+    start = time.monotonic()
+    with pytest.raises(ViewerError, match="exited before it connected"):
+        browser.render(Server(), 64, 64, timeout_s=60.0)
+    assert time.monotonic() - start < 30.0  # not the 60 s timeout: the exit was noticed
+    assert profiles and not Path(profiles[0]).exists()

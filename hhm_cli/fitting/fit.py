@@ -146,20 +146,21 @@ class KeypointFitter:
                 f"fit prior {noise:g} rad per frame: expected 0 (off) to 1 rad per frame"
             )
         self.process_noise_rad = noise
-        self._noise2: dict[str, float] = {}
+        self._noise2: float | None = None
+        """The keypoint noise variance per coordinate (m^2), followed frame to frame."""
         self._before: np.ndarray | None = None
         self._held = np.zeros(len(master.lower_rad), dtype=np.int64)
 
     def reset(self) -> None:
         self._previous = None
         self._before = None
-        self._noise2 = {}
+        self._noise2 = None
 
     def _prior_weight(self) -> float:
         """sigma_m^2 / sigma_q^2: the keypoint noise variance (estimated from the fit's own
         residuals, so clean keypoints get ~0 and are fitted exactly) over the joints' expected
         change per frame (:data:`PROCESS_NOISE_RAD`): a maximum a posteriori fit."""
-        return self._noise2.get("hand", 0.0) / self.process_noise_rad**2
+        return (self._noise2 or 0.0) / self.process_noise_rad**2
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -253,8 +254,8 @@ class KeypointFitter:
             # limit (missing its keypoints because the hand left the model's range, not
             # because of noise) does not count; per coordinate, followed at NOISE_RATE.
             sample = float(np.median([r * r for r in residual.values()])) / 3.0
-            old = self._noise2.get("hand")
-            self._noise2["hand"] = sample if old is None else old + NOISE_RATE * (sample - old)
+            old = self._noise2
+            self._noise2 = sample if old is None else old + NOISE_RATE * (sample - old)
             self._before = self._previous
         self._previous = q.copy()
         transform = np.eye(4)

@@ -44,8 +44,8 @@ HS_OPACITY = 0.045
 DEFAULT_FPS = 60.0
 SLIDER_PERIOD_S = 0.1
 PRECOMPUTE_FRAMES = 20_000
-"""Recordings up to this long get every frame's geometry computed at load (about 1 ms a
-frame, 20 KB), so playing only sends; longer ones compute each frame as it is drawn."""
+"""Recordings up to this long get every frame's geometry computed at load (seed pair: 0.38 ms
+and 6.7 KB a frame), so playing only sends; longer ones compute each frame as it is drawn."""
 SPEEDS = ("0.25", "0.5", "1", "2", "4")
 LAYERS = {
     "links": "Links (capsules)",
