@@ -21,11 +21,12 @@ def _tip_distance_mm(hand, q, finger):
 
 
 def test_pinches_close(seed_mapper, seed_batch, reference_motion):
-    """Rows 100, 300, 500: slave tips within 1 mm; row 700 within the master's 2.75 mm + 1."""
+    """Rows 100, 300, 500: slave tips within 0.05 mm (the authors' MATLAB output: 0.031,
+    0.016, 0.010 mm); row 700 within the master's 2.75 mm + 1 (issue 12: 3.75 mm)."""
     for row, finger in CONTACTS:
         slave = _tip_distance_mm(seed_mapper.slave, seed_batch.q_slave[[row]], finger)[0]
         master = _tip_distance_mm(seed_mapper.master, reference_motion[[row]], finger)[0]
-        limit = 1.0 if row != 700 else master + 1.0
+        limit = 0.05 if row != 700 else master + 1.0
         assert slave <= limit, (row, finger, slave)
         assert seed_batch.k[row, seed_mapper.pair_fingers.index(finger)] == 1.0
 

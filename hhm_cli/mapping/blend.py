@@ -140,7 +140,8 @@ def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
     rot_map, p_cart, gain, q_start, q_blend_start, tracked)``: where ``tracked`` is true the
     blend starts from ``q_blend_start`` (the previous frame's answer in a stream) instead of
     ``q_ref``;
-    ``params = (w_o, w_r, max_iterations, tolerance, strict, switch)``; ``outs = (q_out,
+    ``params = (w_o, w_r, max_iterations, tolerance, strict, switch, cart_given)``, where
+    ``cart_given`` takes ``q_start`` as q_C without solving it again; ``outs = (q_out,
     q_cart, target, reached, failures)``.
     """
     steps, couple, tip_local, tip_rot = chain[0], chain[1], chain[2], chain[3]
@@ -148,7 +149,7 @@ def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
     q_joint, rot_map, p_cart = q_joint[k0:k1], rot_map[k0:k1], p_cart[k0:k1]
     gain, q_start = gain[k0:k1], q_start[k0:k1]
     q_blend_start, tracked = q_blend_start[k0:k1], tracked[k0:k1]
-    w_o, w_r, max_iterations, tolerance, strict, switch = params
+    w_o, w_r, max_iterations, tolerance, strict, switch, cart_given = params
     q_out, q_cart, target, reached, failures = outs
     q_out, q_cart, target = q_out[k0:k1], q_cart[k0:k1], target[k0:k1]
     reached, failures = reached[k0:k1], failures[k0:k1]
@@ -170,7 +171,13 @@ def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
     tail = (w_o, w_r, max_iterations, tolerance, 0.0, strict)
     goals = (p_cart, rot_map, use_rot, q_joint, use_ref, q_start, *tail)
     first = rows - rows  # 0 as a runtime int64 (see _select_with)
-    _solve_with(first, rows, chain, goals, (q_cart, err, its, conv, cost), solve_memory)
+    if cart_given:  # q_C is already solved (the start is the answer)
+        for k in range(rows):
+            conv[k] = True
+            for j in range(n):
+                q_cart[k, j] = q_start[k, j]
+    else:
+        _solve_with(first, rows, chain, goals, (q_cart, err, its, conv, cost), solve_memory)
     # 3. the blend of eq. (16) where k < 1, started at q_ref, posture toward q_Q
     blend_goals = (target, rot_in, use_rot, q_joint, use_ref, q_ref, *tail)
     for k in range(rows):

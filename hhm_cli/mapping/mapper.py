@@ -202,8 +202,9 @@ class HybridMapper:
         self.counters = MappingCounters()
         self._pack()
         settings = (self._weights, self._max_iter, self._tol, self._switch)
-        self._params_track = pipeline.kernel_params(*settings, track=True)
-        self._params_independent = pipeline.kernel_params(*settings, track=False)
+        rounds = params.pinch_rounds
+        self._params_track = pipeline.kernel_params(*settings, True, rounds)
+        self._params_independent = pipeline.kernel_params(*settings, False, rounds)
         self._state = pipeline.new_state(self._packed)
         self._row_out = pipeline.new_outputs(self._packed, 1)
         self._warm_up()

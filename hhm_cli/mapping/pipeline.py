@@ -10,7 +10,12 @@ the paper is silent; this module runs them, per frame (row):
 4. per finger with k > 0 (the thumb with the pair of largest k): the Cartesian target (eqs.
    22-23, optionally pulled onto the slave hull), moved by the thumb's miss for the finger it
    pinches with; ``R_map`` (eqs. 18-19); q_C's start (the previous frame's q_C when tracking,
-   else the multi-start); q_C and the blend (:func:`hhm_cli.mapping.blend._blend_with`).
+   else the multi-start); q_C and the blend (:func:`hhm_cli.mapping.blend._blend_with`);
+5. with pinch rounds (``mapping.pinch_rounds``), where the pinching pair's k is above
+   :data:`PINCH_FROM`: q_C of the thumb and of that finger again in turn, each toward where
+   the other's tip got to and aimed past it by its own last miss (alternating projections,
+   with the posture term's pull compensated), then both blends with the final target shifts,
+   weighted by a smoothstep of k (docs/mapping.md, "Pinch rounds").
 
 Why one call: a frame is about 30 us of compiled arithmetic, and every Python step around a
 kernel call costs 1-5 us; a 1 kHz stream touches Python once per frame, and the batch path runs
@@ -21,10 +26,11 @@ kernels have one type signature whatever the hands: compiled once per machine (n
 not once per hand.
 
 **Tracking.** A stream keeps each finger's q_C from the previous frame as its next start while
-the finger stays in a band. The batch path tracks the same way inside chunks of
-:data:`TRACK_CHUNK` rows (the rows are a motion), starting every chunk as a stream starts, so the
-result does not depend on the number of cores; ``independent=True`` starts every row afresh
-(rows that are not a motion).
+the finger stays in a band. The batch path tracks the same way inside chunks of about
+:data:`TRACK_CHUNK` rows (the rows are a motion), each beginning at a row where no master tip
+is in any band, where a stream starts afresh too (:func:`chunk_starts`): so ``map_batch``
+equals ``map`` exactly, whatever the number of cores; ``independent=True`` starts every row
+afresh (rows that are not a motion).
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from hhm_cli.mapping.blend import (
 )
 from hhm_cli.model.ik import IkWeights, _pose
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
-from hhm_cli.model.threads import run_chunks
+from hhm_cli.model.threads import run_ranges
 
 LIMIT_TOL_RAD = 1e-6
 """Master values within this of a limit are not reported as outside it."""
@@ -53,6 +59,13 @@ SELECT_ITERATIONS = 12
 solved to the full tolerance."""
 TRACK_CHUNK = 512
 """Rows per tracked chunk of the batch path."""
+PINCH_FROM = 0.5
+"""The pinch rounds act where k is above this, with a weight rising smoothly from 0 here to 1
+at k = 1 (in the hull): they are for the pinch about to be made. Below it the pair is mapped
+in one pass, thumb first, whose answer does not depend on the path that led to the frame."""
+PINCH_STOP_M = 1e-6
+"""The pinch rounds (``mapping.pinch_rounds``) stop once the finger is within this of its
+target: then, inside the hull, the tips are as far apart as the master's."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,7 +270,14 @@ def pack(
     )
 
 
-def kernel_params(weights, max_iterations: int, tolerance_rad: float, switch: bool, track: bool):
+def kernel_params(
+    weights,
+    max_iterations: int,
+    tolerance_rad: float,
+    switch: bool,
+    track: bool,
+    pinch_rounds: int = 0,
+):
     """The scalar parameters of :func:`map_range`, in its order."""
     return (
         float(weights.orientation),
@@ -271,6 +291,8 @@ def kernel_params(weights, max_iterations: int, tolerance_rad: float, switch: bo
         int(GAUGE_CELLS),
         float(LIMIT_TOL_RAD),
         float(INSIDE_TOL_M),
+        int(pinch_rounds),
+        float(PINCH_STOP_M),
     )
 
 
@@ -351,8 +373,8 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
     memory = np.empty(
         (2 * max_steps + 7) * 3
         + 12 * n_mf
-        + 6 * max_n
-        + 40
+        + 10 * max_n
+        + 72
         + blend_memory_size(max_n, max_model, 1)
     )
     flags = (
@@ -360,6 +382,7 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
         np.zeros(3, dtype=np.int64),
         np.zeros(1, dtype=np.bool_),
         np.zeros(3, dtype=np.bool_),
+        np.zeros(2 * (floats[6].shape[0] + 2 * params[11] + 2), dtype=np.int64),
     )
     _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags)
 
@@ -381,6 +404,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     j_scale, j_offset, m_lo, m_hi = floats[23], floats[24], floats[25], floats[26]
     w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
     select_iterations, track, cells, limit_tol = params[6], params[7], params[8], params[9]
+    pinch_rounds, pinch_stop = params[11], params[12]
     prev_q, has_prev, prev_out = state
     q_out, k_out, f_out, thumb_out, residual, out_of_limits, failures, bad_input = outs
     n_mf = m_tip_local.shape[0]
@@ -404,9 +428,21 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     gain_row = memory[at + 9 : at + 10]
     miss = memory[at + 10 : at + 13]
     thumb_miss = memory[at + 13 : at + 16]
-    blend_memory = memory[at + 16 :]
-    fails, its, tracked, conv = flags
-    blend_params = (w_o, w_r, max_iterations, tolerance, strict, switch)
+    thumb_shift = memory[at + 16 : at + 19]
+    pos_base = memory[at + 19 : at + 22]
+    d_next = memory[at + 22 : at + 25]
+    tip_pos = memory[at + 25 : at + 28]
+    tip_rot = memory[at + 28 : at + 37].reshape((3, 3))
+    saved_has = memory[at + 37 : at + 39]
+    d_t = memory[at + 39 : at + 42]
+    miss_t = memory[at + 42 : at + 45]
+    miss_f = memory[at + 45 : at + 48]
+    saved_out = memory[at + 48 : at + 48 + 2 * max_n].reshape((2, max_n))
+    round_q = memory[at + 48 + 2 * max_n : at + 48 + 4 * max_n].reshape((2, max_n))
+    blend_memory = memory[at + 48 + 4 * max_n :]
+    fails, its, tracked, conv, sched = flags
+    blend_params = (w_o, w_r, max_iterations, tolerance, strict, switch, False)
+    final_params = (w_o, w_r, max_iterations, tolerance, strict, switch, True)
     select_params = (w_o, w_r, select_iterations, strict)
     for row in range(k0, k1):
         q = q_master[row]
@@ -458,10 +494,23 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             for fi in range(n_fingers):
                 has_prev[fi] = 0
             continue
-        # 4. the fingers (and the thumb) in a band or hull
+        # 4. the fingers (and the thumb) in a band or hull; then, with pinch rounds, q_C of
+        # the thumb and of the finger it pinches with again in turn, and their blends
         for a in range(3):
-            thumb_miss[a] = 0.0
-        for fi in range(n_fingers):
+            thumb_miss[a] = 0.0  # the shift of the pinching finger's Cartesian target
+            thumb_shift[a] = 0.0  # the shift of the thumb's (pinch rounds)
+            miss_f[a] = 0.0
+        thumb_fi = -1
+        n_sched = n_fingers
+        for i in range(n_fingers):
+            sched[2 * i] = i
+            sched[2 * i + 1] = 0
+        rounds_left = pinch_rounds
+        step = 0
+        while step < n_sched:
+            fi = sched[2 * step]
+            mode = sched[2 * step + 1]  # 0: first pass; 1: a pinch round (q_C only); 2: final
+            step += 1
             pair = thumb_pair if s_pair[fi] == -2 else s_pair[fi]
             gain = k_out[row, pair] if pair >= 0 else 0.0
             if gain <= 0.0:
@@ -485,9 +534,19 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                     c[1] + d1 / sigma,
                     c[2] + d2 / sigma,
                 )
-            if s_pair[fi] >= 0 and thumb_pair == s_pair[fi]:
-                for a in range(3):  # the thumb's miss moves the finger it pinches with
+            is_thumb = s_pair[fi] == -2
+            paired = s_pair[fi] >= 0 and thumb_pair == s_pair[fi]
+            # the rounds' weight: 0 up to k = PINCH_FROM, then a smoothstep to 1 at k = 1
+            ramp = min(1.0, max(0.0, (gain - PINCH_FROM) / (1.0 - PINCH_FROM)))
+            weight = ramp * ramp * (3.0 - 2.0 * ramp)
+            rounds_on = pinch_rounds > 0 and (is_thumb or paired) and weight > 0.0
+            for a in range(3):
+                pos_base[a] = pos_c[0, a]
+                if paired:  # the thumb's miss moves the finger it pinches with
                     pos_c[0, a] += thumb_miss[a]
+                elif is_thumb:  # and in a pinch round the finger's moves the thumb
+                    # (in the final blend by k of it: the rounds act as the pair nears k = 1)
+                    pos_c[0, a] += thumb_shift[a] * (weight if mode == 2 else 1.0)
             _mul3(s_orient[fi], m_rot[mf], False, rot_map[0])  # eqs. (18)-(19)
             sa, sb = s_step_off[fi], s_step_off[fi + 1]
             c0, c1 = s_col_lo[fi], s_col_hi[fi]
@@ -506,60 +565,205 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             q_fin = buf[2 * n : 3 * n].reshape((1, n))
             q_cart = buf[3 * n : 4 * n].reshape((1, n))
             q_blend_start = buf[4 * n : 5 * n].reshape((1, n))
-            for j in range(n):
-                q_joint[0, j] = q_out[row, c0 + j]
-            tracked[0] = track and has_prev[fi] == 1
-            if tracked[0]:
+            for j in range(n):  # eq. (24) again: a pinch round has overwritten q_out
+                v = q[max(j_src[c0 + j], 0)] * j_scale[c0 + j] + j_offset[c0 + j]
+                q_joint[0, j] = min(max(v, s_lo[c0 + j]), s_hi[c0 + j])
+            slot = 0 if is_thumb else 1
+            if rounds_on and mode == 0:  # this frame's starts, for the final blends
+                saved_has[slot] = has_prev[fi]
                 for j in range(n):
-                    start_q[0, j] = prev_q[fi, j]
-                    q_blend_start[0, j] = prev_out[fi, j]
+                    saved_out[slot, j] = prev_out[fi, j]
+            if mode == 2:  # q_C from the rounds' answer; the blend from this frame's start
+                tracked[0] = True
+                for j in range(n):
+                    start_q[0, j] = round_q[slot, j]
+                    if track and saved_has[slot] == 1:
+                        q_blend_start[0, j] = saved_out[slot, j]
+                    else:
+                        q_blend_start[0, j] = (1.0 - gain) * q_joint[0, j] + gain * round_q[slot, j]
+            elif mode == 1:  # a round: q_C from the last round's
+                tracked[0] = True
+                for j in range(n):
+                    start_q[0, j] = round_q[slot, j]
+                    q_blend_start[0, j] = round_q[slot, j]
             else:
-                b0, b1 = book_off[fi], book_off[fi + 1]
-                book = book_q[book_q_off[fi] : book_q_off[fi + 1]].reshape((b1 - b0, n))
-                _select_with(
-                    chain,
-                    book_tips[b0:b1],
-                    book,
-                    pos_c[0],
-                    rot_map[0],
-                    q_joint[0],
-                    select_params,
-                    start_q[0],
-                    blend_memory,
-                    its,
-                    conv,
-                )
-            gain_row[0] = gain
+                tracked[0] = track and has_prev[fi] == 1
+                if tracked[0]:
+                    for j in range(n):
+                        start_q[0, j] = prev_q[fi, j]
+                        q_blend_start[0, j] = prev_out[fi, j]
+                else:
+                    b0, b1 = book_off[fi], book_off[fi + 1]
+                    book = book_q[book_q_off[fi] : book_q_off[fi + 1]].reshape((b1 - b0, n))
+                    _select_with(
+                        chain,
+                        book_tips[b0:b1],
+                        book,
+                        pos_c[0],
+                        rot_map[0],
+                        q_joint[0],
+                        select_params,
+                        start_q[0],
+                        blend_memory,
+                        its,
+                        conv,
+                    )
+            # with pinch rounds the pair's first pass and rounds solve q_C alone (k = 1); the
+            # blends follow once, with the final shifts
+            gain_row[0] = 1.0 if rounds_on and mode < 2 else gain
             fails[0] = 0
             rows_in = (q_joint, rot_map, pos_c, gain_row, start_q, q_blend_start, tracked)
             outs_f = (q_fin, q_cart, target, reached, fails)
-            _blend_with(0, 1, chain, rows_in, blend_params, outs_f, blend_memory, its[:1], conv[:1])
+            # the final blend of a pinch takes q_C as the rounds left it
+            solve_params = final_params if mode == 2 else blend_params
+            _blend_with(0, 1, chain, rows_in, solve_params, outs_f, blend_memory, its[:1], conv[:1])
             failures[row] += fails[0]
+            # the next frame tracks the first pass's q_C (for the pinching pair too: the
+            # rounds then start each frame from what a frame without them would reach, so the
+            # answer does not depend on the path) and the output
             for j in range(n):
                 q_out[row, c0 + j] = q_fin[0, j]
-                prev_q[fi, j] = q_cart[0, j]
-                prev_out[fi, j] = q_fin[0, j]
+                if mode == 0:
+                    prev_q[fi, j] = q_cart[0, j]
+                if rounds_on:
+                    round_q[slot, j] = q_cart[0, j]
+                if mode == 2 or not rounds_on:
+                    prev_out[fi, j] = q_fin[0, j]
             has_prev[fi] = 1
             e = 0.0
             for a in range(3):
                 miss[a] = reached[0, a] - target[0, a]
                 e += miss[a] * miss[a]
-            if s_pair[fi] == -2:
-                for a in range(3):
-                    thumb_miss[a] = miss[a]
             residual[row, fi] = np.sqrt(e)
+            if not rounds_on:
+                if is_thumb:
+                    for a in range(3):
+                        thumb_miss[a] = miss[a]
+                continue
+            # pinch rounds: where q_C's tip is, against the unshifted Cartesian target
+            _pose(
+                s_steps[sa:sb],
+                s_couple[sa:sb],
+                s_tip_local[fi],
+                s_tip_rot[fi],
+                q_cart[0],
+                tip_rot,
+                tip_pos,
+                scratch,
+            )
+            if mode == 2:
+                if is_thumb:  # the finger follows the thumb's blend: its miss, and by k the
+                    for a in range(3):  # rounds' shift (at k = 1 the two are the same)
+                        thumb_miss[a] = (1.0 - weight) * miss[a] + weight * thumb_miss[a]
+                continue
+            if is_thumb:
+                thumb_fi = fi
+                for a in range(3):
+                    d_t[a] = tip_pos[a] - pos_base[a]  # the thumb's q_C tip, from its target
+                    miss_t[a] = d_t[a] - thumb_shift[a]  # its miss of what it was given
+                    # the pinching finger goes where the thumb got to; in a round, aimed past
+                    # it by the finger's own last miss (the posture term's pull)
+                    thumb_miss[a] = d_t[a] - (miss_f[a] if mode == 1 else 0.0)
+                continue
+            if thumb_fi < 0:
+                continue
+            e_c = 0.0
+            for a in range(3):
+                d_f = tip_pos[a] - pos_base[a]
+                miss_f[a] = d_f - thumb_miss[a]
+                # the thumb goes where the finger got to, aimed past it by its own last miss
+                # (alternating projections onto the two tips' workspaces); a round is due
+                # while that moves the thumb's target
+                d_next[a] = d_f - miss_t[a]
+                e_c += (d_next[a] - thumb_shift[a]) ** 2
+            if np.sqrt(e_c) > pinch_stop and rounds_left > 0:
+                for a in range(3):
+                    thumb_shift[a] = d_next[a]
+                rounds_left -= 1
+                sched[2 * n_sched], sched[2 * n_sched + 1] = thumb_fi, 1
+                sched[2 * n_sched + 2], sched[2 * n_sched + 3] = fi, 1
+                n_sched += 2
+            else:  # the rounds are over (or none was needed): the blends, final shifts
+                sched[2 * n_sched], sched[2 * n_sched + 1] = thumb_fi, 2
+                sched[2 * n_sched + 2], sched[2 * n_sched + 3] = fi, 2
+                n_sched += 2
+
+
+@numba.njit(cache=True, nogil=True)
+def first_free_row(ints, floats, params, q_master, k0, k1):
+    """The first row in ``k0 .. k1 - 1`` with every master tip outside every band (``k1`` if
+    there is none). Such a row's output is the joint map whatever came before, and a stream
+    starts its tracking afresh after it, so a batch chunk that begins there maps exactly as a
+    stream would. A row with a non-finite value does not reset a stream: never free."""
+    m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
+    p_thumb, p_finger = ints[10], ints[11]
+    m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
+    n_mf = m_tip_local.shape[0]
+    n_pairs = floats[16].shape[0]
+    scratch = np.empty((2 * m_steps.shape[0] + 7, 3))
+    m_rot = np.empty((n_mf, 3, 3))
+    m_pos = np.empty((n_mf, 3))
+    for row in range(k0, k1):
+        q = q_master[row]
+        finite = True
+        for j in range(q.shape[0]):
+            if not np.isfinite(q[j]):
+                finite = False
+        if not finite:
+            continue
+        for i in range(n_mf):
+            a, b = m_step_off[i], m_step_off[i + 1]
+            _pose(
+                m_steps[a:b],
+                m_couple[a:b],
+                m_tip_local[i],
+                m_tip_rot[i],
+                q[m_col_lo[i] : m_col_hi[i]],
+                m_rot[i],
+                m_pos[i],
+                scratch,
+            )
+        free = True
+        for p in range(n_pairs):
+            f_t = _transition(ints, floats, params, p, m_pos[p_thumb[p]])
+            f_f = _transition(ints, floats, params, p, m_pos[p_finger[p]])
+            if min(f_t, f_f) > 0.0:
+                free = False
+                break
+        if free:
+            return row
+    return k1
+
+
+def chunk_starts(packed: Packed, params: tuple, q_master: np.ndarray) -> list[int]:
+    """Where the batch path's chunks begin: every :data:`TRACK_CHUNK` rows, each moved on to
+    the first row outside every band (:func:`first_free_row`), so that no chunk begins inside
+    a band; a chunk grows until there is one. Without tracking (rows that are not a motion)
+    the plain multiples."""
+    n = len(q_master)
+    if not params[7]:
+        return list(range(0, n, TRACK_CHUNK))
+    starts = [0]
+    for nominal in range(TRACK_CHUNK, n, TRACK_CHUNK):
+        if nominal <= starts[-1]:
+            continue
+        row = first_free_row(packed.ints, packed.floats, params, q_master, nominal, n)
+        if row >= n:
+            break
+        starts.append(int(row))
+    return starts
 
 
 def map_batch(packed: Packed, params: tuple, q_master: np.ndarray, outs: tuple) -> None:
-    """The batch path: chunks of :data:`TRACK_CHUNK` rows, each tracked from a fresh state
-    (``params`` may turn tracking off: every row starts afresh), on all cores
-    (:mod:`hhm_cli.model.threads`: the chunks do not depend on the number of cores, so neither
-    does the answer)."""
+    """The batch path: chunks of about :data:`TRACK_CHUNK` rows on all cores
+    (:mod:`hhm_cli.model.threads`), each beginning where no master tip is in a band
+    (:func:`chunk_starts`), so ``map_batch`` equals ``map`` row by row (a stream), whatever
+    the number of cores. ``params`` may turn tracking off: every row starts afresh."""
 
     def run(k0: int, k1: int) -> None:
         map_range(k0, k1, packed.ints, packed.floats, params, q_master, new_state(packed), outs)
 
-    run_chunks(run, len(q_master), TRACK_CHUNK)
+    run_ranges(run, chunk_starts(packed, params, q_master), len(q_master))
 
 
 def kernels_cached() -> bool:

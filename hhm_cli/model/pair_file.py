@@ -37,6 +37,7 @@ flexion, without a word)."""
 
 DEFAULT_PAIR_FILE = HANDS_DIR / "paradigmatic_ubhand.yaml"
 MAX_SCALE = 10.0
+MAX_PINCH_ROUNDS = 50
 """Largest hull scale s of eq. (9): beyond it H_s covers the whole hand (the paper uses 1.2)."""
 
 
@@ -100,6 +101,11 @@ class MappingParams:
     """Pull Cartesian targets outside the slave hull onto it (see frames.CartesianMap). Off
     by default: it moves the thumb's and the finger's targets by different amounts, which
     in a transition band distorts the pinch distance (docs/mapping.md)."""
+    pinch_rounds: int = 1
+    """After the thumb's miss has moved the target of the finger it pinches with, and that
+    finger misses too, the thumb is solved again toward the finger's reached tip, then the
+    finger again, up to this many rounds (alternating projections onto the two tips'
+    workspaces, docs/mapping.md); 0: one pass, thumb first."""
 
 
 @dataclass(frozen=True)
@@ -338,7 +344,14 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
     spec = ctx.mapping(
         raw,
         "mapping",
-        optional=(*names, "transition", "pull_into_slave_hull", "priority", "orientation"),
+        optional=(
+            *names,
+            "transition",
+            "pull_into_slave_hull",
+            "priority",
+            "orientation",
+            "pinch_rounds",
+        ),
     )
     orientation = ctx.choice(
         spec.get("orientation", "slerp"), "mapping.orientation", ("slerp", "switch")
@@ -359,6 +372,11 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
             raise ctx.fail(f"mapping.{n}", f"must be >= 0, got {values[n]:g}")
     if values["max_iterations"] < 1 or values["max_iterations"] != int(values["max_iterations"]):
         raise ctx.fail("mapping.max_iterations", "must be a whole number >= 1")
+    rounds = ctx.number(spec.get("pinch_rounds", d.pinch_rounds), "mapping.pinch_rounds")
+    if not 0 <= rounds <= MAX_PINCH_ROUNDS or rounds != int(rounds):
+        raise ctx.fail(
+            "mapping.pinch_rounds", f"must be a whole number from 0 to {MAX_PINCH_ROUNDS}"
+        )
     return MappingParams(
         orientation_weight=values["orientation_weight"],
         posture_weight=values["posture_weight"],
@@ -368,4 +386,5 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         pull_into_slave_hull=pull,
         priority=priority,
         orientation=orientation,
+        pinch_rounds=int(rounds),
     )

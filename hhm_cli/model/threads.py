@@ -34,13 +34,19 @@ def _pool(count: int) -> ThreadPoolExecutor:
 def run_chunks(task: Callable[[int, int], None], n_rows: int, chunk: int) -> None:
     """``task(k0, k1)`` for consecutive chunks of ``chunk`` rows, on :func:`workers` threads
     (in this thread when there is one chunk or one worker). Exceptions propagate."""
-    starts = range(0, n_rows, chunk)
+    run_ranges(task, list(range(0, n_rows, chunk)), n_rows)
+
+
+def run_ranges(task: Callable[[int, int], None], starts: list[int], n_rows: int) -> None:
+    """``task(k0, k1)`` for the consecutive ranges that begin at ``starts`` (ascending, the
+    first 0) and end at the next start or ``n_rows``, as :func:`run_chunks`."""
+    ends = [*starts[1:], n_rows]
     count = min(workers(), len(starts))
     if count <= 1:
-        for k0 in starts:
-            task(k0, min(n_rows, k0 + chunk))
+        for k0, k1 in zip(starts, ends):
+            task(k0, k1)
         return
     pool = _pool(count)
-    futures = [pool.submit(task, k0, min(n_rows, k0 + chunk)) for k0 in starts]
+    futures = [pool.submit(task, k0, k1) for k0, k1 in zip(starts, ends)]
     for future in futures:
         future.result()
