@@ -578,6 +578,14 @@ MasterHandOption = Annotated[
 CsvOutputOption = Annotated[
     Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
 ]
+PinchKindOption = Annotated[
+    str,
+    typer.Option(
+        "--kind",
+        help="pinch (thumb on one finger tip), tripod (on two neighbouring finger tips, "
+        "which meet there) or two (on any two finger tips at once).",
+    ),
+]
 
 
 def _write_motion(motion, output: Path | None) -> None:
@@ -597,10 +605,12 @@ def motion_pinches(
         str | None, typer.Option("--finger", help="Pinch this finger (default: drawn).")
     ] = None,
     frames: Annotated[int, typer.Option("--frames", help="Rows per motion (odd).")] = 401,
+    kind: PinchKindOption = "pinch",
     master: MasterHandOption = None,
     output: CsvOutputOption = None,
 ) -> None:
-    """Rest -> a random reachable pinch -> rest, per seed; contact rows on stderr."""
+    """Rest -> a random reachable pinch (or tripod, or two at once) -> rest, per seed; contact
+    rows on stderr."""
     import numpy as np
 
     from hhm_cli.evaluation.motion import concatenate, master_kinematics, pinch_motion
@@ -609,13 +619,14 @@ def motion_pinches(
         _fail(HhmError(f"--count must be at least 1, got {count}"))
     hand = _run(lambda: master_kinematics(master))
     motions = [
-        _run(lambda s=s: pinch_motion(hand, np.random.default_rng(s), finger, frames))
+        _run(lambda s=s: pinch_motion(hand, np.random.default_rng(s), finger, frames, kind=kind))
         for s in range(seed, seed + count)
     ]
     motion = concatenate(motions)
     _run(lambda: _write_motion(motion, output))
     for n, row in enumerate(motion.contact_rows):
-        typer.echo(f"hhm: seed {seed + n}: thumb-{motion.pair[row]} contact at row {row}", err=True)
+        touching = "+".join(motion.fingers_at(n))
+        typer.echo(f"hhm: seed {seed + n}: thumb-{touching} contact at row {row}", err=True)
 
 
 @motion_app.command("random")
@@ -653,6 +664,7 @@ def evaluate_pinches_cmd(
     count: Annotated[int, typer.Option("--count", help="Generated pinch motions.")] = 20,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the first (then +1).")] = 0,
     finger: Annotated[str | None, typer.Option("--finger", help="Only this finger.")] = None,
+    kind: PinchKindOption = "pinch",
     pair: Annotated[Path | None, typer.Option("--pair", help="Pair file.")] = None,
     artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact.")] = None,
 ) -> None:
@@ -664,19 +676,25 @@ def evaluate_pinches_cmd(
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))
     seeds = list(range(seed, seed + count))
-    outcomes = _run(lambda: evaluate_pinches(mapper, seeds, finger))
+    outcomes = _run(lambda: evaluate_pinches(mapper, seeds, finger, kind=kind))
     roles = list(mapper.slave.slices)
     typer.echo(
-        f"{'seed':>6s} {'finger':8s} {'gap mm':>8s} "
+        f"{'seed':>6s} {'finger':13s} {'gap mm':>8s} {'master':>8s} "
         + " ".join(f"{r:>7s}" for r in roles)
         + f" {'max dk':>7s}"
     )
     for o in outcomes:
         ratios = " ".join(f"{o.step_ratio[r]:7.2f}" for r in roles)
-        typer.echo(f"{o.seed:6d} {o.finger:8s} {o.gap_mm:8.3f} {ratios} {o.max_gain_step:7.3f}")
+        typer.echo(
+            f"{o.seed:6d} {o.finger:13s} {o.gap_mm:8.3f} {o.master_gap_mm:8.3f} {ratios} "
+            f"{o.max_gain_step:7.3f}"
+        )
     gaps = [o.gap_mm for o in outcomes]
+    what = "gap"
+    if kind != "pinch":  # the thumb between two tips: as far from each as the master's
+        gaps, what = [abs(o.gap_mm - o.master_gap_mm) for o in outcomes], "gap off the master's"
     typer.echo(
-        f"worst: gap {max(gaps):.3f} mm (median {sorted(gaps)[len(gaps) // 2]:.3f}), "
+        f"worst: {what} {max(gaps):.3f} mm (median {sorted(gaps)[len(gaps) // 2]:.3f}), "
         f"step ratio {max(o.worst_step_ratio for o in outcomes):.2f}x, "
         f"k step {max(o.max_gain_step for o in outcomes):.3f}"
     )

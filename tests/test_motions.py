@@ -94,3 +94,56 @@ def test_evaluate_pinches_measures_the_contact_gap_independently(seed_mapper):
     assert outcome.gap_mm == pytest.approx(gap, abs=1e-9)
     assert set(outcome.step_ratio) == set(slave.slices)
     assert 0.0 < outcome.max_gain_step <= 1.0
+
+
+@pytest.mark.parametrize(
+    ("kind", "seed"), [("tripod", 21), ("tripod", 22), ("two", 23), ("two", 24)]
+)
+def test_tripods_put_the_thumb_between_two_finger_tips(master, kind, seed):
+    """A tripod (two neighbouring fingers) or two pinches at once (any two): at the contact
+    row, by Pinocchio's FK, the two finger tips are at most 16 mm apart (two fingertip radii)
+    and the thumb tip is at their midpoint; the motion stays within the limits."""
+    from hhm_cli.evaluation.motion import TRIPOD_SPAN_M
+
+    motion = pinch_motion(master, np.random.default_rng(seed), kind=kind)
+    (row,) = motion.contact_rows
+    a, b = motion.fingers_at(0)
+    roles = [r for r in master.hand.roles if r != "thumb"]
+    if kind == "tripod":
+        assert abs(roles.index(a) - roles.index(b)) == 1
+    tip_a, tip_b = _tip(master, a, motion.q[row]), _tip(master, b, motion.q[row])
+    assert np.linalg.norm(tip_a - tip_b) <= TRIPOD_SPAN_M + 1e-12
+    middle = 0.5 * (tip_a + tip_b)
+    assert np.linalg.norm(_tip(master, "thumb", motion.q[row]) - middle) <= CONTACT_TOL_M
+    assert (motion.q >= master.lower_rad - 1e-12).all()
+    assert (motion.q <= master.upper_rad + 1e-12).all()
+
+
+def test_evaluate_tripods_reports_the_masters_gap_too(seed_mapper):
+    """For a tripod the master's thumb-finger gap at contact is half the finger tips'
+    distance (not 0), and the evaluator reports it beside the slave's; the CLI's worst line
+    then measures the slave against it."""
+    from hhm_cli.evaluation.pinches import evaluate_pinches
+
+    (outcome,) = evaluate_pinches(seed_mapper, [31], kind="tripod")
+    paired = tuple(p.master_finger for p in seed_mapper.pair_runtimes)
+    motion = pinch_motion(
+        seed_mapper.master, np.random.default_rng(31), fingers=paired, kind="tripod"
+    )
+    row = motion.contact_rows[0]
+    a, b = motion.fingers_at(0)
+    half = (
+        np.linalg.norm(
+            _tip(seed_mapper.master, a, motion.q[row]) - _tip(seed_mapper.master, b, motion.q[row])
+        )
+        / 2
+    )
+    assert outcome.master_gap_mm == pytest.approx(half * 1e3, abs=0.02)
+    assert outcome.finger == f"{a}+{b}"
+    result = runner.invoke(
+        app, ["evaluate", "pinches", "--kind", "tripod", "--count", "1", "--seed", "31"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "worst: gap off the master's" in result.stdout
+    result = runner.invoke(app, ["motion", "pinches", "--kind", "triangle"])
+    assert result.exit_code == 2 and "valid: pinch, tripod, two" in result.stderr

@@ -40,6 +40,13 @@ class Motion:
     """Per frame, the finger the thumb moves toward (the sub-motion of Fig. 7)."""
     contact_rows: tuple[int, ...]
     """Rows closest to each contact key pose, in pair order."""
+    touching: tuple[tuple[str, ...], ...] = ()
+    """Per contact row, the fingers whose tips are on the thumb's there (a tripod: two); empty
+    when that is the row's pair alone."""
+
+    def fingers_at(self, n: int) -> tuple[str, ...]:
+        """The fingers touching the thumb at contact ``n``."""
+        return self.touching[n] if self.touching else (self.pair[self.contact_rows[n]],)
 
 
 def tips_to_tips(samples: int = 801) -> Motion:
@@ -89,33 +96,53 @@ def rest_pose(hand: HandKinematics) -> np.ndarray:
     return np.clip(q, hand.lower_rad, hand.upper_rad)
 
 
-def _thumb_onto(
-    hand: HandKinematics, target_m: np.ndarray, rng: np.random.Generator, starts: int = 8
+def _onto(
+    hand: HandKinematics,
+    role: str,
+    target_m: np.ndarray,
+    rng: np.random.Generator,
+    starts: int = 8,
+    tolerance_m: float = CONTACT_TOL_M,
 ) -> np.ndarray | None:
-    """A thumb configuration within the limits whose tip is on ``target_m`` (bounded least
-    squares from random starts), or None if none comes within :data:`CONTACT_TOL_M`."""
+    """A configuration of ``role`` within its limits whose tip is on ``target_m`` (bounded
+    least squares from random starts), or None if none comes within ``tolerance_m``. With a
+    tolerance above contact, the closest of the starts' answers."""
     from scipy.optimize import least_squares
 
-    thumb = hand.finger("thumb")
-    lo, hi = thumb.lower_rad, thumb.upper_rad
+    chain = hand.finger(role)
+    lo, hi = chain.lower_rad, chain.upper_rad
+    best, best_d = None, np.inf
     for _ in range(starts):
         q0 = rng.uniform(lo, hi)
         res = least_squares(
-            lambda q: thumb.tip_positions(q[None])[0] - target_m,
+            lambda q: chain.tip_positions(q[None])[0] - target_m,
             q0,
             bounds=(lo, hi),
             xtol=1e-14,
             ftol=1e-14,
             gtol=1e-14,
         )
-        if np.linalg.norm(res.fun) <= CONTACT_TOL_M:
+        d = float(np.linalg.norm(res.fun))
+        if d <= CONTACT_TOL_M:
             return np.clip(res.x, lo, hi)
-    return None
+        if d < best_d:
+            best, best_d = np.clip(res.x, lo, hi), d
+    return best if best_d <= tolerance_m else None
 
 
 def _ease(n: int) -> np.ndarray:
     """n samples of a smooth 0 -> 1 profile with zero slope at both ends."""
     return 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, n))
+
+
+PINCH_KINDS: tuple[str, ...] = ("pinch", "tripod", "two")
+"""``pinch``: the thumb tip on one finger tip; ``tripod``: between the tips of two
+neighbouring fingers (index and middle, say) that are at most :data:`TRIPOD_SPAN_M` apart, at
+their midpoint, as three fingertips on a small object; ``two``: the same with any two fingers
+(two pinches at once: the thumb is shared by both pairs)."""
+TRIPOD_SPAN_M = 0.016
+"""The most two finger tips of a tripod are apart: two fingertip radii of the paradigmatic
+hand (8 mm), so that the three fingertip spheres touch."""
 
 
 def pinch_motion(
@@ -125,44 +152,73 @@ def pinch_motion(
     frames: int = 401,
     tries: int = 200,
     fingers: tuple[str, ...] | None = None,
+    kind: str = "pinch",
 ) -> Motion:
     """Rest -> a random reachable pinch -> rest, smoothly in joint space (``frames`` rows,
     the contact in the middle row).
 
     ``fingers`` limits the draw to those roles (default: every finger of the hand). The
-    finger's configuration is drawn uniformly within its limits; the thumb's is then
-    found by bounded least squares with its tip on the finger's tip. A drawn finger pose the
-    thumb cannot reach is drawn again.
+    finger's configuration is drawn uniformly within its limits and the thumb's found by
+    bounded least squares with its tip on the finger's. For a tripod or two pinches (``kind``,
+    :data:`PINCH_KINDS`) the second finger's tip is brought as close to the first's as it can
+    (bounded least squares), kept if within :data:`TRIPOD_SPAN_M`, and the thumb's tip put at
+    their midpoint. A draw that cannot be reached is drawn again. With ``finger``, the first
+    finger is that one.
 
     Raises:
-        HhmError: No reachable pinch in ``tries`` draws, or too few frames.
+        HhmError: No reachable pinch in ``tries`` draws, too few frames, an unknown kind or
+            finger, or no second finger to pinch with.
     """
     if frames < 3 or frames % 2 == 0:
         raise HhmError(
             f"--frames must be odd and at least 3 (the contact is the middle row), got {frames}"
         )
+    if kind not in PINCH_KINDS:
+        raise HhmError(f"unknown pinch kind '{kind}' (valid: {', '.join(PINCH_KINDS)})")
     roles = [r for r in hand.hand.roles if r != "thumb" and (fingers is None or r in fingers)]
     if not roles:
         raise HhmError("no finger to pinch with (the pair maps none besides the thumb)")
     if finger is not None and finger not in roles:
         raise HhmError(f"unknown finger '{finger}' (valid: {', '.join(roles)})")
+    if kind != "pinch" and len(roles) < 2:
+        raise HhmError(f"a {kind} needs two fingers besides the thumb (have: {', '.join(roles)})")
     rest = rest_pose(hand)
     for _ in range(tries):
         role = finger or roles[int(rng.integers(len(roles)))]
+        second = _second_finger(roles, role, kind, rng)
         chain = hand.finger(role)
         q_f = rng.uniform(chain.lower_rad, chain.upper_rad)
         tip = chain.tip_positions(q_f[None])[0]
-        q_t = _thumb_onto(hand, tip, rng)
-        if q_t is None:
-            continue
         pose = rest.copy()
         pose[hand.slices[role]] = q_f
+        if second is not None:
+            q_s = _onto(hand, second, tip, rng, tolerance_m=TRIPOD_SPAN_M)
+            if q_s is None:
+                continue
+            pose[hand.slices[second]] = q_s
+            tip = 0.5 * (tip + hand.finger(second).tip_positions(q_s[None])[0])
+        q_t = _onto(hand, "thumb", tip, rng)
+        if q_t is None:
+            continue
         pose[hand.slices["thumb"]] = q_t
         half = frames // 2 + 1
         there = rest + _ease(half)[:, None] * (pose - rest)
         q = np.vstack([there, there[-2::-1]])
-        return Motion(hand.joint_names, q, (role,) * frames, (frames // 2,))
-    raise HhmError(f"no reachable pinch found in {tries} draws")
+        touching = ((role,) if second is None else (role, second),)
+        return Motion(hand.joint_names, q, (role,) * frames, (frames // 2,), touching)
+    raise HhmError(f"no reachable {kind} found in {tries} draws")
+
+
+def _second_finger(roles: list[str], role: str, kind: str, rng: np.random.Generator) -> str | None:
+    """The other finger of a tripod (a neighbour of ``role`` among ``roles``) or of two
+    pinches (any other one); None for a pinch."""
+    if kind == "pinch":
+        return None
+    if kind == "tripod":
+        i = roles.index(role)
+        return roles[i + 1] if i + 1 < len(roles) else roles[i - 1]
+    others = [r for r in roles if r != role]
+    return others[int(rng.integers(len(others)))]
 
 
 def random_motion(
@@ -187,7 +243,8 @@ def concatenate(motions: list[Motion]) -> Motion:
     pair = tuple(p for m in motions for p in m.pair)
     starts = np.cumsum([0] + [len(m.q) for m in motions[:-1]])
     rows = tuple(int(s + r) for s, m in zip(starts, motions) for r in m.contact_rows)
-    return Motion(motions[0].joint_names, q, pair, rows)
+    touching = tuple(m.fingers_at(n) for m in motions for n in range(len(m.contact_rows)))
+    return Motion(motions[0].joint_names, q, pair, rows, touching)
 
 
 def master_kinematics(hand_file: str | Path | None = None) -> HandKinematics:

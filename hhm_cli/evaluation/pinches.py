@@ -32,9 +32,14 @@ class PinchOutcome:
 
     seed: int
     finger: str
-    """The master finger the thumb pinches (the slave pair follows the finger map)."""
+    """The master finger the thumb pinches (the slave pair follows the finger map); a tripod
+    or two pinches name both, ``index+middle``."""
     gap_mm: float
-    """Slave thumb-finger tip distance at the contact row."""
+    """Slave thumb-finger tip distance at the contact row; with two fingers (a tripod), the
+    one that differs more from the master's."""
+    master_gap_mm: float
+    """The master's at the same row and finger (0.01 mm at most for a pinch; half the two
+    finger tips' distance for a tripod)."""
     step_ratio: dict[str, float]
     """Per slave finger: largest (slave step / master step) over the frames."""
     max_gain_step: float
@@ -57,16 +62,22 @@ def evaluate_motion(mapper: HybridMapper, motion: Motion, seed: int) -> PinchOut
     """Map ``motion`` in one batch and measure it (see the module docstring)."""
     result = mapper.map_batch(motion.q)
     row = motion.contact_rows[0]
-    finger = motion.pair[row]
-    slave_finger = slave_finger_of(mapper, finger)
-    if slave_finger is None:
-        raise HhmError(f"no slave finger follows master '{finger}': no pinch gap to measure")
-    kin = mapper.slave
-    tips = {
-        role: kin.finger(role).tip_pose(result.q_slave[row, kin.slices[role]])[1]
-        for role in ("thumb", slave_finger)
-    }
-    gap = float(np.linalg.norm(tips["thumb"] - tips[slave_finger]) * 1e3)
+    touching = motion.fingers_at(0)
+
+    def gap_mm(kin, q: np.ndarray, finger: str) -> float:
+        def tip(role: str) -> np.ndarray:
+            return kin.finger(role).tip_pose(q[kin.slices[role]])[1]
+
+        return float(np.linalg.norm(tip("thumb") - tip(finger)) * 1e3)
+
+    gaps = []
+    for finger in touching:
+        slave_finger = slave_finger_of(mapper, finger)
+        if slave_finger is None:
+            raise HhmError(f"no slave finger follows master '{finger}': no pinch gap to measure")
+        slave = gap_mm(mapper.slave, result.q_slave[row], slave_finger)
+        gaps.append((slave, gap_mm(mapper.master, motion.q[row], finger)))
+    gap, master_gap = max(gaps, key=lambda g: abs(g[0] - g[1]))
     master_step = np.abs(np.diff(motion.q, axis=0)).max(axis=1)
     moving = master_step > STEP_FLOOR_RAD
     slave_step = np.abs(np.diff(result.q_slave, axis=0))
@@ -75,20 +86,24 @@ def evaluate_motion(mapper: HybridMapper, motion: Motion, seed: int) -> PinchOut
         for role, cols in mapper.slave.slices.items()
     }
     gain_step = float(np.abs(np.diff(result.k, axis=0)).max()) if result.k.size else 0.0
-    return PinchOutcome(seed, finger, gap, ratio, gain_step)
+    return PinchOutcome(seed, "+".join(touching), gap, master_gap, ratio, gain_step)
 
 
 def evaluate_pinches(
-    mapper: HybridMapper, seeds: list[int], finger: str | None = None, frames: int = 401
+    mapper: HybridMapper,
+    seeds: list[int],
+    finger: str | None = None,
+    frames: int = 401,
+    kind: str = "pinch",
 ) -> list[PinchOutcome]:
     """One generated pinch motion per seed (``numpy.random.default_rng(seed)``), mapped and
-    measured. Pinches are drawn only with the master fingers of the artifact's pairs: a
-    finger the slave lacks, or whose pair was left out (its tips cannot meet), has no pinch
-    to close."""
+    measured; ``kind`` as :data:`hhm_cli.evaluation.motion.PINCH_KINDS`. Pinches are drawn
+    only with the master fingers of the artifact's pairs: a finger the slave lacks, or whose
+    pair was left out (its tips cannot meet), has no pinch to close."""
     paired = tuple(p.master_finger for p in mapper.pair_runtimes)
     out = []
     for seed in seeds:
         rng = np.random.default_rng(seed)
-        motion = pinch_motion(mapper.master, rng, finger, frames, fingers=paired)
+        motion = pinch_motion(mapper.master, rng, finger, frames, fingers=paired, kind=kind)
         out.append(evaluate_motion(mapper, motion, seed))
     return out
