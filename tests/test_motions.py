@@ -147,3 +147,41 @@ def test_evaluate_tripods_reports_the_masters_gap_too(seed_mapper):
     assert "worst: gap off the master's" in result.stdout
     result = runner.invoke(app, ["motion", "pinches", "--kind", "triangle"])
     assert result.exit_code == 2 and "valid: pinch, tripod, two" in result.stderr
+
+
+def test_a_tripods_second_finger_keeps_its_place_relative_to_the_thumb(seed_mapper):
+    """Generated tripods (seeds 3400-3409, which chose nothing). Where, at the contact, both
+    pairs are in their hulls (k = 1) and the slave reaches its targets, the second finger's
+    tip relative to the thumb's tip is its pair's Cartesian map (eqs. 22-23, its linear part)
+    of the master's relative position: the thumb follows one pair, and the other finger keeps
+    its place relative to where the thumb actually is. Tips by Pinocchio FK."""
+    from hhm_cli.evaluation.motion import pinch_motion
+
+    paired = tuple(p.master_finger for p in seed_mapper.pair_runtimes)
+    pairs = {p.master_finger: (j, p) for j, p in enumerate(seed_mapper.pair_runtimes)}
+    master, slave = seed_mapper.master, seed_mapper.slave
+    checked = 0
+    for seed in range(3400, 3410):
+        motion = pinch_motion(master, np.random.default_rng(seed), fingers=paired, kind="tripod")
+        row = motion.contact_rows[0]
+        result = seed_mapper.map_batch(motion.q)
+        thumb_pair = result.thumb_pair[row]
+        for finger in motion.fingers_at(0):
+            j, p = pairs[finger]
+            if j == thumb_pair or result.k[row, j] < 1.0:
+                continue
+            roles = [r for r in slave.slices if r != "thumb"]
+            s_role = next(r for r in roles if seed_mapper.pair.finger_map[r] == finger)
+            miss = result.ik_residual_m[row, result.fingers.index(s_role)]
+
+            def tip(kin, role, q):
+                return kin.finger(role).tip_pose(q[kin.slices[role]])[1]
+
+            m_rel = tip(master, finger, motion.q[row]) - tip(master, "thumb", motion.q[row])
+            s_rel = tip(slave, s_role, result.q_slave[row]) - tip(
+                slave, "thumb", result.q_slave[row]
+            )
+            # off by no more than the finger's own IK miss of its target
+            assert np.linalg.norm(s_rel - p.cartesian.linear @ m_rel) <= miss + 1e-9, seed
+            checked += 1
+    assert checked >= 3

@@ -359,6 +359,38 @@ def _transition(ints, floats, params, p, x):
     return min(1.0, max(0.0, acc))
 
 
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _cartesian(ints, floats, params, pair, x, out):
+    """The Cartesian target of master tip ``x`` under pair ``pair`` (eqs. 22-23), pulled onto
+    the slave hull where the pair says so, into ``out`` (3,)."""
+    p_pull, g_start, g_facets = ints[14], ints[15], ints[16]
+    cart_linear, cart_offset, g_normals, g_centroid = floats[15], floats[16], floats[17], floats[18]
+    cells = params[8]
+    n_cells = 6 * cells * cells + 1
+    for a in range(3):
+        acc = cart_offset[pair, a]
+        for b in range(3):
+            acc += cart_linear[pair, a, b] * x[b]
+        out[a] = acc
+    g = p_pull[pair]
+    if g >= 0:  # pulled radially onto the slave hull
+        c = g_centroid[g]
+        start = g_start[g * n_cells : (g + 1) * n_cells]
+        d0, d1, d2 = out[0] - c[0], out[1] - c[1], out[2] - c[2]
+        sigma = max(gauge_value(g_normals, start, g_facets, cells, d0, d1, d2), 1.0)
+        out[0], out[1], out[2] = c[0] + d0 / sigma, c[1] + d1 / sigma, c[2] + d2 / sigma
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _append_others(sched, n_sched, n_fingers, first, second):
+    """Schedule every finger but ``first`` and ``second`` for its first pass."""
+    for fi in range(n_fingers):
+        if fi != first and fi != second:
+            sched[2 * n_sched], sched[2 * n_sched + 1] = fi, 0
+            n_sched += 1
+    return n_sched
+
+
 @numba.njit(cache=True, nogil=True)
 def map_range(k0, k1, ints, floats, params, q_master, state, outs):
     """Map rows k0 .. k1 - 1 of ``q_master`` (steps of the module docstring), tracking q_C
@@ -374,7 +406,7 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
         (2 * max_steps + 7) * 3
         + 12 * n_mf
         + 10 * max_n
-        + 72
+        + 78
         + blend_memory_size(max_n, max_model, 1)
     )
     flags = (
@@ -394,23 +426,21 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     operations each), calling out only for the multi-start, which allocates."""
     m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
     s_step_off, s_col_lo, s_col_hi, s_master, s_pair = ints[3], ints[4], ints[5], ints[6], ints[7]
-    book_off, book_q_off, p_thumb, p_finger, p_pull = ints[8], ints[9], ints[10], ints[11], ints[14]
-    g_start, g_facets, j_src = ints[15], ints[16], ints[20]
+    book_off, book_q_off, p_thumb, p_finger = ints[8], ints[9], ints[10], ints[11]
+    j_src = ints[20]
     m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
     s_steps, s_couple, s_tip_local, s_tip_rot = floats[4], floats[5], floats[6], floats[7]
     s_lo, s_hi, s_inv_reach, s_orient = floats[8], floats[9], floats[10], floats[11]
-    book_tips, book_q, cart_linear, cart_offset = floats[12], floats[13], floats[15], floats[16]
-    g_normals, g_centroid = floats[17], floats[18]
+    book_tips, book_q, cart_offset = floats[12], floats[13], floats[16]
     j_scale, j_offset, m_lo, m_hi = floats[23], floats[24], floats[25], floats[26]
     w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
-    select_iterations, track, cells, limit_tol = params[6], params[7], params[8], params[9]
+    select_iterations, track, limit_tol = params[6], params[7], params[9]
     pinch_rounds, pinch_stop = params[11], params[12]
     prev_q, has_prev, prev_out = state
     q_out, k_out, f_out, thumb_out, residual, out_of_limits, failures, bad_input = outs
     n_mf = m_tip_local.shape[0]
     n_fingers = s_tip_local.shape[0]
     n_pairs = cart_offset.shape[0]
-    n_cells = 6 * cells * cells + 1
     max_steps = max(m_steps.shape[0], s_steps.shape[0])
     max_n = prev_q.shape[1]
     rows = 2 * max_steps + 7
@@ -437,6 +467,9 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     d_t = memory[at + 39 : at + 42]
     miss_t = memory[at + 42 : at + 45]
     miss_f = memory[at + 45 : at + 48]
+    thumb_at = memory[at + 48 : at + 51]
+    thumb_pq = memory[at + 51 : at + 54]
+    at += 6
     saved_out = memory[at + 48 : at + 48 + 2 * max_n].reshape((2, max_n))
     round_q = memory[at + 48 + 2 * max_n : at + 48 + 4 * max_n].reshape((2, max_n))
     blend_memory = memory[at + 48 + 4 * max_n :]
@@ -501,10 +534,21 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             thumb_shift[a] = 0.0  # the shift of the thumb's (pinch rounds)
             miss_f[a] = 0.0
         thumb_fi = -1
-        n_sched = n_fingers
+        thumb_done = False
+        # the thumb and the finger it pinches with first; the others after them (they follow
+        # the thumb's answer)
+        first, second = -1, -1
         for i in range(n_fingers):
-            sched[2 * i] = i
-            sched[2 * i + 1] = 0
+            if s_pair[i] == -2:
+                first = i
+            elif s_pair[i] >= 0 and s_pair[i] == thumb_pair:
+                second = i
+        n_sched = 0
+        if first >= 0 and second >= 0:
+            sched[0], sched[1], sched[2], sched[3] = first, 0, second, 0
+            n_sched = 2
+        else:
+            n_sched = _append_others(sched, 0, n_fingers, -1, -1)
         rounds_left = pinch_rounds
         step = 0
         while step < n_sched:
@@ -517,25 +561,16 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 has_prev[fi] = 0
                 continue
             mf = s_master[fi]
-            x = m_pos[mf]
-            for a in range(3):  # eqs. (22)-(23)
-                acc = cart_offset[pair, a]
-                for b in range(3):
-                    acc += cart_linear[pair, a, b] * x[b]
-                pos_c[0, a] = acc
-            g = p_pull[pair]
-            if g >= 0:  # pulled radially onto the slave hull
-                c = g_centroid[g]
-                start = g_start[g * n_cells : (g + 1) * n_cells]
-                d0, d1, d2 = pos_c[0, 0] - c[0], pos_c[0, 1] - c[1], pos_c[0, 2] - c[2]
-                sigma = max(gauge_value(g_normals, start, g_facets, cells, d0, d1, d2), 1.0)
-                pos_c[0, 0], pos_c[0, 1], pos_c[0, 2] = (
-                    c[0] + d0 / sigma,
-                    c[1] + d1 / sigma,
-                    c[2] + d2 / sigma,
-                )
+            _cartesian(ints, floats, params, pair, m_pos[mf], pos_c[0])  # eqs. (22)-(23)
             is_thumb = s_pair[fi] == -2
             paired = s_pair[fi] >= 0 and thumb_pair == s_pair[fi]
+            if s_pair[fi] >= 0 and not paired and thumb_done:
+                # a finger in its band beside the thumb's pair (a tripod): it keeps its place
+                # relative to where the thumb is, not to where its own pair would put it
+                _cartesian(ints, floats, params, pair, m_pos[s_master[thumb_fi]], d_next)
+                for a in range(3):
+                    blended = (1.0 - gain) * thumb_pq[a] + gain * d_next[a]
+                    pos_c[0, a] += thumb_at[a] - blended
             # the rounds' weight: 0 up to k = PINCH_FROM, then a smoothstep to 1 at k = 1
             ramp = min(1.0, max(0.0, (gain - PINCH_FROM) / (1.0 - PINCH_FROM)))
             weight = ramp * ramp * (3.0 - 2.0 * ramp)
@@ -635,8 +670,25 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 miss[a] = reached[0, a] - target[0, a]
                 e += miss[a] * miss[a]
             residual[row, fi] = np.sqrt(e)
+            if is_thumb and (mode == 2 or not rounds_on):  # the thumb's answer, for the others
+                thumb_done = True
+                for a in range(3):
+                    thumb_at[a] = reached[0, a]
+                _pose(
+                    s_steps[sa:sb],
+                    s_couple[sa:sb],
+                    s_tip_local[fi],
+                    s_tip_rot[fi],
+                    q_joint[0],
+                    tip_rot,
+                    thumb_pq,
+                    scratch,
+                )
+            if paired and (mode == 2 or not rounds_on) and first >= 0 and second >= 0:
+                n_sched = _append_others(sched, n_sched, n_fingers, first, second)
             if not rounds_on:
                 if is_thumb:
+                    thumb_fi = fi
                     for a in range(3):
                         thumb_miss[a] = miss[a]
                 continue
