@@ -392,17 +392,23 @@ def test_ensure_artifact_default_path_is_named_from_pair_and_hash(seed_pair):
 
 
 def test_rbf_meets_its_conditions_on_the_whole_surfaces(seed_build):
-    """Conditions (i)-(ii) after eq. (10): f = 1 on all of dH and 0 on all of dH_s, checked at
-    fresh area-uniform surface points (another seed than the nodes'); with the vertices alone
-    as nodes it is far off (what the surface nodes are for)."""
+    """Conditions (i)-(ii) after eq. (10): f = 1 on all of dH and 0 on all of dH_s, within
+    0.02 (issue 12), checked at fresh area-uniform surface points (another seed than the
+    nodes' and the refinement's candidates'); with the vertices alone as nodes it is far off
+    (what the surface nodes are for), and with the uniform surface nodes alone, unrefined,
+    above 0.02 somewhere (what the refinement is for). The refinement's constants were chosen
+    on this pair (docs/build.md gives what they do for the others)."""
     from hhm_cli.build.hull import surface_points
 
+    unrefined_worst = 0.0
     for pair in seed_build.artifact.pairs:
         rng = np.random.default_rng(99)
-        inner = surface_points(pair.rbf.inner, 3000, rng)
-        outer = surface_points(pair.rbf.outer, 3000, rng)
-        np.testing.assert_allclose(pair.rbf.rbf(inner), 1.0, atol=0.05)
-        np.testing.assert_allclose(pair.rbf.rbf(outer), 0.0, atol=0.05)
+        inner = surface_points(pair.rbf.inner, 20000, rng)
+        outer = surface_points(pair.rbf.outer, 20000, rng)
+        np.testing.assert_allclose(pair.rbf.rbf(inner), 1.0, atol=0.02)
+        np.testing.assert_allclose(pair.rbf.rbf(outer), 0.0, atol=0.02)
+        uniform = RbfTransition.fit(pair.master.hull, pair.master.scaled, refine_rounds=0)
+        unrefined_worst = max(unrefined_worst, np.abs(uniform.rbf(outer)).max())
         # points really on the surfaces: on a facet plane, inside every other
         assert (
             np.abs(pair.rbf.inner.equations[:, :3] @ inner.T + pair.rbf.inner.equations[:, 3:])
@@ -410,5 +416,6 @@ def test_rbf_meets_its_conditions_on_the_whole_surfaces(seed_build):
             .max()
             < 1e-12
         )
-        vertices_only = RbfTransition.fit(pair.master.hull, pair.master.scaled, 0)
+        vertices_only = RbfTransition.fit(pair.master.hull, pair.master.scaled, 0, 0)
         assert np.abs(vertices_only.rbf(outer)).max() > 0.2
+    assert unrefined_worst > 0.02

@@ -38,9 +38,10 @@ from hhm_cli.model.hand_file import file_sha256
 from hhm_cli.model.pair_file import BuildParams, PairSpec
 
 FORMAT = "hhm-artifact"
-FORMAT_VERSION = 2
-"""2: R_SM between the consistent tip frames of :func:`hhm_cli.model.kinematics.consistent_tip_axes`
-(1: between the files' own tip frames)."""
+FORMAT_VERSION = 3
+"""3: the RBF's surface nodes refined where its error is largest (same layout, other values:
+older artifacts rebuild). 2: R_SM between the consistent tip frames of
+:func:`hhm_cli.model.kinematics.consistent_tip_axes` (1: between the files' own tip frames)."""
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ import numba
 import numpy as np
 import scipy.linalg
 from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial.distance import cdist
 
 from hhm_cli.errors import BuildError
 
@@ -157,6 +158,14 @@ def scaled_hull(hull: Hull, centroid_m: np.ndarray, scale: float) -> Hull:
 
 SURFACE_NODES = 1000
 """Area-uniform surface points per hull surface added to the RBF's vertex nodes."""
+REFINE_ROUNDS = 3
+"""Rounds of node refinement after the first solve (:meth:`RbfTransition.fit`)."""
+REFINE_CANDIDATES = 6000
+"""Area-uniform candidate points per surface where each round measures the RBF's error."""
+REFINE_ADD = 400
+"""The most candidates per surface a round adds as nodes (the worst ones)."""
+REFINE_TOL = 0.005
+"""A candidate whose value is within this of its surface's (1 on H, 0 on H_s) is not added."""
 
 
 def surface_points(hull: Hull, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -172,6 +181,32 @@ def surface_points(hull: Hull, count: int, rng: np.random.Generator) -> np.ndarr
     u[fold], v[fold] = 1.0 - u[fold], 1.0 - v[fold]
     a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
     return a + u[:, None] * (b - a) + v[:, None] * (c - a)
+
+
+def _rbf_solve(nodes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weights and linear tail of the linear RBF through ``(nodes, values)``."""
+    m = len(nodes)
+    system = np.zeros((m + 4, m + 4))
+    system[:m, :m] = cdist(nodes, nodes)
+    system[:m, m] = 1.0
+    system[:m, m + 1 :] = nodes
+    system[m, :m] = 1.0
+    system[m + 1 :, :m] = nodes.T
+    rhs = np.concatenate([values, np.zeros(4)])
+    try:
+        sol = scipy.linalg.solve(system, rhs, assume_a="sym", overwrite_a=True)
+    except (np.linalg.LinAlgError, scipy.linalg.LinAlgError) as exc:
+        raise BuildError(f"the RBF interpolation system is singular ({exc})") from exc
+    return sol[:m], sol[m:]
+
+
+def _rbf_eval(nodes, weights, poly, points) -> np.ndarray:
+    """``sum_i w_i |x - n_i| + c_0 + c . x`` at each point, in blocks that bound the memory."""
+    out = np.empty(len(points))
+    for start in range(0, len(points), 4096):
+        block = points[start : start + 4096]
+        out[start : start + 4096] = cdist(block, nodes) @ weights + poly[0] + block @ poly[1:]
+    return out
 
 
 @dataclass(frozen=True)
@@ -194,37 +229,53 @@ class RbfTransition:
     outer: Hull
 
     @classmethod
-    def fit(cls, inner: Hull, outer: Hull, surface_nodes: int = SURFACE_NODES) -> RbfTransition:
+    def fit(
+        cls,
+        inner: Hull,
+        outer: Hull,
+        surface_nodes: int = SURFACE_NODES,
+        refine_rounds: int = REFINE_ROUNDS,
+    ) -> RbfTransition:
         """Solve the RBF interpolation system ``[[Phi, P], [P^T, 0]] [w; c] = [f; 0]``.
 
         The nodes are the vertices of H_s (value 0) and H (value 1) and, per surface,
         ``surface_nodes`` points drawn uniformly by area (seeded): conditions (i)-(ii) after
         eq. (10) ask for f = 0 on all of the outer surface and 1 on all of the inner one, which
-        vertices alone leave unmet between them (docs/build.md)."""
+        vertices alone leave unmet between them (docs/build.md). Then ``refine_rounds`` times:
+        the interpolant is evaluated at :data:`REFINE_CANDIDATES` further points per surface
+        and the worst ones (at most :data:`REFINE_ADD` per surface, those off by more than
+        :data:`REFINE_TOL`) become nodes too, and the system is solved again. Uniform nodes
+        leave the largest errors where a surface folds at the hull's edges; there the added
+        nodes go (``scripts/rbf_table.py`` measures the result at fresh points)."""
         rng = np.random.default_rng(0)
         outer_nodes = np.vstack([outer.vertices_m, surface_points(outer, surface_nodes, rng)])
         inner_nodes = np.vstack([inner.vertices_m, surface_points(inner, surface_nodes, rng)])
         nodes = np.vstack([outer_nodes, inner_nodes])
         values = np.concatenate([np.zeros(len(outer_nodes)), np.ones(len(inner_nodes))])
-        m = len(nodes)
-        phi = np.linalg.norm(nodes[:, None, :] - nodes[None, :, :], axis=-1)
-        p = np.column_stack([np.ones(m), nodes])
-        system = np.zeros((m + 4, m + 4))
-        system[:m, :m] = phi
-        system[:m, m:] = p
-        system[m:, :m] = p.T
-        rhs = np.concatenate([values, np.zeros(4)])
-        try:
-            sol = scipy.linalg.solve(system, rhs, assume_a="sym")
-        except (np.linalg.LinAlgError, scipy.linalg.LinAlgError) as exc:
-            raise BuildError(f"the RBF interpolation system is singular ({exc})") from exc
-        return cls(nodes, values, sol[:m], sol[m:], inner, outer)
+        weights, poly = _rbf_solve(nodes, values)
+        if refine_rounds <= 0:
+            return cls(nodes, values, weights, poly, inner, outer)
+        candidates = [surface_points(outer, REFINE_CANDIDATES, rng), 0.0]
+        candidates_in = [surface_points(inner, REFINE_CANDIDATES, rng), 1.0]
+        for _ in range(refine_rounds):
+            added = []
+            for side in (candidates, candidates_in):
+                points, target = side
+                error = np.abs(_rbf_eval(nodes, weights, poly, points) - target)
+                worst = np.argsort(-error)[:REFINE_ADD]
+                worst = worst[error[worst] > REFINE_TOL]
+                added.append((points[worst], np.full(len(worst), target)))
+                side[0] = np.delete(points, worst, axis=0)
+            if not sum(len(a[0]) for a in added):
+                break
+            nodes = np.vstack([nodes, *(a[0] for a in added)])
+            values = np.concatenate([values, *(a[1] for a in added)])
+            weights, poly = _rbf_solve(nodes, values)
+        return cls(nodes, values, weights, poly, inner, outer)
 
     def rbf(self, points_m: np.ndarray) -> np.ndarray:
         """(N,) the raw interpolant (no clipping, no hull cases)."""
-        pts = np.atleast_2d(points_m)
-        dist = np.linalg.norm(pts[:, None, :] - self.nodes_m[None, :, :], axis=-1)
-        return dist @ self.weights + self.poly[0] + pts @ self.poly[1:]
+        return _rbf_eval(self.nodes_m, self.weights, self.poly, np.atleast_2d(points_m))
 
     def value(self, points_m: np.ndarray) -> np.ndarray:
         """(N,) f of eq. (10) with the cases of eq. (17): 1 in H, 0 outside H_s, else the RBF
