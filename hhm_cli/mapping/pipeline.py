@@ -48,7 +48,7 @@ from hhm_cli.mapping.blend import (
     _select_with,
     blend_memory_size,
 )
-from hhm_cli.model.ik import IkWeights, _pose
+from hhm_cli.model.ik import IkWeights, _carve1, _carve2, _pose
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 from hhm_cli.model.threads import run_ranges
 
@@ -382,6 +382,25 @@ def _cartesian(ints, floats, params, pair, x, out):
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
+def _master_tips(ints, floats, q, m_rot, m_pos, scratch):
+    """Every master finger's tip pose for the master joints ``q`` (step 1)."""
+    m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
+    m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
+    for i in range(m_tip_local.shape[0]):
+        a, b = m_step_off[i], m_step_off[i + 1]
+        _pose(
+            m_steps[a:b],
+            m_couple[a:b],
+            m_tip_local[i],
+            m_tip_rot[i],
+            q[m_col_lo[i] : m_col_hi[i]],
+            m_rot[i],
+            m_pos[i],
+            scratch,
+        )
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _append_others(sched, n_sched, n_fingers, first, second):
     """Schedule every finger but ``first`` and ``second`` for its first pass."""
     for fi in range(n_fingers):
@@ -406,7 +425,7 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
         (2 * max_steps + 7) * 3
         + 12 * n_mf
         + 10 * max_n
-        + 78
+        + 66  # see the carving at the top of _map_rows
         + blend_memory_size(max_n, max_model, 1)
     )
     flags = (
@@ -424,11 +443,10 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     """The row loop of :func:`map_range` in the caller's memory: compiled without reference
     counting (the views it takes per finger and row would otherwise cost two atomic
     operations each), calling out only for the multi-start, which allocates."""
-    m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
     s_step_off, s_col_lo, s_col_hi, s_master, s_pair = ints[3], ints[4], ints[5], ints[6], ints[7]
     book_off, book_q_off, p_thumb, p_finger = ints[8], ints[9], ints[10], ints[11]
     j_src = ints[20]
-    m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
+    m_steps, m_tip_local = floats[0], floats[2]
     s_steps, s_couple, s_tip_local, s_tip_rot = floats[4], floats[5], floats[6], floats[7]
     s_lo, s_hi, s_inv_reach, s_orient = floats[8], floats[9], floats[10], floats[11]
     book_tips, book_q, cart_offset = floats[12], floats[13], floats[16]
@@ -449,30 +467,23 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     m_rot = memory[at : at + 9 * n_mf].reshape((n_mf, 3, 3))
     m_pos = memory[at + 9 * n_mf : at + 12 * n_mf].reshape((n_mf, 3))
     at += 12 * n_mf
-    buf = memory[at : at + 6 * max_n]
-    rot_map = memory[at + 6 * max_n : at + 6 * max_n + 9].reshape((1, 3, 3))
-    at += 6 * max_n + 9
-    pos_c = memory[at : at + 3].reshape((1, 3))
-    target = memory[at + 3 : at + 6].reshape((1, 3))
-    reached = memory[at + 6 : at + 9].reshape((1, 3))
-    gain_row = memory[at + 9 : at + 10]
-    miss = memory[at + 10 : at + 13]
-    thumb_miss = memory[at + 13 : at + 16]
-    thumb_shift = memory[at + 16 : at + 19]
-    pos_base = memory[at + 19 : at + 22]
-    d_next = memory[at + 22 : at + 25]
-    tip_pos = memory[at + 25 : at + 28]
-    tip_rot = memory[at + 28 : at + 37].reshape((3, 3))
-    saved_has = memory[at + 37 : at + 39]
-    d_t = memory[at + 39 : at + 42]
-    miss_t = memory[at + 42 : at + 45]
-    miss_f = memory[at + 45 : at + 48]
-    thumb_at = memory[at + 48 : at + 51]
-    thumb_pq = memory[at + 51 : at + 54]
-    at += 6
-    saved_out = memory[at + 48 : at + 48 + 2 * max_n].reshape((2, max_n))
-    round_q = memory[at + 48 + 2 * max_n : at + 48 + 4 * max_n].reshape((2, max_n))
-    blend_memory = memory[at + 48 + 4 * max_n :]
+    buf, at = _carve1(memory, at, 6 * max_n)
+    rot_map = memory[at : at + 9].reshape((1, 3, 3))  # one row of the blend's (rows, 3, 3)
+    at += 9
+    pos_c, at = _carve2(memory, at, 1, 3)
+    target, at = _carve2(memory, at, 1, 3)
+    reached, at = _carve2(memory, at, 1, 3)
+    gain_row, at = _carve1(memory, at, 1)
+    tip_rot, at = _carve2(memory, at, 3, 3)
+    saved_has, at = _carve1(memory, at, 2)
+    # 3-vectors: the blend's miss, the pair's target shifts and the pinch rounds' tips
+    vectors, at = _carve2(memory, at, 12, 3)
+    miss, thumb_miss, thumb_shift, pos_base = vectors[0], vectors[1], vectors[2], vectors[3]
+    d_next, tip_pos, d_t, miss_t = vectors[4], vectors[5], vectors[6], vectors[7]
+    miss_f, thumb_at, thumb_pq = vectors[8], vectors[9], vectors[10]
+    saved_out, at = _carve2(memory, at, 2, max_n)
+    round_q, at = _carve2(memory, at, 2, max_n)
+    blend_memory = memory[at:]
     fails, its, tracked, conv, sched = flags
     blend_params = (w_o, w_r, max_iterations, tolerance, strict, switch, False)
     final_params = (w_o, w_r, max_iterations, tolerance, strict, switch, True)
@@ -487,18 +498,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
         if bad_input[row] >= 0:
             continue
         # 1. master tips; limits (reported, never clamped on the master side)
-        for i in range(n_mf):
-            a, b = m_step_off[i], m_step_off[i + 1]
-            _pose(
-                m_steps[a:b],
-                m_couple[a:b],
-                m_tip_local[i],
-                m_tip_rot[i],
-                q[m_col_lo[i] : m_col_hi[i]],
-                m_rot[i],
-                m_pos[i],
-                scratch,
-            )
+        _master_tips(ints, floats, q, m_rot, m_pos, scratch)
         for j in range(q.shape[0]):
             out_of_limits[row, j] = q[j] < m_lo[j] - limit_tol or q[j] > m_hi[j] + limit_tol
         # 2. eqs. (10), (11), (17)
@@ -747,9 +747,8 @@ def first_free_row(ints, floats, params, q_master, k0, k1):
     there is none). Such a row's output is the joint map whatever came before, and a stream
     starts its tracking afresh after it, so a batch chunk that begins there maps exactly as a
     stream would. A row with a non-finite value does not reset a stream: never free."""
-    m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
     p_thumb, p_finger = ints[10], ints[11]
-    m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
+    m_steps, m_tip_local = floats[0], floats[2]
     n_mf = m_tip_local.shape[0]
     n_pairs = floats[16].shape[0]
     scratch = np.empty((2 * m_steps.shape[0] + 7, 3))
@@ -763,18 +762,7 @@ def first_free_row(ints, floats, params, q_master, k0, k1):
                 finite = False
         if not finite:
             continue
-        for i in range(n_mf):
-            a, b = m_step_off[i], m_step_off[i + 1]
-            _pose(
-                m_steps[a:b],
-                m_couple[a:b],
-                m_tip_local[i],
-                m_tip_rot[i],
-                q[m_col_lo[i] : m_col_hi[i]],
-                m_rot[i],
-                m_pos[i],
-                scratch,
-            )
+        _master_tips(ints, floats, q, m_rot, m_pos, scratch)
         free = True
         for p in range(n_pairs):
             f_t = _transition(ints, floats, params, p, m_pos[p_thumb[p]])
