@@ -185,3 +185,12 @@ def test_a_tripods_second_finger_keeps_its_place_relative_to_the_thumb(seed_mapp
             assert np.linalg.norm(s_rel - p.cartesian.linear @ m_rel) <= miss + 1e-9, seed
             checked += 1
     assert checked >= 3
+
+
+def test_a_tripod_needs_two_fingers(master):
+    """A tripod or two pinches at once with one finger to draw from is refused in one line."""
+    from hhm_cli.errors import HhmError
+
+    for kind in ("tripod", "two"):
+        with pytest.raises(HhmError, match=f"a {kind} needs two fingers besides the thumb"):
+            pinch_motion(master, np.random.default_rng(0), kind=kind, fingers=("index",))

@@ -480,7 +480,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     vectors, at = _carve2(memory, at, 12, 3)
     miss, thumb_miss, thumb_shift, pos_base = vectors[0], vectors[1], vectors[2], vectors[3]
     d_next, tip_pos, d_t, miss_t = vectors[4], vectors[5], vectors[6], vectors[7]
-    miss_f, thumb_at, thumb_pq = vectors[8], vectors[9], vectors[10]
+    miss_f, thumb_at, thumb_pq, thumb_c = vectors[8], vectors[9], vectors[10], vectors[11]
     saved_out, at = _carve2(memory, at, 2, max_n)
     round_q, at = _carve2(memory, at, 2, max_n)
     blend_memory = memory[at:]
@@ -567,9 +567,9 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             if s_pair[fi] >= 0 and not paired and thumb_done:
                 # a finger in its band beside the thumb's pair (a tripod): it keeps its place
                 # relative to where the thumb is, not to where its own pair would put it
-                _cartesian(ints, floats, params, pair, m_pos[s_master[thumb_fi]], d_next)
+                _cartesian(ints, floats, params, pair, m_pos[s_master[thumb_fi]], thumb_c)
                 for a in range(3):
-                    blended = (1.0 - gain) * thumb_pq[a] + gain * d_next[a]
+                    blended = (1.0 - gain) * thumb_pq[a] + gain * thumb_c[a]
                     pos_c[0, a] += thumb_at[a] - blended
             # the rounds' weight: 0 up to k = PINCH_FROM, then a smoothstep to 1 at k = 1
             ramp = min(1.0, max(0.0, (gain - PINCH_FROM) / (1.0 - PINCH_FROM)))
