@@ -37,8 +37,9 @@ flexion, without a word)."""
 
 DEFAULT_PAIR_FILE = HANDS_DIR / "paradigmatic_ubhand.yaml"
 MAX_SCALE = 10.0
-MAX_PINCH_ROUNDS = 50
 """Largest hull scale s of eq. (9): beyond it H_s covers the whole hand (the paper uses 1.2)."""
+MAX_PINCH_ROUNDS = 50
+"""Most pinch rounds a pair file may ask for (``mapping.pinch_rounds``)."""
 
 
 @dataclass(frozen=True)
@@ -102,10 +103,10 @@ class MappingParams:
     by default: it moves the thumb's and the finger's targets by different amounts, which
     in a transition band distorts the pinch distance (docs/mapping.md)."""
     pinch_rounds: int = 1
-    """After the thumb's miss has moved the target of the finger it pinches with, and that
-    finger misses too, the thumb is solved again toward the finger's reached tip, then the
-    finger again, up to this many rounds (alternating projections onto the two tips'
-    workspaces, docs/mapping.md); 0: one pass, thumb first."""
+    """Where the pinching pair's k is above 0.5: after the thumb's miss has moved the target of
+    the finger it pinches with, the thumb is solved again toward the finger's reached tip,
+    then the finger again, up to this many rounds (alternating projections onto the two tips'
+    workspaces, docs/mapping.md "Pinch rounds"); 0: one pass, thumb first."""
 
 
 @dataclass(frozen=True)
