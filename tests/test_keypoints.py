@@ -249,6 +249,7 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
         log=lambda _t: None,
         input_kind="keypoints",
         keypoint_units="mm",
+        max_lag_s=1.0,  # what is checked is the mapping; a busy CI machine may stall a frame
     )
     svc.start()
     client = open_session(zenoh_config(connect=[endpoint]))
@@ -263,7 +264,9 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
 
     try:
         client.declare_subscriber(svc.keys.slave, on_sample)
-        time.sleep(0.3)
+        deadline = time.monotonic() + 5.0  # the service's output reaches this subscriber
+        while not svc._publisher.matching_status.matching and time.monotonic() < deadline:
+            time.sleep(0.02)
         out = CliRunner().invoke(
             app,
             [
