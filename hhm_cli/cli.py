@@ -493,22 +493,13 @@ def map_cmd(
         typer.echo(f"hhm: skipped {row.problem}", err=True)
 
     if input_kind == "keypoints":
-        from hhm_cli.io.batch import map_keypoint_file
+        from hhm_cli.io.batch import KeypointMapOptions, map_keypoint_file
 
         target = output if to_file else sys.stdout
-        report = _run(
-            lambda: map_keypoint_file(
-                mapper,
-                file,
-                target,
-                units,
-                with_gains,
-                actuated_only,
-                skip_bad_rows,
-                on_bad,
-                fit_prior,
-            )
+        options = KeypointMapOptions(
+            units, with_gains, actuated_only, skip_bad_rows, on_bad, fit_prior
         )
+        report = _run(lambda: map_keypoint_file(mapper, file, target, options))
     elif source is not None:
         if to_file:
             report = _run(

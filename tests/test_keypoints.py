@@ -573,7 +573,7 @@ def test_a_30hz_stream_with_dropped_and_lost_frames_recovers(master, seed_mapper
     import io
 
     from hhm_cli.evaluation.motion import tips_to_tips
-    from hhm_cli.io.batch import map_keypoint_stream
+    from hhm_cli.io.batch import KeypointMapOptions, map_keypoint_stream
 
     q = np.clip(tips_to_tips(801).q, master.lower_rad, master.upper_rad)[::2]
     layout = LAYOUTS["mediapipe"]
@@ -592,7 +592,10 @@ def test_a_30hz_stream_with_dropped_and_lost_frames_recovers(master, seed_mapper
             text.append(",".join("" if not np.isfinite(v) else f"{v:.12f}" for v in f.ravel()))
         out = io.StringIO()
         report = map_keypoint_stream(
-            seed_mapper, io.StringIO("\n".join(text) + "\n"), out, skip_bad_rows=True
+            seed_mapper,
+            io.StringIO("\n".join(text) + "\n"),
+            out,
+            options=KeypointMapOptions(skip_bad_rows=True),
         )
         rows_out = out.getvalue().splitlines()[1:]
         return np.array([[float(c) for c in r.split(",")] for r in rows_out]), report

@@ -134,16 +134,24 @@ def map_file(
     return map_joints(mapper, q, output, with_gains, actuated_only, bad or ())
 
 
+@dataclass(frozen=True)
+class KeypointMapOptions:
+    """How :func:`map_keypoint_file` and :func:`map_keypoint_stream` fit and write."""
+
+    units: str = "m"
+    """The unit the keypoint CSV carries (``m`` or ``mm``)."""
+    with_gains: bool = False
+    actuated_only: bool = False
+    skip_bad_rows: bool = False
+    on_bad_row: Callable[[BadRow], None] | None = None
+    fit_prior_rad: float = 0.0
+
+
 def map_keypoint_file(
     mapper: HybridMapper,
     input_path: str | Path,
     output: str | Path | TextIO,
-    units: str = "m",
-    with_gains: bool = False,
-    actuated_only: bool = False,
-    skip_bad_rows: bool = False,
-    on_bad_row: Callable[[BadRow], None] | None = None,
-    fit_prior_rad: float = 0.0,
+    options: KeypointMapOptions = KeypointMapOptions(),
 ) -> MapReport:
     """Fit and map a keypoint CSV (a file, or standard input for ``-``) row by row, as a
     stream: each output row is flushed as soon as its frame is mapped, so the command sits
@@ -154,18 +162,7 @@ def map_keypoint_file(
     to_file = isinstance(output, (str, Path))
     try:
         with atomic_text(output) if to_file else contextlib.nullcontext(output) as sink:
-            return map_keypoint_stream(
-                mapper,
-                stream,
-                sink,
-                source,
-                units,
-                with_gains,
-                actuated_only,
-                skip_bad_rows,
-                on_bad_row,
-                fit_prior_rad,
-            )
+            return map_keypoint_stream(mapper, stream, sink, source, options)
     finally:
         if source != "<stdin>":
             stream.close()
@@ -176,12 +173,7 @@ def map_keypoint_stream(
     stream,
     sink: TextIO,
     source: str = "<stdin>",
-    units: str = "m",
-    with_gains: bool = False,
-    actuated_only: bool = False,
-    skip_bad_rows: bool = False,
-    on_bad_row: Callable[[BadRow], None] | None = None,
-    fit_prior_rad: float = 0.0,
+    options: KeypointMapOptions = KeypointMapOptions(),
 ) -> MapReport:
     """Keypoint rows in, slave rows out, one at a time: each frame is fitted to the master
     (warm-started from the last good one), then mapped. A frame the fit cannot use (a lost
@@ -190,6 +182,9 @@ def map_keypoint_stream(
     ``with_gains`` each row also carries k per pair, the thumb's pair, and each finger's fit
     residual (``fit_residual_<finger>_m``). ``fit_prior_rad`` > 0 turns on the fit's temporal
     prior (:data:`hhm_cli.fitting.fit.PROCESS_NOISE_RAD` says why it is off by default)."""
+    units, with_gains, actuated_only = options.units, options.with_gains, options.actuated_only
+    skip_bad_rows, on_bad_row = options.skip_bad_rows, options.on_bad_row
+    fit_prior_rad = options.fit_prior_rad
     from hhm_cli.fitting.fit import KeypointFitter
     from hhm_cli.fitting.layouts import UNITS
     from hhm_cli.io.keypoint_csv import KeypointCsvReader
