@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -38,6 +39,12 @@ def rss_mb(pid: int, field: str = "VmRSS") -> float:
         if line.startswith(field):
             return int(line.split()[1]) / 1024
     return float("nan")
+
+
+def cpu_s(pid: int) -> float:
+    """User plus system CPU time of process ``pid`` so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def main() -> None:
@@ -133,6 +140,7 @@ def main() -> None:
         time.sleep(1.0)
         # warm-up: one pass at the target rate, then measure memory from here
         rss_start = rss_mb(serve.pid)
+        cpu_start = cpu_s(serve.pid)
         period = 1.0 / args.rate
         n_frames = int(args.seconds * args.rate)
         # Paced like a device: one frame per period, never two within half a period. After
@@ -154,6 +162,7 @@ def main() -> None:
         gaps_ms = np.diff(sent_at) * 1e3
         info = json.loads(bytes(next(iter(session.get("hhm/hand/info"))).ok.payload.to_bytes()))
         rss_end = rss_mb(serve.pid)
+        service_cpu = (cpu_s(serve.pid) - cpu_start) / send_s
         rss_peak = rss_mb(serve.pid, "VmHWM")
         session.close()
     finally:
@@ -191,6 +200,14 @@ def main() -> None:
             f"frames, {len(w)} reports): p50 median {np.median(w[:, 0]):.3f} ms, p99 median "
             f"{np.median(w[:, 1]):.3f} ms, worst p99 {w[:, 1].max():.3f} ms (target <= 0.5 ms)"
         )
+    run = info.get("latency_since_start", {})
+    if run.get("frames"):
+        print(
+            f"added by the service over the whole run (arrival in Zenoh to published, "
+            f"{run['frames']} frames): p50 {run['p50_ms']:.2f} ms, p99 {run['p99_ms']:.2f} ms, "
+            f"p99.9 {run['p999_ms']:.2f} ms, max {run['max_ms']:.2f} ms (target p99 <= 0.5 ms)"
+        )
+    print(f"service CPU: {service_cpu:.0%} of one core over the run")
     print(
         f"service RSS {rss_start:.0f} -> {rss_end:.0f} MB (growth {rss_end - rss_start:+.1f} MB, "
         f"peak {rss_peak:.0f} MB)"

@@ -208,7 +208,8 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
     """While the worker is held on frame 0, the other frames arrive ``spacing_s`` apart. A
     waiting frame is dropped as stale only once a newer one waits and it has waited
     ``max_lag_s`` (or more than MAX_WAITING wait); what is mapped is in order and ends with
-    the newest."""
+    the newest. The frames wait in Zenoh's channel, untouched by the held worker: how long
+    each waited comes from the stamp Zenoh gave it on arrival."""
     assert MAX_WAITING == 64
     gated = GatedMapper(seed_mapper)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -216,6 +217,8 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
     svc.start()
     client = open_session(zenoh_config(connect=[endpoint]))
     try:
+        arrived: list[int] = []  # a second subscriber in the service's session sees what
+        svc._session.declare_subscriber(svc.keys.master, lambda s: arrived.append(1))  # arrives
         received: list[int] = []
         client.declare_subscriber(
             svc.keys.slave,
@@ -228,7 +231,8 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
             if seq == 0:
                 assert gated.entered.wait(timeout=5)  # the worker now holds frame 0
             time.sleep(spacing_s)
-        assert _wait(lambda: svc.counters.received == n_frames)
+        assert _wait(lambda: len(arrived) == n_frames)
+        assert svc.counters.received == 1  # the others wait in Zenoh, untaken
         gated.gate.set()
         assert _wait(lambda: len(received) == len(mapped_seqs))
         time.sleep(0.2)
@@ -238,6 +242,78 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
         gated.gate.set()
         client.close()
         svc.stop()
+
+
+def test_the_added_latency_counts_the_wait_in_zenoh(seed_mapper, seed_build, reference_motion):
+    """The whole-run latency in info counts from the frame's arrival in Zenoh, not from when
+    the worker took it: a frame that arrived while the worker was held on another shows at
+    least the hold, measured here by the test's own clock."""
+    gated = GatedMapper(seed_mapper)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    svc = MappingService(gated, str(seed_build.path), listen=[endpoint], max_lag_s=1.0)
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        arrived: list[float] = []
+        svc._session.declare_subscriber(svc.keys.master, lambda s: arrived.append(time.monotonic()))
+        time.sleep(0.5)
+        _put(
+            client,
+            svc.keys.master,
+            encode(JointMessage(0, 0, reference_motion[0]), "binary"),
+            "binary",
+        )
+        assert gated.entered.wait(timeout=5)
+        _put(
+            client,
+            svc.keys.master,
+            encode(JointMessage(1, 1, reference_motion[1]), "binary"),
+            "binary",
+        )
+        assert _wait(lambda: len(arrived) == 2)
+        time.sleep(0.3)
+        released = time.monotonic()
+        gated.gate.set()
+        assert _wait(lambda: svc.counters.mapped == 2)
+        run = svc.run_latency()
+        assert run["frames"] == 2
+        assert run["max_ms"] >= (released - arrived[1]) * 1e3  # frame 1's wait, at least
+        assert run["p99_ms"] <= run["max_ms"] + 0.01  # the histogram's bin is 0.01 ms
+    finally:
+        gated.gate.set()
+        client.close()
+        svc.stop()
+
+
+def test_frames_stamped_by_their_sender_are_mapped(service, reference_motion):
+    """A sender whose own session stamps its samples (Zenoh keeps the first stamp): that
+    clock says nothing of the wait here, so the service counts from taking the frame, and
+    maps every frame as usual."""
+    svc, _client, received, _, _ = service
+    endpoint = json.loads(svc._conf.get_json("listen/endpoints"))[0]
+    conf = zenoh_config(connect=[endpoint])
+    conf.insert_json5("timestamping/enabled", "true")
+    stamping = open_session(conf)
+    stamps: list[str] = []
+    svc._session.declare_subscriber(
+        svc.keys.master, lambda s: stamps.append(str(s.timestamp.get_id()))
+    )
+    try:
+        time.sleep(0.5)
+        for seq in range(3):
+            _put(
+                stamping,
+                svc.keys.master,
+                encode(JointMessage(seq, seq, reference_motion[seq]), "binary"),
+                "binary",
+            )
+            time.sleep(0.02)
+        assert _wait(lambda: len(received) == 3)
+        assert stamps == [str(stamping.info.zid())] * 3  # the sender's stamps, not ours
+        assert svc.counters.internal_errors == 0
+        assert svc.run_latency()["frames"] == 3
+    finally:
+        stamping.close()
 
 
 def test_bad_lag_allowance_is_refused(seed_mapper, seed_build):

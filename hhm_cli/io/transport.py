@@ -2,8 +2,11 @@
 
 The service opens an embedded Zenoh peer (no router needed; loopback by default, multicast
 scouting off unless asked), subscribes to the master joints and publishes the mapped slave
-joints. The subscriber callback only decodes and validates; a worker thread maps, oldest
-waiting frame first. The latest master frame wins once the service is behind: a waiting frame
+joints. Zenoh stamps each frame as it arrives (the session's own clock) and puts it in a
+channel; one worker thread takes every frame waiting there, decodes and validates it, and
+maps, oldest waiting frame first. No Python runs on Zenoh's threads, so the network never
+waits for the interpreter and the worker never for a callback (why: docs/benchmarks.md, the
+live service). The latest master frame wins once the service is behind: a waiting frame
 is dropped (counted as stale) when a newer one waits too and it has waited ``max_lag_s`` (by
 default 2 ms or two input periods, whichever is longer; 0 keeps only the newest), so lag never
 grows past that. Frames that reach the
@@ -82,6 +85,16 @@ thread for 10 ms now and then) does not drop a frame, and lag still stays within
 PERIOD_RATE = 0.05
 INPUT_KINDS: tuple[str, ...] = ("joints", "keypoints")
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
+CHANNEL_CAPACITY = 16_384
+"""Frames Zenoh holds for the worker (a ring: beyond this the oldest go, which only a flood
+of 16 s at 1 kHz reaches; the worker takes them all before each frame it maps)."""
+LATENCY_WINDOW = 2_000
+"""The status's latency percentiles are over this many latest frames."""
+RATE_INTERVAL_S = 0.5
+LATENCY_BIN_S = 1e-5
+LATENCY_BINS = 2_000
+"""The whole-run histogram of the latency the service adds: 10 µs bins up to 20 ms, and one
+for longer."""
 
 
 @dataclass(frozen=True)
@@ -172,6 +185,28 @@ class Counters:
         }
 
 
+class _RateMeter:
+    """Input and output rates from the counters, over the interval since the last reading
+    at least RATE_INTERVAL_S before (the status thread reads once a second).
+
+    Why not a window of arrival times: counting a 1 kHz second of them in Python held the
+    interpreter for 0.3 ms a second, and the worker waits for the interpreter."""
+
+    def __init__(self) -> None:
+        self._last: tuple[float, int, int] | None = None
+        self._rates = (0, 0)
+
+    def rates(self, now: float, received: int, mapped: int) -> tuple[int, int]:
+        if self._last is None:
+            self._last = (now, received, mapped)
+        elif now - self._last[0] >= RATE_INTERVAL_S:
+            t, r, m = self._last
+            span = now - t
+            self._rates = (round((received - r) / span), round((mapped - m) / span))
+            self._last = (now, received, mapped)
+        return self._rates
+
+
 class MappingService:
     """The live mapper: Zenoh in, :class:`HybridMapper` in the middle, Zenoh out."""
 
@@ -250,20 +285,27 @@ class MappingService:
         self.keys = ServiceKeys.for_name(name)
         self.output_encoding = output_encoding
         self._conf = zenoh_config(listen, connect, config_file, multicast)
+        # Zenoh then stamps each frame with this session's clock as it arrives, before it
+        # waits in the channel: how long a frame has waited is known without a callback.
+        self._conf.insert_json5("timestamping/enabled", "true")
         self._log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         self.counters = Counters()
-        self._lock = threading.Condition()
         self._waiting: deque[tuple[JointMessage, float, int]] = deque()
-        """(frame, arrival time, stream number): the worker resets the IK's warm start when
-        the stream number changes, so one sender's state never seeds another's frames."""
+        """(frame, arrival time, stream number), the worker's alone: the worker resets the
+        IK's warm start when the stream number changes, so one sender's state never seeds
+        another's frames."""
+        self._zid = ""
+        """This session's Zenoh id: a frame stamped by it was stamped on arrival here."""
+        self._latency_hist = [0] * (LATENCY_BINS + 1)
+        self._latency_max_s = 0.0
         self._stream = 0
         self._stop = threading.Event()
         self._last_seq: int | None = None
         self._last_stamp: int | None = None
         self._last_input_t: float | None = None
-        self._latency_s: deque[float] = deque(maxlen=2000)
-        self._in_times: deque[float] = deque(maxlen=5000)
-        self._out_times: deque[float] = deque(maxlen=5000)
+        self._latency_ring_s = np.zeros(LATENCY_WINDOW)
+        """The latest LATENCY_WINDOW added latencies (status), written in turn."""
+        self._rates = _RateMeter()
         self._last_log: dict[str, float] = {}
         self._last_mapping_failed = False
         self._session: zenoh.Session | None = None
@@ -307,7 +349,11 @@ class MappingService:
                 self.keys.status, encoding=zenoh.Encoding.APPLICATION_JSON
             )
             key = self.keys.keypoints if self.input_kind == "keypoints" else self.keys.master
-            self._subscriber = session.declare_subscriber(key, self._on_sample)
+            self._subscriber = session.declare_subscriber(
+                key, zenoh.handlers.RingChannel(CHANNEL_CAPACITY)
+            )
+            self._handler = self._subscriber.handler
+            self._zid = str(session.info.zid())
             self._queryable = session.declare_queryable(self.keys.info, self._on_query)
             self._token = session.liveliness().declare_token(self.keys.alive)
         except zenoh.ZError as exc:
@@ -330,8 +376,9 @@ class MappingService:
         """Stop the threads and close the session (a callback subscriber otherwise keeps the
         process alive at exit)."""
         self._stop.set()
-        with self._lock:
-            self._lock.notify_all()
+        subscriber, self._subscriber = getattr(self, "_subscriber", None), None
+        if subscriber is not None:  # closes the channel: the worker's wait ends
+            subscriber.undeclare()
         for thread in self._threads:
             thread.join(timeout=2.0)
         if self._session is not None and not self._session.is_closed():
@@ -351,17 +398,29 @@ class MappingService:
         total = self.counters.rejected[kind]
         self._say(kind, f"hhm serve: rejected ({total} so far): {problem}")
 
-    def _on_sample(self, sample: zenoh.Sample) -> None:
+    def _take(self, sample: zenoh.Sample) -> None:
+        """Take one frame from Zenoh's channel into the waiting line (worker thread)."""
         try:
-            self._accept(sample)
-        except Exception as exc:  # a bug here must not stop the subscriber: counted, logged
+            self._accept(sample, self._arrival_of(sample))
+        except Exception as exc:  # a bug here must not stop the service: counted, logged
             self.counters.internal_errors += 1
             self._say("internal", f"hhm serve: internal error on input: {exc!r}")
 
-    def _accept(self, sample: zenoh.Sample) -> None:
+    def _arrival_of(self, sample: zenoh.Sample) -> float:
+        """When ``sample`` reached this process, on the monotonic clock.
+
+        Zenoh stamped it on arrival with this session's clock (the Unix epoch's, like
+        :func:`time.time_ns`) unless the sender had stamped it already; a stamp from
+        another clock says nothing of the wait here, so then the time it is taken counts."""
         now = time.monotonic()
+        stamp = sample.timestamp
+        if stamp is None or str(stamp.get_id()) != self._zid:
+            return now
+        waited = (time.time_ns() - stamp.get_time_as_ntp64().as_nanos()) * 1e-9
+        return now - min(max(waited, 0.0), STALE_AFTER_S)  # a clock step: bounded, not fatal
+
+    def _accept(self, sample: zenoh.Sample, now: float) -> None:
         self.counters.received += 1
-        self._in_times.append(now)
         try:
             form = encoding_of(str(sample.encoding))
             if self.input_kind == "keypoints":
@@ -382,24 +441,22 @@ class MappingService:
         except TransportError as exc:  # a codec this install lacks (jointstate, no rosbags)
             self._reject("encoding-unavailable", str(exc))
             return
-        with self._lock:
-            if not self._in_order(message, now):
-                return
-            if self._last_input_t is not None and now - self._last_input_t <= STALE_AFTER_S:
-                dt = now - self._last_input_t
-                self._period_s = (
-                    dt
-                    if self._period_s == 0.0
-                    else (self._period_s + PERIOD_RATE * (dt - self._period_s))
-                )
-            self._last_input_t = now
-            if isinstance(position, KeypointMessage):
-                frame = position
-            else:
-                frame = JointMessage(message.seq, message.stamp_ns, position)
-            self._waiting.append((frame, now, self._stream))
-            self._drop_stale(now)
-            self._lock.notify()
+        if not self._in_order(message, now):
+            return
+        if self._last_input_t is not None and now - self._last_input_t <= STALE_AFTER_S:
+            dt = now - self._last_input_t
+            self._period_s = (
+                dt
+                if self._period_s == 0.0
+                else (self._period_s + PERIOD_RATE * (dt - self._period_s))
+            )
+        self._last_input_t = now
+        if isinstance(position, KeypointMessage):
+            frame = position
+        else:
+            frame = JointMessage(message.seq, message.stamp_ns, position)
+        self._waiting.append((frame, now, self._stream))
+        self._drop_stale(now)
 
     def _in_order(self, message: JointMessage, now: float) -> bool:
         """Order check (lock held): True to accept. A frame behind the last accepted one is
@@ -441,17 +498,40 @@ class MappingService:
             waiting.popleft()
             self.counters.dropped_stale += 1
 
+    def _next_frame(self) -> tuple[JointMessage, float, int] | None:
+        """The oldest frame still worth mapping, after taking every frame Zenoh holds; waits
+        in Zenoh (no Python running) while there is none. None once the service stops."""
+        try:
+            while not self._stop.is_set():
+                self._take_all(block=not self._waiting)
+                if self._waiting:
+                    self._drop_stale(time.monotonic())  # frames that aged while we mapped
+                    return self._waiting.popleft()
+        except zenoh.ZError:  # the channel closed: stop() undeclared the subscriber
+            if not self._stop.is_set():
+                self.counters.internal_errors += 1
+                self._log("hhm serve: the input channel closed; the service stops")
+        return None
+
+    def _take_all(self, block: bool) -> None:
+        """Take every frame waiting in Zenoh's channel; with ``block``, first wait for one
+        (asleep in Zenoh)."""
+        handler = self._handler
+        sample = handler.try_recv()
+        if sample is None and block:
+            sample = handler.recv()
+        while sample is not None:
+            self._take(sample)
+            sample = handler.try_recv()
+
     def _work(self) -> None:
         names = self.output_names
         stream = 0
-        while not self._stop.is_set():
-            with self._lock:
-                while not self._waiting and not self._stop.is_set():
-                    self._lock.wait(timeout=0.2)
-                if self._stop.is_set():
-                    return
-                self._drop_stale(time.monotonic())  # frames that aged while we mapped
-                message, received_t, frame_stream = self._waiting.popleft()
+        while True:
+            taken = self._next_frame()
+            if taken is None:
+                return
+            message, received_t, frame_stream = taken
             if frame_stream != stream:
                 self.mapper.reset()
                 for fitter in self._fitters.values():
@@ -485,9 +565,11 @@ class MappingService:
                 continue
             self._last_mapping_failed = False
             done = time.monotonic()
+            added = done - received_t
+            self._latency_ring_s[self.counters.mapped % LATENCY_WINDOW] = added
             self.counters.mapped += 1
-            self._latency_s.append(done - received_t)
-            self._out_times.append(done)
+            self._latency_hist[min(int(added / LATENCY_BIN_S), LATENCY_BINS)] += 1
+            self._latency_max_s = max(self._latency_max_s, added)
 
     # ----------------------------------------------------------------- health
 
@@ -501,11 +583,12 @@ class MappingService:
             state = "STALE"
         else:
             state = "OK"
-        lat = np.array(self._latency_s) * 1e3
+        lat = self._latency_ring_s[: min(self.counters.mapped, LATENCY_WINDOW)] * 1e3
+        in_rate, out_rate = self._rates.rates(now, self.counters.received, self.counters.mapped)
         return {
             "state": state,
-            "input_rate_hz": sum(1 for t in self._in_times if now - t <= 1.0),
-            "output_rate_hz": sum(1 for t in self._out_times if now - t <= 1.0),
+            "input_rate_hz": in_rate,
+            "output_rate_hz": out_rate,
             "frames_mapped": self.counters.mapped,
             "dropped_stale": self.counters.dropped_stale,
             "rejected": dict(self.counters.rejected),
@@ -516,6 +599,30 @@ class MappingService:
             "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
             "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None,
             "last_input_age_s": age,
+        }
+
+    def run_latency(self) -> dict:
+        """The latency the service added (arrival in Zenoh to published) over every frame it
+        mapped since it started, from the 10 µs histogram: each percentile is its bin's upper
+        edge, so at most 0.01 ms above the true value."""
+        hist = np.array(self._latency_hist)
+        total = int(hist.sum())
+        if total == 0:
+            return {"frames": 0}
+        cumulative = np.cumsum(hist)
+
+        def upper_ms(fraction: float) -> float:
+            index = int(np.searchsorted(cumulative, fraction * total))
+            if index >= LATENCY_BINS:
+                return self._latency_max_s * 1e3
+            return round((index + 1) * LATENCY_BIN_S * 1e3, 3)
+
+        return {
+            "frames": total,
+            "p50_ms": upper_ms(0.50),
+            "p99_ms": upper_ms(0.99),
+            "p999_ms": upper_ms(0.999),
+            "max_ms": self._latency_max_s * 1e3,
         }
 
     def info(self) -> dict:
@@ -539,6 +646,7 @@ class MappingService:
             "output_encoding": ZENOH_ENCODING[self.output_encoding],
             "keys": self.keys.__dict__,
             "counters": self.counters.as_dict(),
+            "latency_since_start": self.run_latency(),
             "ik_not_converged": self.mapper.counters.ik_not_converged,
             "master_out_of_limits": self.mapper.counters.frames_out_of_limits,
             "max_lag_ms": self.max_lag_s * 1e3,
