@@ -56,6 +56,9 @@ def main() -> None:
     parser.add_argument("--realtime-priority", type=int, default=None)
     parser.add_argument("--max-lag-ms", type=float, default=None, help="default: the service's")
     parser.add_argument(
+        "--busy-wait-ms", type=float, default=None, help="default: the service's (2 ms)"
+    )
+    parser.add_argument(
         "--input",
         choices=("joints", "keypoints"),
         default="joints",
@@ -72,6 +75,8 @@ def main() -> None:
         set_realtime_priority(max(1, args.realtime_priority - 1))
     if args.max_lag_ms is not None:
         serve_options += ["--max-lag-ms", str(args.max_lag_ms)]
+    if args.busy_wait_ms is not None:
+        serve_options += ["--busy-wait-ms", str(args.busy_wait_ms)]
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -177,7 +182,7 @@ def main() -> None:
     )
     print(
         f"service options: {' '.join(serve_options) or 'none'}; info says max lag "
-        f"{info['max_lag_ms']:g} ms, {info['process']}"
+        f"{info['max_lag_ms']:g} ms, busy wait {info['busy_wait_ms']:g} ms, {info['process']}"
     )
     print(
         f"sender gaps: median {np.median(gaps_ms):.3f} ms, min {gaps_ms.min():.3f} ms, "

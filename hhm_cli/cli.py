@@ -786,6 +786,15 @@ def serve_cmd(
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
     fit_prior: FitPriorOption = 0.0,
+    busy_wait_ms: Annotated[
+        float | None,
+        typer.Option(
+            "--busy-wait-ms",
+            help="After each frame, poll this long for the next before sleeping (0-100; 0: "
+            "sleep at once). Polling uses CPU, a whole core at 500 Hz and more, and halves the "
+            "latency the service adds. Default: 2 ms, 0 with --realtime-priority.",
+        ),
+    ] = None,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
@@ -814,6 +823,7 @@ def serve_cmd(
             input_kind=input_kind,
             keypoint_units=units,
             fit_prior_rad=fit_prior,
+            busy_wait_s=None if busy_wait_ms is None else busy_wait_ms * 1e-3,
         )
     )
     stop = threading.Event()

@@ -316,6 +316,22 @@ def test_frames_stamped_by_their_sender_are_mapped(service, reference_motion):
         stamping.close()
 
 
+def test_busy_wait_default_and_range(seed_mapper, seed_build):
+    """2 ms by default, none under real-time scheduling unless asked; out of range: one
+    line, exit 2."""
+    assert MappingService(seed_mapper, str(seed_build.path)).busy_wait_s == 2e-3
+    rt = MappingService(seed_mapper, str(seed_build.path), realtime_priority=5)
+    assert rt.busy_wait_s == 0.0
+    asked = MappingService(seed_mapper, "x", realtime_priority=5, busy_wait_s=1e-3)
+    assert asked.busy_wait_s == 1e-3
+    with pytest.raises(TransportError, match=r"busy wait 200 ms is out of range \(valid: 0-100\)"):
+        MappingService(seed_mapper, str(seed_build.path), busy_wait_s=0.2)
+    proc = _serve(seed_build, f"tcp/127.0.0.1:{free_port()}", "--busy-wait-ms", "-1")
+    assert proc.wait(timeout=60) == 2
+    err = proc.stderr.read()
+    assert "busy wait -1 ms is out of range (valid: 0-100)" in err and err.count("\n") == 1
+
+
 def test_bad_lag_allowance_is_refused(seed_mapper, seed_build):
     with pytest.raises(TransportError, match=r"max lag -1 ms is out of range \(valid: 0-1000\)"):
         MappingService(seed_mapper, str(seed_build.path), max_lag_s=-1e-3)
@@ -343,6 +359,7 @@ def test_realtime_priority_reaches_every_thread(seed_build):
         info = json.loads(bytes(next(iter(session.get("hhm/hand/info"))).ok.payload.to_bytes()))
         session.close()
         assert info["process"]["realtime_priority"] == 3
+        assert info["busy_wait_ms"] == 0.0  # no polling under SCHED_FIFO by default
         assert info["process"]["gc_frozen_objects"] > 10_000  # the heap was frozen once loaded
         tasks = [int(t) for t in os.listdir(f"/proc/{serve.pid}/task")]
         assert len(tasks) >= 5  # main, worker, status and the Zenoh runtime

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import gc
 import json
+import os
 import sys
 import threading
 import time
@@ -85,6 +86,10 @@ thread for 10 ms now and then) does not drop a frame, and lag still stays within
 PERIOD_RATE = 0.05
 INPUT_KINDS: tuple[str, ...] = ("joints", "keypoints")
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
+DEFAULT_BUSY_WAIT_S = 2e-3
+"""The worker polls this long after each frame before it sleeps: at 500 Hz and more it
+never sleeps while a stream runs; with no input it sleeps."""
+MAX_BUSY_WAIT_S = 0.1
 CHANNEL_CAPACITY = 16_384
 """Frames Zenoh holds for the worker (a ring: beyond this the oldest go, which only a flood
 of 16 s at 1 kHz reaches; the worker takes them all before each frame it maps)."""
@@ -228,6 +233,7 @@ class MappingService:
         input_kind: str = "joints",
         keypoint_units: str = "m",
         fit_prior_rad: float = 0.0,
+        busy_wait_s: float | None = None,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
 
@@ -248,6 +254,14 @@ class MappingService:
                 fitted to the master hand frame by frame, warm-started, before the mapping).
             keypoint_units: The unit keypoint messages carry (``m`` or ``mm``).
             fit_prior_rad: The keypoint fit's temporal prior (rad per frame; 0: off).
+            busy_wait_s: After each frame, how long the worker polls for the next one
+                before it sleeps until Zenoh wakes it (0: sleep at once). Polling costs
+                CPU (a whole core while frames come more often than this) and buys the
+                latency of a thread that never sleeps: on this machine it halves the
+                latency the service adds (docs/benchmarks.md). None (the default):
+                :data:`DEFAULT_BUSY_WAIT_S`, or 0 under ``realtime_priority``, where a
+                polling thread keeps from its core every thread it should yield to (a 60 s
+                run at 1 kHz dropped 125 frames).
         """
         if output_encoding not in ENCODINGS:
             raise TransportError(
@@ -274,6 +288,14 @@ class MappingService:
         if not 0.0 <= max_lag_s <= 1.0:
             raise TransportError(f"max lag {max_lag_s * 1e3:g} ms is out of range (valid: 0-1000)")
         self.max_lag_s = max_lag_s
+        if busy_wait_s is None:
+            busy_wait_s = DEFAULT_BUSY_WAIT_S if realtime_priority is None else 0.0
+        if not 0.0 <= busy_wait_s <= MAX_BUSY_WAIT_S:
+            raise TransportError(
+                f"busy wait {busy_wait_s * 1e3:g} ms is out of range "
+                f"(valid: 0-{MAX_BUSY_WAIT_S * 1e3:g})"
+            )
+        self.busy_wait_s = busy_wait_s
         self._period_s = 0.0
         """The input period, followed at PERIOD_RATE (0 until two frames have arrived)."""
         self.actuated_only = actuated_only
@@ -514,12 +536,20 @@ class MappingService:
         return None
 
     def _take_all(self, block: bool) -> None:
-        """Take every frame waiting in Zenoh's channel; with ``block``, first wait for one
-        (asleep in Zenoh)."""
+        """Take every frame waiting in Zenoh's channel; with ``block``, first wait for one:
+        polling for up to ``busy_wait_s``, then asleep in Zenoh."""
         handler = self._handler
         sample = handler.try_recv()
         if sample is None and block:
-            sample = handler.recv()
+            if self.busy_wait_s > 0:
+                # Poll, giving the core to any thread that wants it, before sleeping in
+                # Zenoh: a thread woken from sleep on this VM starts late and runs slow.
+                until = time.monotonic() + self.busy_wait_s
+                while sample is None and time.monotonic() < until:
+                    os.sched_yield()
+                    sample = handler.try_recv()
+            if sample is None:
+                sample = handler.recv()
         while sample is not None:
             self._take(sample)
             sample = handler.try_recv()
@@ -650,6 +680,7 @@ class MappingService:
             "ik_not_converged": self.mapper.counters.ik_not_converged,
             "master_out_of_limits": self.mapper.counters.frames_out_of_limits,
             "max_lag_ms": self.max_lag_s * 1e3,
+            "busy_wait_ms": self.busy_wait_s * 1e3,
             "max_lag_periods": self._lag_periods,
             "input_period_ms": self._period_s * 1e3,
             "process": {
