@@ -203,14 +203,15 @@ def main() -> None:
         print(
             f"added by the service (receive to published, its status; each over its last 2000 "
             f"frames, {len(w)} reports): p50 median {np.median(w[:, 0]):.3f} ms, p99 median "
-            f"{np.median(w[:, 1]):.3f} ms, worst p99 {w[:, 1].max():.3f} ms (target <= 0.5 ms)"
+            f"{np.median(w[:, 1]):.3f} ms, worst p99 {w[:, 1].max():.3f} ms"
         )
     run = info.get("latency_since_start", {})
+    target = " (target p99 <= 0.5 ms, issue 14)" if args.input == "joints" else ""
     if run.get("frames"):
         print(
             f"added by the service over the whole run (arrival in Zenoh to published, "
             f"{run['frames']} frames): p50 {run['p50_ms']:.2f} ms, p99 {run['p99_ms']:.2f} ms, "
-            f"p99.9 {run['p999_ms']:.2f} ms, max {run['max_ms']:.2f} ms (target p99 <= 0.5 ms)"
+            f"p99.9 {run['p999_ms']:.2f} ms, max {run['max_ms']:.2f} ms{target}"
         )
     print(f"service CPU: {service_cpu:.0%} of one core over the run")
     print(
