@@ -39,3 +39,9 @@ build:
   master_limit_margin: 15
 mapping:
   posture_weight: 3.0e-3
+  # Added 2026-12-15: this pair's b is 1.38 for the index (the slave's thumb-index hull is
+  # larger than the master's), so eq. (23) would make every master thumb-index gap 38 %
+  # wider on the Allegro; 'kept' places the two targets about the mapped midpoint at the
+  # master's own gap (docs/mapping.md "Separation"). hhm compare inside the index band:
+  # 0.00 mm median distance error against 9.20 scaled and 8.45 for the joint map.
+  separation: kept

@@ -227,7 +227,8 @@ def pair_show(
         f"mapping: transition {m['transition']}, orientation weight "
         f"{m['orientation_weight']:g}, posture weight {m['posture_weight']:g}, "
         f"{m['max_iterations']} iterations, tolerance {m['tolerance_rad']:g} rad, "
-        f"pull into slave hull {'on' if m['pull_into_slave_hull'] else 'off'}"
+        f"pull into slave hull {'on' if m['pull_into_slave_hull'] else 'off'}, "
+        f"separation {m['separation']}"
     )
 
 

@@ -395,11 +395,12 @@ class MappingService:
             freeze_heap()
 
     def stop(self) -> None:
-        """Stop the threads and close the session (a callback subscriber otherwise keeps the
-        process alive at exit)."""
+        """Stop the threads and close the session (the queryable's callback otherwise keeps
+        the process alive at exit). Undeclaring the subscriber closes its channel, which
+        wakes the worker from its wait in Zenoh."""
         self._stop.set()
         subscriber, self._subscriber = getattr(self, "_subscriber", None), None
-        if subscriber is not None:  # closes the channel: the worker's wait ends
+        if subscriber is not None:
             subscriber.undeclare()
         for thread in self._threads:
             thread.join(timeout=2.0)
@@ -481,7 +482,7 @@ class MappingService:
         self._drop_stale(now)
 
     def _in_order(self, message: JointMessage, now: float) -> bool:
-        """Order check (lock held): True to accept. A frame behind the last accepted one is
+        """Order check (worker thread): True to accept. A frame behind the last accepted one is
         late, and rejected, only while the stream is live, within the reorder window and not
         seq 0; otherwise it starts a new stream (a restarted sender). So no value of seq or
         stamp can mute the service: the most it can cost is ``REORDER_WINDOW`` frames."""
@@ -513,7 +514,7 @@ class MappingService:
         self._say("restart", f"hhm serve: new input stream ({why})")
 
     def _drop_stale(self, now: float) -> None:
-        """Drop waiting frames a newer one has made stale (call with the lock held)."""
+        """Drop waiting frames a newer one has made stale (worker thread)."""
         waiting = self._waiting
         allowance = max(self.max_lag_s, self._lag_periods * self._period_s)
         while len(waiting) > 1 and (now - waiting[0][1] >= allowance or len(waiting) > MAX_WAITING):

@@ -229,6 +229,7 @@ def pack(
         _i64(h_inner) if h_inner else np.zeros(0, dtype=np.int64),
         _i64(h_outer) if h_outer else np.zeros(0, dtype=np.int64),
         _i64(joint_map.source_index),
+        _i64([p.cartesian.keep_separation for p in pairs]),
     )
     floats = (
         m_steps,
@@ -258,6 +259,7 @@ def pack(
         _f64(joint_map.offset_rad),
         _f64(master.lower_rad),
         _f64(master.upper_rad),
+        _f64(np.stack([p.cartesian.rotation for p in pairs])) if pairs else np.zeros((0, 3, 3)),
     )
     return Packed(
         ints=ints,
@@ -382,6 +384,27 @@ def _cartesian(ints, floats, params, pair, x, out):
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
+def _pair_target(ints, floats, params, pair, m_pos, tip, out, mid):
+    """The Cartesian target of master tip ``m_pos[tip]`` (the pair's thumb or finger) under
+    pair ``pair`` into ``out``: :func:`_cartesian` of it, or, where the pair keeps the
+    separation (``mapping.separation: kept``), :func:`_cartesian` of the pair's midpoint
+    plus the tip's rotated, unscaled offset from it. ``mid`` (3,) is scratch."""
+    if ints[21][pair] == 0:
+        _cartesian(ints, floats, params, pair, m_pos[tip], out)
+        return
+    t, f = ints[10][pair], ints[11][pair]
+    for a in range(3):
+        mid[a] = 0.5 * (m_pos[t, a] + m_pos[f, a])
+    _cartesian(ints, floats, params, pair, mid, out)
+    rot = floats[27][pair]
+    for a in range(3):
+        acc = 0.0
+        for b in range(3):
+            acc += rot[a, b] * (m_pos[tip, b] - mid[b])
+        out[a] += acc
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _master_tips(ints, floats, q, m_rot, m_pos, scratch):
     """Every master finger's tip pose for the master joints ``q`` (step 1)."""
     m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
@@ -425,7 +448,7 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
         (2 * max_steps + 7) * 3
         + 12 * n_mf
         + 10 * max_n
-        + 66  # see the carving at the top of _map_rows
+        + 69  # see the carving at the top of _map_rows
         + blend_memory_size(max_n, max_model, 1)
     )
     flags = (
@@ -477,10 +500,11 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     tip_rot, at = _carve2(memory, at, 3, 3)
     saved_has, at = _carve1(memory, at, 2)
     # 3-vectors: the blend's miss, the pair's target shifts and the pinch rounds' tips
-    vectors, at = _carve2(memory, at, 12, 3)
+    vectors, at = _carve2(memory, at, 13, 3)
     miss, thumb_miss, thumb_shift, pos_base = vectors[0], vectors[1], vectors[2], vectors[3]
     d_next, tip_pos, d_t, miss_t = vectors[4], vectors[5], vectors[6], vectors[7]
     miss_f, thumb_at, thumb_pq, thumb_c = vectors[8], vectors[9], vectors[10], vectors[11]
+    mid = vectors[12]
     saved_out, at = _carve2(memory, at, 2, max_n)
     round_q, at = _carve2(memory, at, 2, max_n)
     blend_memory = memory[at:]
@@ -561,13 +585,13 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 has_prev[fi] = 0
                 continue
             mf = s_master[fi]
-            _cartesian(ints, floats, params, pair, m_pos[mf], pos_c[0])  # eqs. (22)-(23)
+            _pair_target(ints, floats, params, pair, m_pos, mf, pos_c[0], mid)  # eqs. (22)-(23)
             is_thumb = s_pair[fi] == -2
             paired = s_pair[fi] >= 0 and thumb_pair == s_pair[fi]
             if s_pair[fi] >= 0 and not paired and thumb_done:
                 # a finger in its band beside the thumb's pair (a tripod): it keeps its place
                 # relative to where the thumb is, not to where its own pair would put it
-                _cartesian(ints, floats, params, pair, m_pos[s_master[thumb_fi]], thumb_c)
+                _pair_target(ints, floats, params, pair, m_pos, s_master[thumb_fi], thumb_c, mid)
                 for a in range(3):
                     blended = (1.0 - gain) * thumb_pq[a] + gain * thumb_c[a]
                     pos_c[0, a] += thumb_at[a] - blended

@@ -40,6 +40,8 @@ MAX_SCALE = 10.0
 """Largest hull scale s of eq. (9): beyond it H_s covers the whole hand (the paper uses 1.2)."""
 MAX_PINCH_ROUNDS = 50
 """Most pinch rounds a pair file may ask for (``mapping.pinch_rounds``)."""
+SEPARATIONS: tuple[str, ...] = ("scaled", "kept")
+"""``mapping.separation``: see :attr:`MappingParams.separation`."""
 
 
 @dataclass(frozen=True)
@@ -102,6 +104,12 @@ class MappingParams:
     """Pull Cartesian targets outside the slave hull onto it (see frames.CartesianMap). Off
     by default: it moves the thumb's and the finger's targets by different amounts, which
     in a transition band distorts the pinch distance (docs/mapping.md)."""
+    separation: str = "scaled"
+    """The thumb-finger separation of a pair's Cartesian targets: 'scaled' (eq. 23: every
+    position about g_S by b, the separation too, the default) or 'kept' (eq. 23 for the
+    midpoint of the two master tips, the tips placed about it at the master's own separation,
+    rotated into {S_G}: a 5 mm gap on the human hand is 5 mm on the robot hand whatever b;
+    docs/mapping.md "Separation")."""
     pinch_rounds: int = 1
     """Where the pinching pair's k is above 0.5: after the thumb's miss has moved the target of
     the finger it pinches with, the thumb is solved again toward the finger's reached tip,
@@ -352,6 +360,7 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
             "priority",
             "orientation",
             "pinch_rounds",
+            "separation",
         ),
     )
     orientation = ctx.choice(
@@ -367,6 +376,7 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
     transition = ctx.choice(
         spec.get("transition", d.transition), "mapping.transition", ("radial", "rbf")
     )
+    separation = ctx.choice(spec.get("separation", d.separation), "mapping.separation", SEPARATIONS)
     values = {n: ctx.number(spec.get(n, getattr(d, n)), f"mapping.{n}") for n in names}
     for n in ("orientation_weight", "posture_weight"):
         if values[n] < 0:
@@ -388,4 +398,5 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         priority=priority,
         orientation=orientation,
         pinch_rounds=int(rounds),
+        separation=separation,
     )

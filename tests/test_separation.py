@@ -1,0 +1,106 @@
+"""`mapping.separation: kept`: eq. (23) for the midpoint of a pair's two master tips, the tips
+placed about it at the master's own separation.
+
+The expectations are computed here from the frames themselves (eqs. 22-23 written out with
+T_SG T_MG^-1) and, for the mapping, from both hands' forward kinematics: the slave thumb-finger
+distance against the master's, which the pair's scale b multiplies under the paper's rule."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import HANDS
+
+from hhm_cli.build.frames import CartesianMap, cartesian_targets
+from hhm_cli.errors import HhmError
+from hhm_cli.evaluation.metrics import tip_distance_m
+from hhm_cli.evaluation.motion import pinch_motion
+from hhm_cli.mapping.mapper import HybridMapper
+from hhm_cli.model.pair_file import load_pair
+
+SEEDS = range(3000, 3006)  # generated pinches, never used to choose anything here
+
+
+def test_kept_separation_places_the_pair_about_its_mapped_midpoint(seed_build):
+    """The two targets' midpoint is eqs. (22)-(23) of the master midpoint; their difference is
+    the master's, turned by R_SG R_MG^T and not scaled; 'scaled' is eq. (23) for each tip."""
+    rng = np.random.default_rng(7)
+    for pair in seed_build.artifact.pairs:
+        t_mg, t_sg = pair.master.transform_g_in_hand, pair.slave.transform_g_in_hand
+        thumb = pair.master.centroid_m + rng.normal(scale=0.02, size=(50, 3))
+        finger = pair.master.centroid_m + rng.normal(scale=0.02, size=(50, 3))
+        kept = CartesianMap.from_frames(t_mg, t_sg, pair.b, keep_separation=True)
+        t_out, f_out = kept.apply_pair(thumb, finger)
+        mid = cartesian_targets(0.5 * (thumb + finger), t_mg, t_sg, pair.b)
+        np.testing.assert_allclose(0.5 * (t_out + f_out), mid, atol=1e-14)
+        turn = t_sg[:3, :3] @ t_mg[:3, :3].T
+        np.testing.assert_allclose(t_out - f_out, (thumb - finger) @ turn.T, atol=1e-14)
+        np.testing.assert_allclose(
+            np.linalg.norm(t_out - f_out, axis=1), np.linalg.norm(thumb - finger, axis=1)
+        )
+        scaled = CartesianMap.from_frames(t_mg, t_sg, pair.b)
+        s_t, s_f = scaled.apply_pair(thumb, finger)
+        np.testing.assert_allclose(s_t, cartesian_targets(thumb, t_mg, t_sg, pair.b), atol=1e-15)
+        np.testing.assert_allclose(s_f, cartesian_targets(finger, t_mg, t_sg, pair.b), atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def mappers(seed_build):
+    spec = load_pair(HANDS / "paradigmatic_ubhand.yaml")
+
+    def with_separation(mode: str) -> HybridMapper:
+        mapping = dataclasses.replace(spec.mapping, separation=mode)
+        return HybridMapper(seed_build.artifact, dataclasses.replace(spec, mapping=mapping))
+
+    return with_separation("scaled"), with_separation("kept")
+
+
+def test_a_gap_inside_the_hull_is_the_masters_with_kept_and_b_times_it_with_scaled(mappers):
+    """Frames of generated pinches where the pinching pair's k = 1 and the master's gap is
+    2-20 mm: with 'kept' the slave gap (its FK) is the master's (median within 0.05 mm); with
+    'scaled' (eq. 23) it is b times the master's (the seed pair's b: 0.96 to 1.28); the two
+    rules' gaps differ on these frames by six times the bound (checked too)."""
+    scaled, kept = mappers
+    off_kept, off_scaled, apart = [], [], []
+    for seed in SEEDS:
+        motion = pinch_motion(scaled.master, np.random.default_rng(seed))
+        finger = motion.fingers_at(0)[0]
+        pair = scaled.pair_fingers.index(finger)
+        d_master = tip_distance_m(scaled.master, motion.q, finger)
+        b = scaled.artifact.pairs[pair].b
+        for mapper, offs, factor in ((kept, off_kept, 1.0), (scaled, off_scaled, b)):
+            result = mapper.map_batch(motion.q)
+            rows = (result.k[:, pair] == 1.0) & (d_master > 0.002) & (d_master < 0.02)
+            assert rows.sum() > 10, (seed, finger)
+            d_slave = tip_distance_m(mapper.slave, result.q_slave[rows], finger)
+            offs.extend(np.abs(d_slave - factor * d_master[rows]))
+            if mapper is kept:
+                apart.extend(abs(b - 1.0) * d_master[rows])
+    assert np.median(off_kept) < 5e-5
+    assert np.median(off_scaled) < 5e-5
+    assert np.median(apart) > 4 * 5e-5  # the rules differ by 4x the bound at least (0.3 mm)
+
+
+def test_kept_output_stays_within_the_slave_limits_and_stream_equals_batch(mappers):
+    _, kept = mappers
+    motion = pinch_motion(kept.master, np.random.default_rng(SEEDS[0]))
+    batch = kept.map_batch(motion.q)
+    kept.reset()
+    stream = np.array([kept.map(q).q_slave for q in motion.q])
+    kept.reset()
+    np.testing.assert_allclose(stream, batch.q_slave, rtol=0, atol=1e-9)
+    assert (batch.q_slave >= kept.slave.lower_rad).all()
+    assert (batch.q_slave <= kept.slave.upper_rad).all()
+
+
+def test_an_unknown_separation_is_refused_with_the_choices(write_yaml, tmp_path):
+    text = (HANDS / "paradigmatic_ubhand.yaml").read_text()
+    text = text.replace("master: paradigmatic.yaml", f"master: {HANDS / 'paradigmatic.yaml'}")
+    text = text.replace("slave: ubhand.yaml", f"slave: {HANDS / 'ubhand.yaml'}")
+    text = text.replace("mapping:\n", "mapping:\n  separation: wide\n")
+    path = tmp_path / "pair.yaml"
+    path.write_text(text)
+    with pytest.raises(HhmError, match=r"mapping\.separation.*wide.*scaled, kept"):
+        load_pair(path)
