@@ -300,14 +300,7 @@ def test_frames_stamped_by_their_sender_are_mapped(service, reference_motion):
     )
     try:
         time.sleep(0.5)
-        for seq in range(3):
-            _put(
-                stamping,
-                svc.keys.master,
-                encode(JointMessage(seq, seq, reference_motion[seq]), "binary"),
-                "binary",
-            )
-            time.sleep(0.02)
+        _send_seqs(stamping, svc.keys.master, range(3), reference_motion[0], period_s=0.02)
         assert _wait(lambda: len(received) == 3)
         assert stamps == [str(stamping.info.zid())] * 3  # the sender's stamps, not ours
         assert svc.counters.internal_errors == 0
