@@ -18,3 +18,13 @@ joint_map:
   'Right_ring_q1': {source: 'ring_2', scale: 1, offset: 0.0000}
   # little <- master little: fit RMS 30.15 mm, largest 66.74 mm (in each finger's {G} frame, lengths per reach)
   'Right_pinky_q1': {source: 'little_2', scale: 1, offset: 0.0000}
+# Added 2026-12-15 (docs/mapping.md, "Separation"): the master margin the seed and Allegro
+# pairs use, for the authors' motion's out-of-limit ring contact (35 mm open without it,
+# 0.004 mm with it), and the kept separation, without which the wider index band put the
+# hybrid's compare distance error above the joint map's (19.5 against 12.9 mm). Chosen on
+# the authors' motion, the 8000-frame tips-to-tips motion and pinch seeds 3100-3109; judged
+# on seeds 3110-3129: worst pinch gap 0.033 -> 0.017 mm, worst step 30.5x -> 23.9x.
+build:
+  master_limit_margin: 15
+mapping:
+  separation: kept
