@@ -8,9 +8,11 @@ the paper is silent; this module runs them, per frame (row):
    the RBF with the cases of eq. 17), ``f_TF = min`` (eq. 11) and ``k`` (eq. 17);
 3. the joint map (eq. 24) clamped to the slave limits, which is the output where k = 0;
 4. per finger with k > 0 (the thumb with the pair of largest k): the Cartesian target (eqs.
-   22-23, optionally pulled onto the slave hull), moved by the thumb's miss for the finger it
-   pinches with; ``R_map`` (eqs. 18-19); q_C's start (the previous frame's q_C when tracking,
-   else the multi-start); q_C and the blend (:func:`hhm_cli.mapping.blend._blend_with`);
+   22-23, optionally pulled onto the slave hull; with ``mapping.separation: kept``, of the
+   pair's midpoint, the tip at the master's own offset from it), moved by the thumb's miss
+   for the finger it pinches with; ``R_map`` (eqs. 18-19); q_C's start (the previous frame's
+   q_C when tracking, else the multi-start); q_C and the blend
+   (:func:`hhm_cli.mapping.blend._blend_with`);
 5. with pinch rounds (``mapping.pinch_rounds``), where the pinching pair's k is above
    :data:`PINCH_FROM`: q_C of the thumb and of that finger again in turn, each toward where
    the other's tip got to and aimed past it by its own last miss (alternating projections,
