@@ -191,7 +191,8 @@ def main() -> None:
     )
     print(
         f"received {len(seen)} mapped frames; service: mapped {counters['mapped']}, "
-        f"dropped stale {counters['dropped_stale']}, rejected {sum(counters['rejected'].values())}"
+        f"dropped stale {counters['dropped_stale']} ({counters['dropped_off_cpu']} while the "
+        f"worker was off its CPU), rejected {sum(counters['rejected'].values())}"
     )
     if lat.size:
         print(

@@ -238,8 +238,58 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
         time.sleep(0.2)
         assert received == mapped_seqs
         assert svc.counters.dropped_stale == dropped
+        assert svc.counters.dropped_off_cpu == dropped  # the worker slept behind the gate
     finally:
         gated.gate.set()
+        client.close()
+        svc.stop()
+
+
+class SpinningMapper:
+    """The seed mapper, but the first frame keeps the worker computing (on its CPU) for
+    ``spin_s``: frames that go stale meanwhile are the mapping load's, not the OS's."""
+
+    def __init__(self, mapper, spin_s: float) -> None:
+        self._mapper = mapper
+        self._spin_s = spin_s
+        self.entered = threading.Event()
+
+    def __getattr__(self, name: str):
+        return getattr(self._mapper, name)
+
+    def map(self, q_master):
+        if not self.entered.is_set():
+            self.entered.set()
+            until = time.thread_time() + self._spin_s
+            while time.thread_time() < until:
+                pass
+        return self._mapper.map(q_master)
+
+
+def test_frames_dropped_while_the_worker_computes_are_not_put_on_the_os(
+    seed_mapper, seed_build, reference_motion
+):
+    """dropped_off_cpu counts only the drops during which the worker was not running: frames
+    that went stale while it computed count in dropped_stale alone."""
+    spinning = SpinningMapper(seed_mapper, spin_s=0.6)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    svc = MappingService(spinning, str(seed_build.path), listen=[endpoint], max_lag_s=0.1)
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        received: list[int] = []
+        client.declare_subscriber(
+            svc.keys.slave,
+            lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
+        )
+        time.sleep(0.5)
+        _send_seqs(client, svc.keys.master, [0], reference_motion[0])
+        assert spinning.entered.wait(timeout=5)
+        _send_seqs(client, svc.keys.master, range(1, 4), reference_motion[0], period_s=0.15)
+        assert _wait(lambda: received[-1:] == [3], timeout=10)
+        assert svc.counters.dropped_stale == 2  # 1 and 2 waited past 0.1 s behind 3
+        assert svc.counters.dropped_off_cpu == 0
+    finally:
         client.close()
         svc.stop()
 

@@ -96,6 +96,7 @@ of 16 s at 1 kHz reaches; the worker takes them all before each frame it maps)."
 LATENCY_WINDOW = 2_000
 """The status's latency percentiles are over this many latest frames."""
 RATE_INTERVAL_S = 0.5
+CLOCK_MARKS = 256
 LATENCY_BIN_S = 1e-5
 LATENCY_BINS = 2_000
 """The whole-run histogram of the latency the service adds: 10 µs bins up to 20 ms, and one
@@ -168,6 +169,10 @@ class Counters:
     received: int = 0
     mapped: int = 0
     dropped_stale: int = 0
+    dropped_off_cpu: int = 0
+    """Of ``dropped_stale``, the frames during whose wait the worker thread was on a CPU for
+    less than half the time: the OS (or another thread holding the interpreter) kept it from
+    running, not the mapping load."""
     sequence_gaps: int = 0
     stream_restarts: int = 0
     """Frames whose seq (or stamp) fell far behind, or came after STALE: a new stream."""
@@ -182,6 +187,7 @@ class Counters:
             "received": self.received,
             "mapped": self.mapped,
             "dropped_stale": self.dropped_stale,
+            "dropped_off_cpu": self.dropped_off_cpu,
             "sequence_gaps": self.sequence_gaps,
             "stream_restarts": self.stream_restarts,
             "rejected": dict(self.rejected),
@@ -328,6 +334,9 @@ class MappingService:
         self._latency_ring_s = np.zeros(LATENCY_WINDOW)
         """The latest LATENCY_WINDOW added latencies (status), written in turn."""
         self._rates = _RateMeter()
+        self._clock_marks: deque[tuple[float, float]] = deque(maxlen=CLOCK_MARKS)
+        """(monotonic, the worker thread's CPU time) as the worker passes its checkpoints:
+        how much of a dropped frame's wait the worker spent running."""
         self._last_log: dict[str, float] = {}
         self._last_mapping_failed = False
         self._session: zenoh.Session | None = None
@@ -518,8 +527,25 @@ class MappingService:
         waiting = self._waiting
         allowance = max(self.max_lag_s, self._lag_periods * self._period_s)
         while len(waiting) > 1 and (now - waiting[0][1] >= allowance or len(waiting) > MAX_WAITING):
-            waiting.popleft()
+            arrived = waiting.popleft()[1]
             self.counters.dropped_stale += 1
+            if self._cpu_share(arrived, now) < 0.5:
+                self.counters.dropped_off_cpu += 1
+
+    def _mark(self) -> None:
+        """A checkpoint of the worker's wall and CPU clocks (worker thread)."""
+        self._clock_marks.append((time.monotonic(), time.thread_time()))
+
+    def _cpu_share(self, since: float, now: float) -> float:
+        """The share of ``since .. now`` the worker thread was running, from the checkpoint
+        at or before ``since`` (an overestimate, so a drop is put on the OS only when it is
+        clear); 1 when no checkpoint is that old."""
+        marks = self._clock_marks
+        for wall, cpu in reversed(marks):
+            if wall <= since:
+                span = now - wall
+                return 1.0 if span <= 0.0 else (time.thread_time() - cpu) / span
+        return 1.0
 
     def _next_frame(self) -> tuple[JointMessage, float, int] | None:
         """The oldest frame still worth mapping, after taking every frame Zenoh holds; waits
@@ -540,6 +566,7 @@ class MappingService:
         """Take every frame waiting in Zenoh's channel; with ``block``, first wait for one:
         polling for up to ``busy_wait_s``, then asleep in Zenoh."""
         handler = self._handler
+        self._mark()
         sample = handler.try_recv()
         if sample is None and block:
             if self.busy_wait_s > 0:
@@ -551,6 +578,9 @@ class MappingService:
                     sample = handler.try_recv()
             if sample is None:
                 sample = handler.recv()
+                # asleep until now, which is not the worker held off its core: only the time
+                # since the frame's arrival is (a late wake-up)
+                self._clock_marks.append((self._arrival_of(sample), time.thread_time()))
         while sample is not None:
             self._take(sample)
             sample = handler.try_recv()
@@ -622,6 +652,7 @@ class MappingService:
             "output_rate_hz": out_rate,
             "frames_mapped": self.counters.mapped,
             "dropped_stale": self.counters.dropped_stale,
+            "dropped_off_cpu": self.counters.dropped_off_cpu,
             "rejected": dict(self.counters.rejected),
             "sequence_gaps": self.counters.sequence_gaps,
             "stream_restarts": self.counters.stream_restarts,
