@@ -34,3 +34,9 @@ joint_map:
   'LFJ3': {source: 'little_2', scale: 1, offset: 0.0000}
   'LFJ2': {source: 'little_3', scale: 1, offset: 0.0000}
   'LFJ1': {source: 'little_4', scale: 1, offset: 0.0000}
+# Added 2026-12-15 (docs/mapping.md, "Separation"): each pair's thumb-finger gap is the
+# master's, not b times it. Chosen on the authors' motion and pinch seeds 3100-3109 (worst
+# step 765x -> 144x); judged on seeds 3110-3129: worst pinch step 256x -> 175x, tripod 445x
+# -> 265x, worst pinch gap unchanged (0.70 mm).
+mapping:
+  separation: kept
