@@ -136,9 +136,11 @@ def test_shipped_files_all_load():
     shipped = ("paradigmatic.yaml", "ubhand.yaml", "allegro_right.yaml", "paradigmatic_ubhand.yaml")
     for name in shipped:
         assert name in result.output
-    for pair in ("paradigmatic_ubhand.yaml", "paradigmatic_allegro.yaml"):
-        spec = load_pair(HANDS / pair)
-        assert len(spec.joint_map) == sum(len(f.joints) for f in spec.slave.fingers)
+    pairs = sorted(HANDS.glob("paradigmatic_*.yaml"))
+    assert len(pairs) == 6  # the seed, Allegro, Ability (two), G1 Dex3 and Shadow pairs
+    for path in pairs:
+        spec = load_pair(path)
+        assert len(spec.joint_map) == sum(len(f.joints) for f in spec.slave.fingers), path.name
 
 
 def test_hand_show_json_reports_tips_and_axes():
