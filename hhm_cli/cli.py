@@ -839,11 +839,14 @@ def serve_cmd(
     )
     sys.stdout.flush()
     try:
-        while not stop.wait(0.2):
+        while not stop.wait(0.2) and service.working():
             pass
     finally:
+        failed = not stop.is_set()
         service.stop()
     typer.echo(f"hhm serve: stopped after {service.counters.mapped} frames", err=True)
+    if failed:  # the worker ended on its own (it has said why): not a clean stop
+        raise typer.Exit(1)
 
 
 def _client(name: str, connect: list[str] | None):

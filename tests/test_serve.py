@@ -359,6 +359,23 @@ def test_frames_stamped_by_their_sender_are_mapped(service, reference_motion):
         stamping.close()
 
 
+def test_an_input_channel_closed_behind_the_services_back_is_said(seed_mapper, seed_build):
+    """If Zenoh closes the input channel while the service runs (not through stop()), the
+    worker says so in one line and counts it as an internal error instead of dying silently."""
+    logs: list[str] = []
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    svc = MappingService(seed_mapper, str(seed_build.path), listen=[endpoint], log=logs.append)
+    svc.start()
+    try:
+        svc._subscriber.undeclare()
+        assert _wait(lambda: svc.counters.internal_errors == 1)
+        assert logs == ["hhm serve: the input channel closed; the service stops"]
+        assert _wait(lambda: not svc.working())  # `hhm serve` exits 1 on this
+    finally:
+        svc._subscriber = None  # already undeclared
+        svc.stop()
+
+
 def test_busy_wait_default_and_range(seed_mapper, seed_build):
     """2 ms by default, none under real-time scheduling unless asked; out of range: one
     line, exit 2."""

@@ -416,6 +416,11 @@ class MappingService:
         if self._session is not None and not self._session.is_closed():
             self._session.close()
 
+    def working(self) -> bool:
+        """Whether the worker still takes frames (False once stopped, or if Zenoh closed the
+        input channel under it): ``hhm serve`` exits when it is not."""
+        return bool(self._threads) and self._threads[0].is_alive()
+
     # ----------------------------------------------------------------- input
 
     def _say(self, key: str, text: str) -> None:
