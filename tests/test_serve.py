@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -135,6 +136,27 @@ def _wait(pred, timeout=5.0):
     return False
 
 
+@contextlib.contextmanager
+def _service_of(mapper, seed_build, **options):
+    """A service of ``mapper`` on a free port and a client whose list receives the seq of
+    every slave frame; both closed on the way out. Yields (service, client, seqs)."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    svc = MappingService(mapper, str(seed_build.path), listen=[endpoint], **options)
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        seqs: list[int] = []
+        client.declare_subscriber(
+            svc.keys.slave,
+            lambda s: seqs.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
+        )
+        time.sleep(0.5)
+        yield svc, client, seqs
+    finally:
+        client.close()
+        svc.stop()
+
+
 def test_bad_input_is_rejected_by_kind_and_service_keeps_mapping(service, reference_motion):
     svc, client, received, _, logs = service
     key = svc.keys.master
@@ -212,37 +234,27 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
     each waited comes from the stamp Zenoh gave it on arrival."""
     assert MAX_WAITING == 64
     gated = GatedMapper(seed_mapper)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    svc = MappingService(gated, str(seed_build.path), listen=[endpoint], max_lag_s=max_lag_s)
-    svc.start()
-    client = open_session(zenoh_config(connect=[endpoint]))
-    try:
-        arrived: list[int] = []  # a second subscriber in the service's session sees what
-        svc._session.declare_subscriber(svc.keys.master, lambda s: arrived.append(1))  # arrives
-        received: list[int] = []
-        client.declare_subscriber(
-            svc.keys.slave,
-            lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
-        )
-        time.sleep(0.5)
-        for seq in range(n_frames):
-            message = JointMessage(seq, seq, reference_motion[seq])
-            _put(client, svc.keys.master, encode(message, "binary"), "binary")
-            if seq == 0:
-                assert gated.entered.wait(timeout=5)  # the worker now holds frame 0
-            time.sleep(spacing_s)
-        assert _wait(lambda: len(arrived) == n_frames)
-        assert svc.counters.received == 1  # the others wait in Zenoh, untaken
-        gated.gate.set()
-        assert _wait(lambda: len(received) == len(mapped_seqs))
-        time.sleep(0.2)
-        assert received == mapped_seqs
-        assert svc.counters.dropped_stale == dropped
-        assert svc.counters.dropped_off_cpu == dropped  # the worker slept behind the gate
-    finally:
-        gated.gate.set()
-        client.close()
-        svc.stop()
+    with _service_of(gated, seed_build, max_lag_s=max_lag_s) as (svc, client, received):
+        try:
+            arrived: list[int] = []  # a second subscriber in the service's session sees what
+            svc._session.declare_subscriber(svc.keys.master, lambda s: arrived.append(1))  # arrives
+            time.sleep(0.2)
+            for seq in range(n_frames):
+                message = JointMessage(seq, seq, reference_motion[seq])
+                _put(client, svc.keys.master, encode(message, "binary"), "binary")
+                if seq == 0:
+                    assert gated.entered.wait(timeout=5)  # the worker now holds frame 0
+                time.sleep(spacing_s)
+            assert _wait(lambda: len(arrived) == n_frames)
+            assert svc.counters.received == 1  # the others wait in Zenoh, untaken
+            gated.gate.set()
+            assert _wait(lambda: len(received) == len(mapped_seqs))
+            time.sleep(0.2)
+            assert received == mapped_seqs
+            assert svc.counters.dropped_stale == dropped
+            assert svc.counters.dropped_off_cpu == dropped  # the worker slept behind the gate
+        finally:
+            gated.gate.set()  # never leave the worker held
 
 
 class SpinningMapper:
@@ -272,26 +284,13 @@ def test_frames_dropped_while_the_worker_computes_are_not_put_on_the_os(
     """dropped_off_cpu counts only the drops during which the worker was not running: frames
     that went stale while it computed count in dropped_stale alone."""
     spinning = SpinningMapper(seed_mapper, spin_s=0.6)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    svc = MappingService(spinning, str(seed_build.path), listen=[endpoint], max_lag_s=0.1)
-    svc.start()
-    client = open_session(zenoh_config(connect=[endpoint]))
-    try:
-        received: list[int] = []
-        client.declare_subscriber(
-            svc.keys.slave,
-            lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
-        )
-        time.sleep(0.5)
+    with _service_of(spinning, seed_build, max_lag_s=0.1) as (svc, client, received):
         _send_seqs(client, svc.keys.master, [0], reference_motion[0])
         assert spinning.entered.wait(timeout=5)
         _send_seqs(client, svc.keys.master, range(1, 4), reference_motion[0], period_s=0.15)
         assert _wait(lambda: received[-1:] == [3], timeout=10)
         assert svc.counters.dropped_stale == 2  # 1 and 2 waited past 0.1 s behind 3
         assert svc.counters.dropped_off_cpu == 0
-    finally:
-        client.close()
-        svc.stop()
 
 
 def test_the_added_latency_counts_the_wait_in_zenoh(seed_mapper, seed_build, reference_motion):
@@ -738,20 +737,9 @@ class FailingMapper:
 def test_mapping_failures_are_counted_as_such_and_error_clears(
     seed_mapper, seed_build, reference_motion
 ):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
     logs: list[str] = []
-    svc = MappingService(
-        FailingMapper(seed_mapper), str(seed_build.path), listen=[endpoint], log=logs.append
-    )
-    svc.start()
-    client = open_session(zenoh_config(connect=[endpoint]))
-    try:
-        received: list[int] = []
-        client.declare_subscriber(
-            svc.keys.slave,
-            lambda s: received.append(decode(bytes(s.payload.to_bytes()), "binary").seq),
-        )
-        time.sleep(0.5)
+    failing = FailingMapper(seed_mapper)
+    with _service_of(failing, seed_build, log=logs.append) as (svc, client, received):
         bad = reference_motion[0].copy()
         bad[0] = 1.0
         _send_seqs(client, svc.keys.master, [0], bad)
@@ -763,9 +751,6 @@ def test_mapping_failures_are_counted_as_such_and_error_clears(
         _send_seqs(client, svc.keys.master, [1], reference_motion[0])
         assert _wait(lambda: received == [1])
         assert svc.status()["state"] == "OK"
-    finally:
-        client.close()
-        svc.stop()
 
 
 def test_the_status_thread_survives_a_failed_publish(service):
