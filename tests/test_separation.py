@@ -13,37 +13,15 @@ import numpy as np
 import pytest
 from conftest import HANDS
 
-from hhm_cli.build.frames import CartesianMap, cartesian_targets
+from hhm_cli.build.frames import cartesian_targets
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.metrics import tip_distance_m
 from hhm_cli.evaluation.motion import pinch_motion
+from hhm_cli.mapping import pipeline
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.model.pair_file import load_pair
 
 SEEDS = range(3000, 3006)  # generated pinches, never used to choose anything here
-
-
-def test_kept_separation_places_the_pair_about_its_mapped_midpoint(seed_build):
-    """The two targets' midpoint is eqs. (22)-(23) of the master midpoint; their difference is
-    the master's, turned by R_SG R_MG^T and not scaled; 'scaled' is eq. (23) for each tip."""
-    rng = np.random.default_rng(7)
-    for pair in seed_build.artifact.pairs:
-        t_mg, t_sg = pair.master.transform_g_in_hand, pair.slave.transform_g_in_hand
-        thumb = pair.master.centroid_m + rng.normal(scale=0.02, size=(50, 3))
-        finger = pair.master.centroid_m + rng.normal(scale=0.02, size=(50, 3))
-        kept = CartesianMap.from_frames(t_mg, t_sg, pair.b, keep_separation=True)
-        t_out, f_out = kept.apply_pair(thumb, finger)
-        mid = cartesian_targets(0.5 * (thumb + finger), t_mg, t_sg, pair.b)
-        np.testing.assert_allclose(0.5 * (t_out + f_out), mid, atol=1e-14)
-        turn = t_sg[:3, :3] @ t_mg[:3, :3].T
-        np.testing.assert_allclose(t_out - f_out, (thumb - finger) @ turn.T, atol=1e-14)
-        np.testing.assert_allclose(
-            np.linalg.norm(t_out - f_out, axis=1), np.linalg.norm(thumb - finger, axis=1)
-        )
-        scaled = CartesianMap.from_frames(t_mg, t_sg, pair.b)
-        s_t, s_f = scaled.apply_pair(thumb, finger)
-        np.testing.assert_allclose(s_t, cartesian_targets(thumb, t_mg, t_sg, pair.b), atol=1e-15)
-        np.testing.assert_allclose(s_f, cartesian_targets(finger, t_mg, t_sg, pair.b), atol=1e-15)
 
 
 @pytest.fixture(scope="module")
@@ -55,6 +33,33 @@ def mappers(seed_build):
         return HybridMapper(seed_build.artifact, dataclasses.replace(spec, mapping=mapping))
 
     return with_separation("scaled"), with_separation("kept")
+
+
+def test_the_compiled_targets_are_eq_23_of_the_midpoint_plus_the_turned_offset(mappers, seed_build):
+    """The mapping kernel's Cartesian target of each tip, for random master tips about each
+    pair's centroid: with 'kept', eqs. (22)-(23) written out (T_SG T_MG^-1) for the midpoint
+    of the pair's two tips plus the tip's offset from it turned by R_SG R_MG^T, not scaled;
+    with 'scaled', eqs. (22)-(23) of the tip itself."""
+    rng = np.random.default_rng(7)
+    for mapper, kept in zip(mappers, (False, True)):
+        ints, floats, params = mapper._kernel_data(mapper._params_track)
+        n_tips = floats[2].shape[0]
+        out, mid = np.empty(3), np.empty(3)
+        for index, pair in enumerate(seed_build.artifact.pairs):
+            t_mg, t_sg = pair.master.transform_g_in_hand, pair.slave.transform_g_in_hand
+            thumb, finger = int(ints[10][index]), int(ints[11][index])
+            turn = t_sg[:3, :3] @ t_mg[:3, :3].T
+            for _ in range(20):
+                m_pos = pair.master.centroid_m + rng.normal(scale=0.02, size=(n_tips, 3))
+                centre = 0.5 * (m_pos[thumb] + m_pos[finger])
+                for tip in (thumb, finger):
+                    pipeline._pair_target(ints, floats, params, index, m_pos, tip, out, mid)
+                    if kept:
+                        expected = cartesian_targets(centre, t_mg, t_sg, pair.b)[0]
+                        expected = expected + turn @ (m_pos[tip] - centre)
+                    else:
+                        expected = cartesian_targets(m_pos[tip], t_mg, t_sg, pair.b)[0]
+                    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-14)
 
 
 def test_a_gap_inside_the_hull_is_the_masters_with_kept_and_b_times_it_with_scaled(mappers):

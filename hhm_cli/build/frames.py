@@ -75,26 +75,12 @@ class CartesianMap:
     """(F, 3) ``n_j / r_j`` of the slave hull about ``g_S``; None: no pull (eq. 23 only)."""
     keep_separation: bool = False
     """Place a pair's two targets about the mapped midpoint at the master's separation
-    (:meth:`apply_pair`; ``mapping.separation: kept``)."""
+    (``mapping.separation: kept``; the compiled pipeline's ``_pair_target`` does it)."""
 
     @property
     def rotation(self) -> np.ndarray:
         """(3, 3) ``R_SG R_MG^T``: ``linear`` without its scale b (det = b^3)."""
         return self.linear / np.cbrt(np.linalg.det(self.linear))
-
-    def apply_pair(
-        self, thumb_tip_m: np.ndarray, finger_tip_m: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(N, 3) slave targets of the thumb and the finger for (N, 3) master tips of the
-        pair: :meth:`apply` of each, or with ``keep_separation`` :meth:`apply` of their
-        midpoint, each tip placed about it by its rotated, unscaled offset from it."""
-        if not self.keep_separation:
-            return self.apply(thumb_tip_m), self.apply(finger_tip_m)
-        thumb, finger = np.atleast_2d(thumb_tip_m), np.atleast_2d(finger_tip_m)
-        mid = 0.5 * (thumb + finger)
-        centre = self.apply(mid)
-        half = 0.5 * (thumb - finger) @ self.rotation.T
-        return centre + half, centre - half
 
     @classmethod
     def from_frames(

@@ -394,6 +394,7 @@ class MappingService:
             thread = threading.Thread(target=target, daemon=True)
             thread.start()
             self._threads.append(thread)
+        self._worker = self._threads[0]
         if self.realtime_priority is not None:  # threads that existed before the first call
             try:
                 set_realtime_priority(self.realtime_priority)
@@ -419,7 +420,8 @@ class MappingService:
     def working(self) -> bool:
         """Whether the worker still takes frames (False once stopped, or if Zenoh closed the
         input channel under it): ``hhm serve`` exits when it is not."""
-        return bool(self._threads) and self._threads[0].is_alive()
+        worker = getattr(self, "_worker", None)
+        return worker is not None and worker.is_alive()
 
     # ----------------------------------------------------------------- input
 
@@ -435,10 +437,11 @@ class MappingService:
         total = self.counters.rejected[kind]
         self._say(kind, f"hhm serve: rejected ({total} so far): {problem}")
 
-    def _take(self, sample: zenoh.Sample) -> None:
-        """Take one frame from Zenoh's channel into the waiting line (worker thread)."""
+    def _take(self, sample: zenoh.Sample, arrived: float | None = None) -> None:
+        """Take one frame from Zenoh's channel into the waiting line (worker thread);
+        ``arrived``: its :meth:`_arrival_of`, when the caller has it already."""
         try:
-            self._accept(sample, self._arrival_of(sample))
+            self._accept(sample, self._arrival_of(sample) if arrived is None else arrived)
         except Exception as exc:  # a bug here must not stop the service: counted, logged
             self.counters.internal_errors += 1
             self._say("internal", f"hhm serve: internal error on input: {exc!r}")
@@ -542,9 +545,9 @@ class MappingService:
         self._clock_marks.append((time.monotonic(), time.thread_time()))
 
     def _cpu_share(self, since: float, now: float) -> float:
-        """The share of ``since .. now`` the worker thread was running, from the checkpoint
-        at or before ``since`` (an overestimate, so a drop is put on the OS only when it is
-        clear); 1 when no checkpoint is that old."""
+        """The share of the time the worker thread was running, over ``since .. now``
+        widened back to the checkpoint at or before ``since`` (the worker passes one each
+        frame, so by at most a frame's time); 1 when no checkpoint is that old."""
         marks = self._clock_marks
         for wall, cpu in reversed(marks):
             if wall <= since:
@@ -585,7 +588,10 @@ class MappingService:
                 sample = handler.recv()
                 # asleep until now, which is not the worker held off its core: only the time
                 # since the frame's arrival is (a late wake-up)
-                self._clock_marks.append((self._arrival_of(sample), time.thread_time()))
+                arrived = self._arrival_of(sample)
+                self._clock_marks.append((arrived, time.thread_time()))
+                self._take(sample, arrived)
+                sample = handler.try_recv()
         while sample is not None:
             self._take(sample)
             sample = handler.try_recv()
