@@ -659,8 +659,18 @@ def evaluate_pinches_cmd(
     kind: PinchKindOption = "pinch",
     pair: Annotated[Path | None, typer.Option("--pair", help="Pair file.")] = None,
     artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact.")] = None,
+    floor: Annotated[
+        bool,
+        typer.Option(
+            "--floor",
+            help="Also the least step ratio any mapping, and the paper's hybrid, could have "
+            "given the band (single pinches; a few seconds a motion).",
+        ),
+    ] = False,
 ) -> None:
     """Per generated pinch: slave gap at contact, step ratios, largest k step; then the worst."""
+    if floor and kind != "pinch":
+        _fail(HhmError(f"--floor needs --kind pinch (a single pinch), got '{kind}'"))
     from hhm_cli.evaluation.pinches import evaluate_pinches
     from hhm_cli.io.batch import load_mapper
 
@@ -668,18 +678,26 @@ def evaluate_pinches_cmd(
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))
     seeds = list(range(seed, seed + count))
-    outcomes = _run(lambda: evaluate_pinches(mapper, seeds, finger, kind=kind))
+    outcomes = _run(lambda: evaluate_pinches(mapper, seeds, finger, kind=kind, floor=floor))
     roles = list(mapper.slave.slices)
     typer.echo(
         f"{'seed':>6s} {'finger':13s} {'gap mm':>8s} {'master':>8s} "
         + " ".join(f"{r:>7s}" for r in roles)
         + f" {'max dk':>7s}"
+        + (f" {'floor':>7s} {'paper T':>7s} {'paper F':>7s}" if floor else "")
     )
     for o in outcomes:
         ratios = " ".join(f"{o.step_ratio[r]:7.2f}" for r in roles)
+        floors = ""
+        if o.floor is not None:
+            paper = o.floor.paper_ratios
+            floors = (
+                f" {o.floor.any_ratio:7.2f} {paper.get('thumb', 0.0):7.2f}"
+                f" {paper.get(o.floor.finger, 0.0):7.2f}"
+            )
         typer.echo(
             f"{o.seed:6d} {o.finger:13s} {o.gap_mm:8.3f} {o.master_gap_mm:8.3f} {ratios} "
-            f"{o.max_gain_step:7.3f}"
+            f"{o.max_gain_step:7.3f}{floors}"
         )
     gaps = [o.gap_mm for o in outcomes]
     what = "gap"
@@ -690,6 +708,15 @@ def evaluate_pinches_cmd(
         f"step ratio {max(o.worst_step_ratio for o in outcomes):.2f}x, "
         f"k step {max(o.max_gain_step for o in outcomes):.3f}"
     )
+    if floor:
+        any_floor = [o.floor.any_ratio for o in outcomes]
+        paper = [max(o.floor.paper_ratios.values(), default=0.0) for o in outcomes]
+        finger_only = [o.floor.paper_ratios.get(o.floor.finger, 0.0) for o in outcomes]
+        typer.echo(
+            f"step floor: any mapping {max(any_floor):.2f}x ({sum(r > 5 for r in any_floor)} "
+            f"above 5x), the paper's hybrid {max(paper):.2f}x ({sum(r > 5 for r in paper)} above "
+            f"5x; the finger alone, whatever the thumb map: {sum(r > 5 for r in finger_only)})"
+        )
 
 
 @app.command("fit")

@@ -6,7 +6,9 @@ For each motion (rest -> a random reachable master pinch -> rest, :func:`pinch_m
   mapper's own kinematics path);
 - the largest slave joint step of any frame over the largest master joint step of that frame,
   per slave finger (thumb included): the smoothness bound;
-- the largest change of any gain k between frames.
+- the largest change of any gain k between frames;
+- optionally (``floor=True``, single pinches), the least step ratio any mapping, and the
+  paper's hybrid, could have on the motion given its band (:mod:`hhm_cli.evaluation.step_floor`).
 
 The seeds say which motions were measured; docs/mapping.md says which seeds (if any) chose a
 parameter, so that a bound is judged on motions it was not tuned on.
@@ -20,6 +22,7 @@ import numpy as np
 
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.motion import Motion, pinch_motion
+from hhm_cli.evaluation.step_floor import MotionFloor, motion_floor
 from hhm_cli.mapping.mapper import HybridMapper
 
 STEP_FLOOR_RAD = 1e-9
@@ -44,6 +47,8 @@ class PinchOutcome:
     """Per slave finger: largest (slave step / master step) over the frames."""
     max_gain_step: float
     """Largest |k(t+1) - k(t)| over frames and pairs."""
+    floor: MotionFloor | None = None
+    """The step floors of the motion, when asked for."""
 
     @property
     def worst_step_ratio(self) -> float:
@@ -58,7 +63,9 @@ def slave_finger_of(mapper: HybridMapper, master_finger: str) -> str | None:
     return None
 
 
-def evaluate_motion(mapper: HybridMapper, motion: Motion, seed: int) -> PinchOutcome:
+def evaluate_motion(
+    mapper: HybridMapper, motion: Motion, seed: int, floor: bool = False
+) -> PinchOutcome:
     """Map ``motion`` in one batch and measure it (see the module docstring)."""
     result = mapper.map_batch(motion.q)
     row = motion.contact_rows[0]
@@ -86,7 +93,10 @@ def evaluate_motion(mapper: HybridMapper, motion: Motion, seed: int) -> PinchOut
         for role, cols in mapper.slave.slices.items()
     }
     gain_step = float(np.abs(np.diff(result.k, axis=0)).max()) if result.k.size else 0.0
-    return PinchOutcome(seed, "+".join(touching), gap, master_gap, ratio, gain_step)
+    floors = None
+    if floor:
+        floors = motion_floor(mapper, motion, slave_finger_of(mapper, touching[0]), result)
+    return PinchOutcome(seed, "+".join(touching), gap, master_gap, ratio, gain_step, floors)
 
 
 def evaluate_pinches(
@@ -95,15 +105,17 @@ def evaluate_pinches(
     finger: str | None = None,
     frames: int = 401,
     kind: str = "pinch",
+    floor: bool = False,
 ) -> list[PinchOutcome]:
     """One generated pinch motion per seed (``numpy.random.default_rng(seed)``), mapped and
     measured; ``kind`` as :data:`hhm_cli.evaluation.motion.PINCH_KINDS`. Pinches are drawn
     only with the master fingers of the artifact's pairs: a finger the slave lacks, or whose
-    pair was left out (its tips cannot meet), has no pinch to close."""
+    pair was left out (its tips cannot meet), has no pinch to close. ``floor`` adds each
+    motion's step floors (a few seconds a motion)."""
     paired = tuple(p.master_finger for p in mapper.pair_runtimes)
     out = []
     for seed in seeds:
         rng = np.random.default_rng(seed)
         motion = pinch_motion(mapper.master, rng, finger, frames, fingers=paired, kind=kind)
-        out.append(evaluate_motion(mapper, motion, seed))
+        out.append(evaluate_motion(mapper, motion, seed, floor))
     return out
