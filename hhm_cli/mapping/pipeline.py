@@ -281,8 +281,11 @@ def kernel_params(
     switch: bool,
     track: bool,
     pinch_rounds: int = 0,
+    thumb_orientation_weight: float | None = None,
 ):
-    """The scalar parameters of :func:`map_range`, in its order."""
+    """The scalar parameters of :func:`map_range`, in its order (the thumb's orientation
+    weight last: ``weights.orientation`` unless given)."""
+    thumb_w = weights.orientation if thumb_orientation_weight is None else thumb_orientation_weight
     return (
         float(weights.orientation),
         float(weights.posture),
@@ -297,6 +300,7 @@ def kernel_params(
         float(INSIDE_TOL_M),
         int(pinch_rounds),
         float(PINCH_STOP_M),
+        float(thumb_w),
     )
 
 
@@ -478,7 +482,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     j_scale, j_offset, m_lo, m_hi = floats[23], floats[24], floats[25], floats[26]
     w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
     select_iterations, track, limit_tol = params[6], params[7], params[9]
-    pinch_rounds, pinch_stop = params[11], params[12]
+    pinch_rounds, pinch_stop, w_o_thumb = params[11], params[12], params[13]
     prev_q, has_prev, prev_out = state
     q_out, k_out, f_out, thumb_out, residual, out_of_limits, failures, bad_input = outs
     n_mf = m_tip_local.shape[0]
@@ -514,6 +518,9 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     blend_params = (w_o, w_r, max_iterations, tolerance, strict, switch, False)
     final_params = (w_o, w_r, max_iterations, tolerance, strict, switch, True)
     select_params = (w_o, w_r, select_iterations, strict)
+    thumb_blend = (w_o_thumb, w_r, max_iterations, tolerance, strict, switch, False)
+    thumb_final = (w_o_thumb, w_r, max_iterations, tolerance, strict, switch, True)
+    thumb_select = (w_o_thumb, w_r, select_iterations, strict)
     for row in range(k0, k1):
         q = q_master[row]
         bad_input[row] = -1
@@ -663,7 +670,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                         pos_c[0],
                         rot_map[0],
                         q_joint[0],
-                        select_params,
+                        thumb_select if is_thumb else select_params,
                         start_q[0],
                         blend_memory,
                         its,
@@ -676,7 +683,10 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             rows_in = (q_joint, rot_map, pos_c, gain_row, start_q, q_blend_start, tracked)
             outs_f = (q_fin, q_cart, target, reached, fails)
             # the final blend of a pinch takes q_C as the rounds left it
-            solve_params = final_params if mode == 2 else blend_params
+            if is_thumb:
+                solve_params = thumb_final if mode == 2 else thumb_blend
+            else:
+                solve_params = final_params if mode == 2 else blend_params
             _blend_with(0, 1, chain, rows_in, solve_params, outs_f, blend_memory, its[:1], conv[:1])
             failures[row] += fails[0]
             # the next frame tracks the first pass's q_C (for the pinching pair too: the

@@ -86,6 +86,12 @@ class MappingParams:
 
     orientation_weight: float = DEFAULT_ORIENTATION_WEIGHT
     """Weight of the orientation residual relative to the length-normalised position one."""
+    thumb_orientation_weight: float | None = None
+    """The thumb's own orientation weight (None: ``orientation_weight``). The fingers' tip
+    frames agree between the hands where the joint map copies them (0.00 deg on the seed
+    pair), so their orientation input is one they can meet; the thumb's need not be (96 deg on
+    the seed pair, whose reference thumb map does not copy the thumb), and a weight that
+    steadies the fingers can swing the thumb (docs/mapping.md)."""
     posture_weight: float = DEFAULT_POSTURE_WEIGHT
     """Weight pulling the IK toward the joint-mapped configuration; keeps it unique."""
     orientation: str = "slerp"
@@ -361,6 +367,7 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
             "orientation",
             "pinch_rounds",
             "separation",
+            "thumb_orientation_weight",
         ),
     )
     orientation = ctx.choice(
@@ -383,6 +390,11 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
             raise ctx.fail(f"mapping.{n}", f"must be >= 0, got {values[n]:g}")
     if values["max_iterations"] < 1 or values["max_iterations"] != int(values["max_iterations"]):
         raise ctx.fail("mapping.max_iterations", "must be a whole number >= 1")
+    thumb_w = spec.get("thumb_orientation_weight")
+    if thumb_w is not None:
+        thumb_w = ctx.number(thumb_w, "mapping.thumb_orientation_weight")
+        if thumb_w < 0:
+            raise ctx.fail("mapping.thumb_orientation_weight", f"must be >= 0, got {thumb_w:g}")
     rounds = ctx.number(spec.get("pinch_rounds", d.pinch_rounds), "mapping.pinch_rounds")
     if not 0 <= rounds <= MAX_PINCH_ROUNDS or rounds != int(rounds):
         raise ctx.fail(
@@ -399,4 +411,5 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         orientation=orientation,
         pinch_rounds=int(rounds),
         separation=separation,
+        thumb_orientation_weight=thumb_w,
     )
