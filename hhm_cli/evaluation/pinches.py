@@ -22,7 +22,7 @@ import numpy as np
 
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.motion import Motion, pinch_motion
-from hhm_cli.evaluation.step_floor import MotionFloor, motion_floor
+from hhm_cli.evaluation.step_floor import REACH_SLACK_M, MotionFloor, motion_floor
 from hhm_cli.mapping.mapper import HybridMapper
 
 STEP_FLOOR_RAD = 1e-9
@@ -64,7 +64,11 @@ def slave_finger_of(mapper: HybridMapper, master_finger: str) -> str | None:
 
 
 def evaluate_motion(
-    mapper: HybridMapper, motion: Motion, seed: int, floor: bool = False
+    mapper: HybridMapper,
+    motion: Motion,
+    seed: int,
+    floor: bool = False,
+    reach_slack_m: float = REACH_SLACK_M,
 ) -> PinchOutcome:
     """Map ``motion`` in one batch and measure it (see the module docstring)."""
     result = mapper.map_batch(motion.q)
@@ -95,7 +99,8 @@ def evaluate_motion(
     gain_step = float(np.abs(np.diff(result.k, axis=0)).max()) if result.k.size else 0.0
     floors = None
     if floor:
-        floors = motion_floor(mapper, motion, slave_finger_of(mapper, touching[0]), result)
+        finger = slave_finger_of(mapper, touching[0])
+        floors = motion_floor(mapper, motion, finger, result, reach_slack_m=reach_slack_m)
     return PinchOutcome(seed, "+".join(touching), gap, master_gap, ratio, gain_step, floors)
 
 
@@ -106,6 +111,7 @@ def evaluate_pinches(
     frames: int = 401,
     kind: str = "pinch",
     floor: bool = False,
+    reach_slack_m: float = REACH_SLACK_M,
 ) -> list[PinchOutcome]:
     """One generated pinch motion per seed (``numpy.random.default_rng(seed)``), mapped and
     measured; ``kind`` as :data:`hhm_cli.evaluation.motion.PINCH_KINDS`. Pinches are drawn
@@ -117,5 +123,5 @@ def evaluate_pinches(
     for seed in seeds:
         rng = np.random.default_rng(seed)
         motion = pinch_motion(mapper.master, rng, finger, frames, fingers=paired, kind=kind)
-        out.append(evaluate_motion(mapper, motion, seed, floor))
+        out.append(evaluate_motion(mapper, motion, seed, floor, reach_slack_m))
     return out

@@ -182,10 +182,11 @@ def target_distance_rad(
     q_from: np.ndarray,
     target_m: np.ndarray,
     rng: np.random.Generator,
+    slack_m: float = REACH_SLACK_M,
 ) -> float:
     """Smallest ``max_j |q_j - q_from_j|`` over slave finger ``role``'s joints for which its
-    tip is at ``target_m``, or, if no configuration within the limits reaches it, within
-    :data:`REACH_SLACK_M` of the nearest distance any does (found by multi-start)."""
+    tip is within ``slack_m`` of ``target_m``, or, if no configuration within the limits
+    reaches it, within ``slack_m`` of the nearest distance any does (found by multi-start)."""
     from scipy.optimize import least_squares
 
     chain = mapper.slave.finger(role)
@@ -199,7 +200,7 @@ def target_distance_rad(
         for _ in range(STARTS)
     )
     q0 = np.asarray(q_from)[_columns(mapper, role)]
-    return nearest_within_rad(miss, q0, lo, hi, nearest + REACH_SLACK_M, rng)
+    return nearest_within_rad(miss, q0, lo, hi, nearest + slack_m, rng)
 
 
 def motion_floor(
@@ -208,10 +209,12 @@ def motion_floor(
     finger: str,
     result: BatchResult | None = None,
     rng: np.random.Generator | None = None,
+    reach_slack_m: float = REACH_SLACK_M,
 ) -> MotionFloor:
     """The floors of a single pinch (module docstring) of the master's finger with the
     thumb, ``finger`` being the slave finger that follows it; ``result`` is the mapper's
-    output for ``motion`` (mapped here if not given: only its k and thumb pair are used)."""
+    output for ``motion`` (mapped here if not given: only its k and thumb pair are used);
+    ``reach_slack_m`` is how far from its eq. (23) target a tip may be for the paper's floor."""
     if len(motion.contact_rows) != 1 or len(motion.fingers_at(0)) != 1:
         raise HhmError("the step floor is for a single pinch (--kind pinch)")
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -254,7 +257,9 @@ def motion_floor(
             m_chain = mapper.master.finger(m_role)
             tip = m_chain.tip_positions(motion.q[row : row + 1, mapper.master.slices[m_role]])
             target = runtime.cartesian.apply(tip)[0]
-            distances[role] = target_distance_rad(mapper, role, q_joint[edge], target, rng)
+            distances[role] = target_distance_rad(
+                mapper, role, q_joint[edge], target, rng, reach_slack_m
+            )
         return any_side, SideFloor(edge, row, distances, travel(edge, row))
 
     (any_in, paper_in), (any_out, paper_out) = sides(True), sides(False)
