@@ -29,3 +29,17 @@ mapping:
   # With 1e-4 the thumb's null space swings 7.2x the master step at the index pinch; with
   # 3e-3 at most 4.8x, while the pinches still close to 0.36 mm (docs/mapping.md).
   posture_weight: 3.0e-3
+  # The fingers' tip frames agree between the two hands (0.00 deg where the joint map copies
+  # a finger), so their orientation input is one they can meet: weighted 100x the default it
+  # holds a finger's abduction where its position target lies near the abduction axis and
+  # position alone leaves it free to swing (the ring abduction crossed 37 deg in one frame).
+  # The thumb's frames differ by 96 deg (the reference map does not copy the thumb), so the
+  # thumb keeps a light weight. Chosen on pinch seeds 800-819 and the authors' motion, with
+  # two pinch rounds against the position the heavier term costs (docs/mapping.md).
+  orientation_weight: 1.0e-2
+  thumb_orientation_weight: 1.0e-3
+  pinch_rounds: 2
+  # With the heavier orientation term a solve converges linearly near its answer; stopping at
+  # a 1e-8 rad step (default 1e-10) changes the output by at most 2.4e-8 rad on the
+  # authors' motion and gives back most of the batch speed the term costs (docs/benchmarks.md).
+  tolerance_rad: 1.0e-8

@@ -158,8 +158,15 @@ def test_single_frame_result_is_named(seed_mapper, reference_motion):
     frame = seed_mapper.map(reference_motion[100])
     assert set(frame.k) == {"index", "middle", "ring", "little"}
     assert frame.thumb_pair == "index" and frame.k["index"] == 1.0
-    # 0.26 mm: the seed pair's posture weight (3e-3) trades a little position for smoothness
-    assert frame.ik_residual_m["index"] < 5e-4 and frame.ik_residual_m["little"] == 0.0
+    # Each tip misses its own eq. (23) target by 1.9 (thumb) and 2.6 mm (index): the fingers'
+    # orientation weight (1e-2) holds the index's orientation, and the pinch rounds move both
+    # targets together, so the tips meet 2-3 mm from eq. (23)'s point. The pinch is what is
+    # kept: the gap by the slave's FK.
+    assert 0.0 < frame.ik_residual_m["index"] < 5e-3 and frame.ik_residual_m["little"] == 0.0
+    cols = seed_mapper.slave.slices
+    thumb = seed_mapper.slave.finger("thumb").tip_pose(frame.q_slave[cols["thumb"]])[1]
+    index = seed_mapper.slave.finger("index").tip_pose(frame.q_slave[cols["index"]])[1]
+    assert np.linalg.norm(thumb - index) < 5e-5
     assert frame.q_slave.shape == (20,)
 
 

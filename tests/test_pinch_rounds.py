@@ -3,7 +3,9 @@ every band.
 
 Which inputs chose what: the mechanism was built on generated pinches with seeds 800-809
 (seed pair); the round count (1) on seeds 900-919 (seed pair) and 1100-1109 (the other
-shipped slaves) together with ``benchmarks/bench_map.py``'s speed; ``PINCH_FROM`` (0.5, the
+shipped slaves) together with ``benchmarks/bench_map.py``'s speed, and the seed pair's 2
+(with its fingers' orientation weight) on seeds 800-819 and the authors' motion;
+``PINCH_FROM`` (0.5, the
 first value tried) on the authors' motion, where the tracked, fresh-start and interrupted
 paths had to agree. The seeds below (3000-3024) chose nothing.
 """
@@ -43,7 +45,7 @@ def test_generated_pinches_close_to_half_a_millimetre(seed_mapper, one_pass):
     shipped pair; in one pass the same pinches stay open by more than 1 mm somewhere, so the
     bound is what the rounds do. Smoothness is not paid for it: the worst slave step over the
     master step is within 10 % of the one-pass mapping's."""
-    assert seed_mapper.pair.mapping.pinch_rounds == 1
+    assert seed_mapper.pair.mapping.pinch_rounds == 2
     rounds = evaluate_pinches(seed_mapper, JUDGED)
     once = evaluate_pinches(one_pass, JUDGED)
     assert max(o.gap_mm for o in rounds) <= 0.5
@@ -127,3 +129,24 @@ def test_bad_pinch_rounds_is_one_clear_line(write_yaml, seed_pair, value, proble
     doc["mapping"]["pinch_rounds"] = value
     with pytest.raises(HhmError, match=rf"mapping\.pinch_rounds.*{problem}"):
         load_pair(write_yaml("pair.yaml", doc))
+
+
+def test_fingers_stay_within_five_times_the_master_step_on_fifty_judged_pinches(
+    seed_build, seed_pair, seed_mapper
+):
+    """The seed pair's fingers, held by their orientation weight (1e-2), move at most 5x the
+    master's largest step on every frame of the 50 generated pinches of seeds 3000-3049 (chose
+    nothing; docs/mapping.md, "The seed pair's settings"), and every pinch closes to 0.5 mm.
+    With the default weight the same fingers swing past 5x (the ring abduction 37 deg in one
+    frame on seed 3009), so the bound is the weight's doing."""
+    judged = list(range(3000, 3050))
+    outcomes = evaluate_pinches(seed_mapper, judged)
+    fingers = [r for r in seed_mapper.slave.slices if r != "thumb"]
+    assert max(max(o.step_ratio[r] for r in fingers) for o in outcomes) <= 5.0
+    assert max(o.gap_mm for o in outcomes) <= 0.5
+    light = _variant(
+        seed_build, seed_pair, orientation_weight=1e-4, thumb_orientation_weight=None,
+        pinch_rounds=1,
+    )  # fmt: skip
+    before = evaluate_pinches(light, judged[:20])
+    assert max(max(o.step_ratio[r] for r in fingers) for o in before) > 5.0
