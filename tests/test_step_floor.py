@@ -159,3 +159,21 @@ def test_evaluate_floor_prints_the_floors_and_refuses_a_tripod_before_loading(se
     bad = runner.invoke(app, [*args, "--kind", "tripod", "--artifact", "/nonexistent.h5"])
     assert bad.exit_code == 2
     assert "--floor needs --kind pinch" in bad.stderr
+
+
+def test_a_frame_where_the_master_holds_still_voids_the_floor_on_its_side(seed_mapper):
+    """The step ratio skips frames where the master does not move, so a mapping may move
+    freely there and no floor holds across one: the approach loses its floor, the departure
+    keeps it."""
+    import dataclasses
+
+    paired = tuple(p.master_finger for p in seed_mapper.pair_runtimes)
+    motion = pinch_motion(seed_mapper.master, np.random.default_rng(3002), fingers=paired)
+    contact = motion.contact_rows[0]
+    q = np.insert(motion.q, contact - 1, motion.q[contact - 1], axis=0)
+    held = dataclasses.replace(
+        motion, q=q, pair=(*motion.pair, motion.pair[-1]), contact_rows=(contact + 1,)
+    )
+    floor = motion_floor(seed_mapper, held, "index")
+    assert floor.any_mapping[0].edge_row == -1 and floor.any_mapping[0].ratio == 0.0
+    assert floor.any_mapping[1].ratio > 0.0

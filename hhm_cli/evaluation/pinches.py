@@ -22,11 +22,8 @@ import numpy as np
 
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.motion import Motion, pinch_motion
-from hhm_cli.evaluation.step_floor import REACH_SLACK_M, MotionFloor, motion_floor
+from hhm_cli.evaluation.step_floor import REACH_SLACK_M, STEP_FLOOR_RAD, MotionFloor, motion_floor
 from hhm_cli.mapping.mapper import HybridMapper
-
-STEP_FLOOR_RAD = 1e-9
-"""Frames whose master moves less than this are not counted in the step ratio."""
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,9 @@ from hhm_cli.mapping.mapper import BatchResult, HybridMapper
 
 GAP_M = 0.5e-3
 """The contact gap of the generated-pinch bound (issue 12: at most 0.5 mm)."""
+STEP_FLOOR_RAD = 1e-9
+"""Frames whose master moves less than this are not counted in the step ratio
+(:mod:`hhm_cli.evaluation.pinches`), so no floor holds across one."""
 REACH_SLACK_M = 0.1e-3
 """How far past the nearest reachable point of an unreachable target a tip may be and still
 count as "at its target" for the paper's floor."""
@@ -228,8 +231,12 @@ def motion_floor(
     free = np.flatnonzero(result.k.max(axis=1) == 0.0)
     full = np.flatnonzero(result.k[:, pair] >= 1.0)
 
-    def travel(a: int, b: int) -> float:
+    def travel(a: int, b: int) -> float | None:
+        """The master's travel between two rows; None if a frame between them moves less
+        than the step ratio counts (there a mapping may move freely)."""
         lo, hi = sorted((a, b))
+        if (step[lo:hi] <= STEP_FLOOR_RAD).any():
+            return None
         return float(step[lo:hi].sum())
 
     def sides(before: bool) -> tuple[SideFloor, SideFloor]:
@@ -238,11 +245,15 @@ def motion_floor(
             none = SideFloor(-1, contact, {}, 0.0)
             return none, none
         edge = int(edges.max() if before else edges.min())
+        to_contact = travel(edge, contact)
+        if to_contact is None:
+            none = SideFloor(-1, contact, {}, 0.0)
+            return none, none
         any_side = SideFloor(
             edge,
             contact,
             {"pair": pinch_distance_rad(mapper, finger, q_joint[edge], rng)},
-            travel(edge, contact),
+            to_contact,
         )
         lo, hi = (edge, contact + 1) if before else (contact, edge)
         inside = full[(full >= lo) & (full < hi)]
@@ -260,7 +271,7 @@ def motion_floor(
             distances[role] = target_distance_rad(
                 mapper, role, q_joint[edge], target, rng, reach_slack_m
             )
-        return any_side, SideFloor(edge, row, distances, travel(edge, row))
+        return any_side, SideFloor(edge, row, distances, travel(edge, row) or 0.0)
 
     (any_in, paper_in), (any_out, paper_out) = sides(True), sides(False)
     return MotionFloor(finger, (any_in, any_out), (paper_in, paper_out))
