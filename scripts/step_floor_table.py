@@ -26,7 +26,6 @@ from hhm_cli.evaluation.pinches import evaluate_pinches
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
-ROOT = Path(__file__).resolve().parent.parent
 CONTACTS = ((100, "index"), (300, "middle"), (500, "ring"), (700, "little"))
 
 

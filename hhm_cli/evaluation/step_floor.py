@@ -228,16 +228,13 @@ def motion_floor(
     runtime = mapper.pair_runtimes[pair]
     q_joint = mapper.joint_map.apply_clamped(motion.q)
     step = np.abs(np.diff(motion.q, axis=0)).max(axis=1)
+    travelled = np.concatenate([[0.0], np.cumsum(step)])  # master travel up to each row
+    still = step <= STEP_FLOOR_RAD  # frames the step ratio skips: a mapping moves freely there
     free = np.flatnonzero(result.k.max(axis=1) == 0.0)
     full = np.flatnonzero(result.k[:, pair] >= 1.0)
 
-    def travel(a: int, b: int) -> float | None:
-        """The master's travel between two rows; None if a frame between them moves less
-        than the step ratio counts (there a mapping may move freely)."""
-        lo, hi = sorted((a, b))
-        if (step[lo:hi] <= STEP_FLOOR_RAD).any():
-            return None
-        return float(step[lo:hi].sum())
+    def travel(a: int, b: int) -> float:
+        return float(abs(travelled[b] - travelled[a]))
 
     def sides(before: bool) -> tuple[SideFloor, SideFloor]:
         edges = free[free < contact] if before else free[free > contact]
@@ -245,15 +242,14 @@ def motion_floor(
             none = SideFloor(-1, contact, {}, 0.0)
             return none, none
         edge = int(edges.max() if before else edges.min())
-        to_contact = travel(edge, contact)
-        if to_contact is None:
+        if still[min(edge, contact) : max(edge, contact)].any():  # no floor holds across one
             none = SideFloor(-1, contact, {}, 0.0)
             return none, none
         any_side = SideFloor(
             edge,
             contact,
             {"pair": pinch_distance_rad(mapper, finger, q_joint[edge], rng)},
-            to_contact,
+            travel(edge, contact),
         )
         lo, hi = (edge, contact + 1) if before else (contact, edge)
         inside = full[(full >= lo) & (full < hi)]
@@ -271,7 +267,7 @@ def motion_floor(
             distances[role] = target_distance_rad(
                 mapper, role, q_joint[edge], target, rng, reach_slack_m
             )
-        return any_side, SideFloor(edge, row, distances, travel(edge, row) or 0.0)
+        return any_side, SideFloor(edge, row, distances, travel(edge, row))
 
     (any_in, paper_in), (any_out, paper_out) = sides(True), sides(False)
     return MotionFloor(finger, (any_in, any_out), (paper_in, paper_out))
