@@ -1,6 +1,8 @@
 """Keypoint fit + map, single frames (issue 13: at least 1,500 frames/s on this machine).
 
-Run: ``python benchmarks/bench_fit.py [--repeats 3] [--layout mediapipe|openxr]``. The
+Run: ``python benchmarks/bench_fit.py [--repeats 3] [--layout mediapipe|openxr] [--smooth]``.
+With ``--smooth`` the same frames with 2 mm noise are also fitted plain and smoothed
+(``--smooth 2``), interleaved repeat by repeat, and the two compared as a ratio. The
 keypoints are the seed pair's master on the 801-frame motion (clipped into its limits), by
 its forward kinematics, moved by one random rigid transform; each frame is fitted
 (warm-started from the previous one, as a stream) and mapped.
@@ -24,6 +26,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from hhm_cli.evaluation.motion import tips_to_tips  # noqa: E402
 from hhm_cli.fitting.fit import KeypointFitter, model_points  # noqa: E402
 from hhm_cli.fitting.layouts import LAYOUTS, ROLES  # noqa: E402
+from hhm_cli.fitting.tracking import Smoothing  # noqa: E402
 from hhm_cli.io.batch import load_mapper  # noqa: E402
 
 TARGET = 1500
@@ -33,6 +36,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--layout", default="mediapipe", choices=list(LAYOUTS))
+    parser.add_argument("--smooth", action="store_true", help="also time --smooth 2")
     args = parser.parse_args()
     mapper = load_mapper()
     master, layout = mapper.master, LAYOUTS[args.layout]
@@ -45,27 +49,44 @@ def main() -> None:
             points = model_points(master.finger(role), row[master.slices[role]])
             pts.update(zip(layout.fingers[role][-len(points) :], points))
         frames.append(np.array([pts.get(n, np.zeros(3)) for n in layout.names]) @ rot.T)
-    fitter = KeypointFitter(master, layout)
-    fitter.fit(frames[0])
-    times = []
+    runs = {"plain": (KeypointFitter(master, layout), frames)}
+    if args.smooth:
+        noisy = [f + np.random.default_rng(1).normal(0.0, 0.002, f.shape) for f in frames]
+        runs["plain, noisy"] = (KeypointFitter(master, layout), noisy)
+        runs["smoothed, noisy"] = (
+            KeypointFitter(master, layout, smoothing=Smoothing(0.002)),
+            noisy,
+        )
+    times: dict[str, list[float]] = {label: [] for label in runs}
+    for fitter, kps in runs.values():
+        fitter.fit(kps[0])
     for _ in range(args.repeats):
-        fitter.reset()
-        mapper.reset()
-        for kp in frames:
-            t0 = time.perf_counter()
-            mapper.map(fitter.fit(kp).q)
-            times.append(time.perf_counter() - t0)
-    s = stats(np.array(times))
-    rate = 1.0 / np.mean(times)
-    verdict = "meets" if rate >= TARGET else "BELOW"
+        for label, (fitter, kps) in runs.items():
+            fitter.reset()
+            mapper.reset()
+            for kp in kps:
+                t0 = time.perf_counter()
+                mapper.map(fitter.fit(kp).q)
+                times[label].append(time.perf_counter() - t0)
     print(f"machine: {machine()}")
+    smooth = " --smooth" if args.smooth else ""
     print(
-        f"command: python benchmarks/bench_fit.py --repeats {args.repeats} --layout {args.layout}"
+        f"command: python benchmarks/bench_fit.py --repeats {args.repeats} --layout "
+        f"{args.layout}{smooth}"
     )
-    print(
-        f"fit + map, 801 frames x {args.repeats}: mean {rate:,.0f} frames/s (target >= "
-        f"{TARGET:,}: {verdict}), p50 {s['median_ms']:.3f} ms, p99 {s['p99_ms']:.3f} ms"
-    )
+    rates = {}
+    for label, t in times.items():
+        s = stats(np.array(t))
+        rates[label] = rate = 1.0 / np.mean(t)
+        verdict = "meets" if rate >= TARGET else "BELOW"
+        print(
+            f"fit + map ({label}), 801 frames x {args.repeats}: mean {rate:,.0f} frames/s "
+            f"(target >= {TARGET:,}: {verdict}), p50 {s['median_ms']:.3f} ms, p99 "
+            f"{s['p99_ms']:.3f} ms"
+        )
+    if args.smooth:
+        ratio = rates["smoothed, noisy"] / rates["plain, noisy"]
+        print(f"smoothed / plain on the noisy frames: {ratio:.2f}x the frame rate")
 
 
 if __name__ == "__main__":

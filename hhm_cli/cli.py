@@ -33,15 +33,31 @@ app.add_typer(pair_app, name="pair")
 T = TypeVar("T")
 
 
-FitPriorOption = Annotated[
+SmoothOption = Annotated[
     float,
     typer.Option(
-        "--fit-prior",
-        help="Keypoint fit: temporal prior, the joints' expected change per frame in rad "
-        "(0: off; docs/keypoints.md).",
+        "--smooth",
+        metavar="MM",
+        help="Keypoint fit: filter noisy keypoints, whose noise per coordinate is MM "
+        "(0: each frame on its own, the default; docs/keypoints.md).",
     ),
 ]
-"""The keypoint fit's temporal prior, one option for fit, map and serve."""
+SmoothAccelOption = Annotated[
+    float | None,
+    typer.Option(
+        "--smooth-accel",
+        help="With --smooth: the joints' unpredicted acceleration in rad/s^2 (default 10).",
+    ),
+]
+RateOption = Annotated[
+    float | None,
+    typer.Option(
+        "--rate",
+        help="With --smooth: the frame rate of the keypoints in Hz (default 30; live "
+        "messages use their stamps).",
+    ),
+]
+"""The keypoint fit's smoothing, the same options for fit, map and serve."""
 
 
 def _run(fn: Callable[[], T]) -> T:
@@ -472,7 +488,9 @@ def map_cmd(
         ),
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
-    fit_prior: FitPriorOption = 0.0,
+    smooth: SmoothOption = 0.0,
+    smooth_accel: SmoothAccelOption = None,
+    rate: RateOption = None,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -497,8 +515,11 @@ def map_cmd(
         from hhm_cli.io.batch import KeypointMapOptions, map_keypoint_file
 
         target = output if to_file else sys.stdout
+        from hhm_cli.fitting.tracking import smoothing_from
+
+        smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate))
         options = KeypointMapOptions(
-            units, with_gains, actuated_only, skip_bad_rows, on_bad, fit_prior
+            units, with_gains, actuated_only, skip_bad_rows, on_bad, smoothing
         )
         report = _run(lambda: map_keypoint_file(mapper, file, target, options))
     elif source is not None:
@@ -730,17 +751,21 @@ def fit_cmd(
     with_residuals: Annotated[
         bool, typer.Option("--with-residuals", help="Add each finger's fit residual (m).")
     ] = False,
-    fit_prior: FitPriorOption = 0.0,
+    smooth: SmoothOption = 0.0,
+    smooth_accel: SmoothAccelOption = None,
+    rate: RateOption = None,
 ) -> None:
     """Master joints from hand-tracking keypoints (radians, header of names): the palm by a
     rigid fit, then each finger by bounded least squares, frame to frame."""
     import numpy as np
 
+    from hhm_cli.fitting.tracking import smoothing_from
     from hhm_cli.io.csvio import write_joint_csv, write_rows
     from hhm_cli.io.keypoint_csv import fit_keypoint_file, master_hand
 
+    smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate))
     hand = _run(lambda: master_hand(master))
-    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, fit_prior))
+    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, smoothing))
     header, rows = list(hand.joint_names), fitted.q
     if with_residuals:
         header += [f"residual_{r}_m" for r in fitted.roles]
@@ -813,7 +838,9 @@ def serve_cmd(
         ),
     ] = "joints",
     units: Annotated[str, typer.Option("--units", help="Keypoint unit: m or mm.")] = "m",
-    fit_prior: FitPriorOption = 0.0,
+    smooth: SmoothOption = 0.0,
+    smooth_accel: SmoothAccelOption = None,
+    rate: RateOption = None,
     busy_wait_ms: Annotated[
         float | None,
         typer.Option(
@@ -828,9 +855,11 @@ def serve_cmd(
     import signal
     import threading
 
+    from hhm_cli.fitting.tracking import smoothing_from
     from hhm_cli.io.batch import load_mapper
     from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService
 
+    smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate))
     progress, update = _progress()
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))
@@ -850,7 +879,7 @@ def serve_cmd(
             actuated_only=actuated_only,
             input_kind=input_kind,
             keypoint_units=units,
-            fit_prior_rad=fit_prior,
+            smoothing=smoothing,
             busy_wait_s=None if busy_wait_ms is None else busy_wait_ms * 1e-3,
         )
     )

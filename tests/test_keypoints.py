@@ -211,11 +211,13 @@ def _kp_csv(path, layout, frames):
     return path
 
 
-def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build, tmp_path):
+@pytest.mark.parametrize("smooth", [False, True])
+def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build, tmp_path, smooth):
     """`hhm serve --input keypoints`: keypoints (millimetres, moved rigidly) sent with `hhm
     send` come out as the stream fit-then-map of the same frames; a frame with a lost keypoint
     is rejected and counted, and the frames after it are mapped; a wrong-length message and a
-    joint message are rejected by kind."""
+    joint message are rejected by kind. With smoothing, the service's time steps are the
+    messages' stamps (the reference fit here is given the stamps the outputs carry back)."""
     import json
     import socket
     import threading
@@ -225,6 +227,7 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
     from typer.testing import CliRunner
 
     from hhm_cli.cli import app
+    from hhm_cli.fitting.tracking import Smoothing
     from hhm_cli.io.codecs import decode
     from hhm_cli.io.keypoint_codecs import KEYPOINT_ZENOH_ENCODING
     from hhm_cli.io.transport import MappingService, open_session, zenoh_config
@@ -250,6 +253,7 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
         input_kind="keypoints",
         keypoint_units="mm",
         max_lag_s=1.0,  # what is checked is the mapping; a busy CI machine may stall a frame
+        smoothing=Smoothing(0.002) if smooth else None,
     )
     svc.start()
     client = open_session(zenoh_config(connect=[endpoint]))
@@ -301,15 +305,22 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
     assert status["rejected"].get("unknown-encoding") == 1
     assert [m.seq for m in got] == [i for i in range(len(frames)) if i != bad_row]
     # the same frames fitted and mapped as a stream, here
-    fitter = KeypointFitter(master, layout, 1e-3)
+    fitter = KeypointFitter(master, layout, 1e-3, Smoothing(0.002) if smooth else None)
     ref = HybridMapper.from_files(seed_build.path)
     expected = []
     from hhm_cli.io.keypoint_csv import read_keypoint_csv
 
+    stamps = iter(m.stamp_ns * 1e-9 for m in got)
     for i, f in enumerate(read_keypoint_csv(src).points):  # what `send` read
         if i != bad_row:
-            expected.append(ref.map(fitter.fit(f).q).q_slave)
+            expected.append(ref.map(fitter.fit(f, time_s=next(stamps)).q).q_slave)
     assert np.abs(np.array([m.position for m in got]) - np.array(expected)).max() < 1e-9
+    if smooth:  # the stamps were the time steps: the same frames evenly spaced fit otherwise
+        even = KeypointFitter(master, layout, 1e-3, Smoothing(0.002, rate_hz=1.0))
+        frames_sent = [f for i, f in enumerate(read_keypoint_csv(src).points) if i != bad_row]
+        other = np.array([ref.map(even.fit(f).q).q_slave for f in frames_sent])
+        assert np.abs(other - np.array(expected)).max() > 1e-3
+        return
     # and the fit gave the motion back: the output is the joint mapping of those joints
     assert (
         np.abs(np.array(expected) - ref.map_batch(np.delete(motion, bad_row, 0)).q_slave).max()
@@ -635,47 +646,6 @@ def test_keypoints_past_the_limits_are_counted_as_joint_input_is(master, seed_ma
     assert "fitted at the limits" in fitted.summary()
     clipped = keypoint_report(np.clip(q, master.lower_rad, master.upper_rad))
     assert clipped.frames_out_of_limits == 0
-
-
-def test_the_optional_temporal_prior_leaves_clean_keypoints_exact_and_steadies_noisy_ones(
-    master, motion
-):
-    """With the prior on, clean keypoints still come back exactly (the noise it weighs is
-    estimated from the fit's residuals, ~0 here); on a hand held still under 2 mm noise, the
-    fitted joints scatter less than without it."""
-    layout = LAYOUTS["openxr"]
-    frames = np.array([keypoints_of(master, q, layout) for q in motion])
-    smooth = KeypointFitter(master, layout, process_noise_rad=0.01)
-    q = np.array([smooth.fit(f).q for f in frames])
-    assert np.abs(q - motion).max() < 1e-4
-    still = keypoints_of(master, motion[len(motion) // 2], layout)
-    rng = np.random.default_rng(77)
-    noisy = still + rng.normal(0.0, 0.002, (300, *still.shape))
-    spread = {}
-    for label, noise in (("plain", 0.0), ("prior", 0.01)):
-        fitter = KeypointFitter(master, layout, process_noise_rad=noise)
-        got = np.array([fitter.fit(f).q for f in noisy])[50:]
-        spread[label] = float(np.median(got.std(axis=0)))
-    assert spread["prior"] < 0.7 * spread["plain"], spread
-
-
-def test_fit_prior_from_the_command_line(master, motion, tmp_path):
-    """`--fit-prior` reaches the fit: clean keypoints still come back within 1e-4 rad with
-    it on; a negative or absurd value is one line and exit 2."""
-    from typer.testing import CliRunner
-
-    from hhm_cli.cli import app
-
-    layout = LAYOUTS["mediapipe"]
-    src = _kp_csv(tmp_path / "kp.csv", layout, [keypoints_of(master, q, layout) for q in motion])
-    out = tmp_path / "q.csv"
-    res = CliRunner().invoke(app, ["fit", str(src), "--fit-prior", "0.01", "-o", str(out)])
-    assert res.exit_code == 0, res.output
-    q = np.loadtxt(out, delimiter=",", skiprows=1)
-    assert np.abs(q - motion).max() < 1e-4
-    for bad in ("-1", "5"):
-        res = CliRunner().invoke(app, ["fit", str(src), "--fit-prior", bad])
-        assert res.exit_code == 2 and "fit prior" in res.output, res.output
 
 
 def test_keypoint_messages_round_trip_and_name_what_is_wrong():

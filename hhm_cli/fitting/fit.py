@@ -13,6 +13,9 @@ origin).
    the palm transform (:func:`hhm_cli.fitting.solver.fit_points`, compiled, within the master
    limits), started from the previous frame's answer in a stream. The fit's residual per
    finger is reported.
+3. **Smoothing** (optional, :class:`~hhm_cli.fitting.tracking.Smoothing`): for noisy trackers,
+   each finger's fit is the measurement update of a joint-space Kalman filter
+   (:mod:`hhm_cli.fitting.tracking` says why there).
 
 The operator's own segment lengths come from :mod:`hhm_cli.fitting.calibrate`.
 """
@@ -26,6 +29,7 @@ import numpy as np
 from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.layouts import Layout
 from hhm_cli.fitting.solver import fit_points
+from hhm_cli.fitting.tracking import JointTracker, Smoothing
 from hhm_cli.model.ik import chain_arrays
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 
@@ -35,17 +39,6 @@ FLAT_PALM = 1e-3
 """The palm points' second singular value below this fraction of the first: collinear."""
 SCALE_RANGE = (0.2, 5.0)
 """Operator palm size / model palm size outside this: wrong units, not a hand."""
-PROCESS_NOISE_RAD = 0.0
-"""How far a joint is expected to move between two frames (rad), against which the optional
-temporal prior weighs the keypoints' noise; 0 (the default) fits every frame on its own.
-Off by default because no value carried over between motions: chosen on generated pinch
-motions (seeds 9001-9003, 2 mm noise), 0.005 rad lagged the authors' faster motion by up to
-41 mm at its contacts (docs/keypoints.md has the table). A per-frame prior depends on the
-frame rate and the speed of the motion."""
-VELOCITY_GAIN = 1.0
-"""The prior predicts the joints at the previous frame plus this share of the last step."""
-NOISE_RATE = 0.1
-"""The keypoint noise estimate follows the fit's residuals with this rate per frame."""
 TIP_WEIGHT = 2.0
 """Weight of the tip against the other keypoints: a touch of two tips stays a touch."""
 MAX_ITERATIONS = 100
@@ -108,7 +101,7 @@ class KeypointFitter:
         master: HandKinematics,
         layout: Layout,
         unit_m: float = 1.0,
-        process_noise_rad: float | None = None,
+        smoothing: Smoothing | None = None,
     ) -> None:
         self.master = master
         self.layout = layout
@@ -138,29 +131,38 @@ class KeypointFitter:
             palm_model.append(model_points(chain, home[cols])[0])
             self._palm_rows.append(rows[0])
         self._palm_model = np.array(palm_model)
+        sizes = {master.lower_rad[cols].size for _r, _a, _j, cols, _x, _w in self._fingers}
+        self._no_prior = {n: np.zeros((n, n)) for n in sizes}
+        self._normal = {n: np.empty((n, n)) for n in sizes}
         self._palm_size = np.linalg.norm(self._palm_model - self._palm_model.mean(axis=0))
         self._previous: np.ndarray | None = None
-        noise = PROCESS_NOISE_RAD if process_noise_rad is None else float(process_noise_rad)
-        if not (np.isfinite(noise) and 0.0 <= noise <= 1.0):
-            raise InputDataError(
-                f"fit prior {noise:g} rad per frame: expected 0 (off) to 1 rad per frame"
-            )
-        self.process_noise_rad = noise
-        self._noise2: float | None = None
-        """The keypoint noise variance per coordinate (m^2), followed frame to frame."""
-        self._before: np.ndarray | None = None
+        self.smoothing = smoothing
+        self._trackers = (
+            [
+                JointTracker(master.lower_rad[cols].size, smoothing)
+                for _r, _a, _j, cols, _w, _x in self._fingers
+            ]
+            if smoothing is not None
+            else []
+        )
+        self._last_time_s: float | None = None
         self._held = np.zeros(len(master.lower_rad), dtype=np.int64)
 
     def reset(self) -> None:
+        """Forget the stream: the next frame is fitted as a first one."""
         self._previous = None
-        self._before = None
-        self._noise2 = None
+        self._last_time_s = None
+        for tracker in self._trackers:
+            tracker.reset()
 
-    def _prior_weight(self) -> float:
-        """sigma_m^2 / sigma_q^2: the keypoint noise variance (estimated from the fit's own
-        residuals, so clean keypoints get ~0 and are fitted exactly) over the joints' expected
-        change per frame (:data:`PROCESS_NOISE_RAD`): a maximum a posteriori fit."""
-        return (self._noise2 or 0.0) / self.process_noise_rad**2
+    def _step_s(self, time_s: float | None) -> float:
+        """The time since the last frame: from the stamps where they increase, else one
+        period at the stated rate (a stream without stamps, or a stamp that went back)."""
+        period = 1.0 / self.smoothing.rate_hz
+        last, self._last_time_s = self._last_time_s, time_s
+        if time_s is None or last is None or not time_s > last:
+            return period
+        return time_s - last
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -193,8 +195,10 @@ class KeypointFitter:
             pts[rows] = model_points(self.master.finger(role), q[cols])
         return pts / self.unit_m
 
-    def fit(self, keypoints: np.ndarray, frame: int = 0) -> FitResult:
-        """Fit one frame: ``keypoints`` (P, 3) in the layout's name order, in its unit."""
+    def fit(self, keypoints: np.ndarray, frame: int = 0, time_s: float | None = None) -> FitResult:
+        """Fit one frame: ``keypoints`` (P, 3) in the layout's name order, in its unit.
+        ``time_s`` (its stamp, s) sets the smoothing's time step; without it, one period at
+        the smoothing's rate."""
         pts = np.asarray(keypoints, dtype=float) * self.unit_m
         bad = ~np.isfinite(pts).all(axis=1)
         if bad.any():
@@ -223,16 +227,17 @@ class KeypointFitter:
         )
         residual = {}
         held = self._held
-        smooth = self.process_noise_rad > 0 and self._previous is not None
-        w = self._prior_weight() if smooth else 0.0
-        for role, arrays, joints, cols, rows, weights in self._fingers:
+        smooth = bool(self._trackers)
+        dt = self._step_s(time_s) if smooth else 0.0
+        for i, (role, arrays, joints, cols, rows, weights) in enumerate(self._fingers):
+            n = master.lower_rad[cols].size
             x = q[cols]  # a view: the solver moves these joints of q in place
-            prior = x  # unused at weight 0
-            if smooth:
-                prior = x.copy()
-                if self._before is not None:  # constant velocity: where the joints head
-                    prior += VELOCITY_GAIN * (x - self._before[cols])
-                    prior = np.clip(prior, master.lower_rad[cols], master.upper_rad[cols])
+            prior, info = x, self._no_prior[n]
+            tracker = self._trackers[i] if smooth else None
+            if tracker is not None and tracker.started:
+                prior, info = tracker.predict(dt)
+                x[:] = prior  # start from the prediction (the solver clips it into the limits)
+            normal = self._normal[n]
             h = held[cols]
             r = float(
                 fit_points(
@@ -245,18 +250,13 @@ class KeypointFitter:
                     TOLERANCE_RAD,
                     h,
                     prior,
-                    w,
+                    info,
+                    normal,
                 )
             )
+            if tracker is not None:
+                (tracker.update if tracker.started else tracker.start)(x.copy(), normal)
             residual[role] = r
-        if self.process_noise_rad > 0:
-            # The noise estimate: the median finger's residual, so that a finger held at a
-            # limit (missing its keypoints because the hand left the model's range, not
-            # because of noise) does not count; per coordinate, followed at NOISE_RATE.
-            sample = float(np.median([r * r for r in residual.values()])) / 3.0
-            old = self._noise2
-            self._noise2 = sample if old is None else old + NOISE_RATE * (sample - old)
-            self._before = self._previous
         self._previous = q.copy()
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t

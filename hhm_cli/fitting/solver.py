@@ -62,24 +62,38 @@ through a 5 cm lever); clean keypoints at a limit give ~1e-16."""
 
 
 @numba.njit(cache=True, nogil=True)
-def _prior_cost(q, prior, weight):
-    if weight == 0.0:
-        return 0.0
+def _prior_cost(q, prior, info):
+    """``(q - prior)^T info (q - prior)``."""
     c = 0.0
-    for i in range(q.shape[0]):
-        d = q[i] - prior[i]
-        c += d * d
-    return weight * c
+    n = q.shape[0]
+    for i in range(n):
+        di = q[i] - prior[i]
+        for j in range(n):
+            c += di * info[i, j] * (q[j] - prior[j])
+    return c
 
 
 @numba.njit(cache=True, nogil=True)
 def fit_points(
-    chain, point_joints, target, weights, q, max_iterations, tolerance, held, prior, prior_weight
+    chain,
+    point_joints,
+    target,
+    weights,
+    q,
+    max_iterations,
+    tolerance,
+    held,
+    prior,
+    prior_info,
+    normal,
 ):
     """Fit ``q`` (in place, within ``chain``'s limits) so the finger's points meet ``target``
     ((k + 1, 3): the origins of ``point_joints``, then the tip); returns the RMS distance
-    (unweighted). ``prior_weight * |q - prior|^2`` is added to the cost (m^2; 0: none), a
-    pull toward where the previous frames put the joints. ``held[j]`` is set to 1 where the
+    (unweighted). ``(q - prior)^T prior_info (q - prior)`` is added to the cost (m^2;
+    ``prior_info`` (n, n) all zero: none), the pull of a tracker's prediction
+    (:mod:`hhm_cli.fitting.tracking`). ``normal`` (n, n) is set to ``J^T J`` of the weighted
+    keypoint residual at the answer, the information the frame's keypoints carry about the
+    joints (m^2/rad^2). ``held[j]`` is set to 1 where the
     answer holds joint j at a limit that the keypoints push it past (the cost's gradient points
     out of the range by more than :data:`EXCURSION_GRADIENT`), else 0: the keypoints'
     excursions beyond the limits."""
@@ -96,20 +110,21 @@ def fit_points(
     for j in range(n):
         q[j] = min(max(q[j], lo[j]), hi[j])
     cost = _evaluate(chain, point_joints, target, weights, q, work, pts, jac, res)
-    cost += _prior_cost(q, prior, prior_weight)
+    cost += _prior_cost(q, prior, prior_info)
     damping = 1e-9
     for _ in range(max_iterations):
         for i in range(n):
             g = 0.0
             for row in range(3 * k):
                 g += jac[row, i] * res[row]
-            grad[i] = g + prior_weight * (q[i] - prior[i])
+            for j in range(n):
+                g += prior_info[i, j] * (q[j] - prior[j])
+            grad[i] = g
             for j in range(n):
                 h = 0.0
                 for row in range(3 * k):
                     h += jac[row, i] * jac[row, j]
-                hess[i, j] = h
-            hess[i, i] += prior_weight
+                hess[i, j] = h + prior_info[i, j]
         for i in range(n):
             hess[i, i] += damping * (1.0 + hess[i, i])
         for j in range(n):  # a joint at a bound that the step would push out is held
@@ -122,7 +137,7 @@ def fit_points(
             moved = max(moved, abs(q_new[j] - q[j]))
         new_cost = _evaluate(
             chain, point_joints, target, weights, q_new, work, pts_new, jac_new, res_new
-        ) + _prior_cost(q_new, prior, prior_weight)
+        ) + _prior_cost(q_new, prior, prior_info)
         if new_cost <= cost:
             cost = new_cost
             for j in range(n):
@@ -148,6 +163,11 @@ def fit_points(
         at_lo = q[i] <= lo[i] and g > EXCURSION_GRADIENT
         at_hi = q[i] >= hi[i] and g < -EXCURSION_GRADIENT
         held[i] = 1 if (at_lo or at_hi) else 0
+        for j in range(n):
+            h = 0.0
+            for row in range(3 * k):
+                h += jac[row, i] * jac[row, j]
+            normal[i, j] = h
     total = 0.0
     for m in range(k):
         for a in range(3):

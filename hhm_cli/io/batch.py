@@ -12,7 +12,7 @@ import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
@@ -20,6 +20,9 @@ from hhm_cli.atomic import atomic_text
 from hhm_cli.errors import InputDataError
 from hhm_cli.io.csvio import BadRow, JointCsvReader, format_row, read_joint_csv, write_joint_csv
 from hhm_cli.mapping.mapper import BatchResult, HybridMapper, MappingCounters
+
+if TYPE_CHECKING:
+    from hhm_cli.fitting.tracking import Smoothing
 
 
 @dataclass(frozen=True)
@@ -144,7 +147,9 @@ class KeypointMapOptions:
     actuated_only: bool = False
     skip_bad_rows: bool = False
     on_bad_row: Callable[[BadRow], None] | None = None
-    fit_prior_rad: float = 0.0
+    smoothing: Smoothing | None = None
+    """The fit's smoothing of noisy keypoints (None: each frame on its own); rows are
+    ``smoothing.rate_hz`` apart in time."""
 
 
 def map_keypoint_file(
@@ -180,11 +185,11 @@ def map_keypoint_stream(
     keypoint, a flat palm, a hand 1000x off) stops the run naming its line, or with
     ``skip_bad_rows`` is reported, counted and skipped, and the next frame is mapped. With
     ``with_gains`` each row also carries k per pair, the thumb's pair, and each finger's fit
-    residual (``fit_residual_<finger>_m``). ``fit_prior_rad`` > 0 turns on the fit's temporal
-    prior (:data:`hhm_cli.fitting.fit.PROCESS_NOISE_RAD` says why it is off by default)."""
+    residual (``fit_residual_<finger>_m``). ``options.smoothing`` filters noisy keypoints
+    (:mod:`hhm_cli.fitting.tracking`); a skipped row still takes its time."""
     units, with_gains, actuated_only = options.units, options.with_gains, options.actuated_only
     skip_bad_rows, on_bad_row = options.skip_bad_rows, options.on_bad_row
-    fit_prior_rad = options.fit_prior_rad
+    smoothing = options.smoothing
     from hhm_cli.fitting.fit import KeypointFitter
     from hhm_cli.fitting.layouts import UNITS
     from hhm_cli.io.keypoint_csv import KeypointCsvReader
@@ -192,7 +197,8 @@ def map_keypoint_stream(
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
     reader = KeypointCsvReader(stream, source)
-    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units], fit_prior_rad)
+    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units], smoothing)
+    period = 1.0 / smoothing.rate_hz if smoothing is not None else 0.0
     header = output_header(mapper, with_gains, actuated_only)
     if with_gains:
         header += [f"fit_residual_{r}_m" for r in fitter.roles]
@@ -209,7 +215,7 @@ def map_keypoint_stream(
 
     for row in reader.rows(bad if skip_bad_rows else None, on_bad_row):
         try:
-            fitted = fitter.fit(row.points, frame=row.line)
+            fitted = fitter.fit(row.points, frame=row.line, time_s=row.line * period)
         except InputDataError as exc:
             problem = f"{source}: line {row.line}: {str(exc).removeprefix(f'frame {row.line}: ')}"
             if not skip_bad_rows:

@@ -16,6 +16,7 @@ import numpy as np
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.layouts import UNITS, Layout, detect_layout
+from hhm_cli.fitting.tracking import Smoothing
 
 
 @dataclass(frozen=True)
@@ -148,11 +149,11 @@ def master_hand(master_file: str | Path | None = None):
 
 
 def fit_keypoint_file(
-    path: str | Path, master, units: str = "m", fit_prior_rad: float = 0.0
+    path: str | Path, master, units: str = "m", smoothing: Smoothing | None = None
 ) -> FittedFrames:
     """Fit every frame of a keypoint CSV to ``master`` (its kinematics) as a stream, each frame
     warm-started from the last (:class:`FittedFrames`)."""
-    return fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path), fit_prior_rad)
+    return fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path), smoothing)
 
 
 @dataclass(frozen=True)
@@ -176,15 +177,17 @@ def fit_keypoint_frames(
     master,
     units: str = "m",
     source: str = "<keypoints>",
-    fit_prior_rad: float = 0.0,
+    smoothing: Smoothing | None = None,
 ) -> FittedFrames:
-    """Fit frames one after another, each warm-started from the last; a bad frame is one
-    line naming ``source``, the frame and the keypoint."""
+    """Fit frames one after another, each warm-started from the last (``smoothing``: filtered,
+    frames ``smoothing.rate_hz`` apart); a bad frame is one line naming ``source``, the frame
+    and the keypoint."""
     from hhm_cli.fitting.fit import KeypointFitter
 
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
-    fitter = KeypointFitter(master, frames.layout, UNITS[units], fit_prior_rad)
+    fitter = KeypointFitter(master, frames.layout, UNITS[units], smoothing)
+    period = 1.0 / smoothing.rate_hz if smoothing is not None else 0.0
     n = len(frames.points)
     q = np.empty((n, len(master.joint_names)))
     residual = np.empty((n, len(fitter.roles)))
@@ -193,7 +196,7 @@ def fit_keypoint_frames(
     beyond = 0
     for i, pts in enumerate(frames.points):
         try:
-            result = fitter.fit(pts, frame=i)
+            result = fitter.fit(pts, frame=i, time_s=i * period)
         except InputDataError as exc:
             raise InputDataError(f"{source}: {exc}") from None
         q[i] = result.q

@@ -43,6 +43,7 @@ import zenoh
 from hhm_cli import __version__
 from hhm_cli.errors import InputDataError, RealtimeError, TransportError
 from hhm_cli.fitting.layouts import LAYOUTS, UNITS
+from hhm_cli.fitting.tracking import Smoothing
 from hhm_cli.io.codecs import (
     ENCODINGS,
     REJECT_KINDS,
@@ -238,7 +239,7 @@ class MappingService:
         actuated_only: bool = False,
         input_kind: str = "joints",
         keypoint_units: str = "m",
-        fit_prior_rad: float = 0.0,
+        smoothing: Smoothing | None = None,
         busy_wait_s: float | None = None,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
@@ -259,7 +260,9 @@ class MappingService:
                 ``keypoints`` (hand-tracking keypoints on ``hhm/<name>/master/keypoints``,
                 fitted to the master hand frame by frame, warm-started, before the mapping).
             keypoint_units: The unit keypoint messages carry (``m`` or ``mm``).
-            fit_prior_rad: The keypoint fit's temporal prior (rad per frame; 0: off).
+            smoothing: The keypoint fit's smoothing of noisy trackers (None: off); its time
+                step comes from the messages' stamps (the rate's period where a message
+                has none).
             busy_wait_s: After each frame, how long the worker polls for the next one
                 before it sleeps until Zenoh wakes it (0: sleep at once). Polling costs
                 CPU (a whole core while frames come more often than this) and buys the
@@ -286,7 +289,7 @@ class MappingService:
             from hhm_cli.fitting.fit import KeypointFitter
 
             self._fitters = {
-                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units], fit_prior_rad)
+                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units], smoothing)
                 for name, layout in LAYOUTS.items()
             }
         self._lag_periods = LAG_PERIODS if max_lag_s is None else 0.0
@@ -611,7 +614,8 @@ class MappingService:
                 stream = frame_stream
             if isinstance(message, KeypointMessage):
                 try:
-                    fitted = self._fitters[message.layout.name].fit(message.points)
+                    stamp = message.stamp_ns * 1e-9 if message.stamp_ns > 0 else None
+                    fitted = self._fitters[message.layout.name].fit(message.points, time_s=stamp)
                 except InputDataError as exc:  # a lost keypoint, a flat palm: this frame only
                     self._reject("bad-keypoints", f"seq {message.seq}: {exc}")
                     continue
