@@ -23,7 +23,12 @@ BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stab
 CONNECT_TIMEOUT_S = 60.0
 SETTLE_S = 1.5
 """After the client connects: time for it to receive the scene and compile its shaders
-(SwiftShader is slow at the first frame)."""
+(SwiftShader is slow at the first frame) before the first render is asked for."""
+POLL_S = 0.5
+"""Between renders while the picture is still changing."""
+BLANK_WAIT_S = 10.0
+"""An empty picture is taken as the answer only after it stays empty this long (every layer
+hidden); before, it is a scene still arriving: on a loaded machine 1.5 s was not enough."""
 
 
 def find_browser() -> str:
@@ -85,7 +90,8 @@ class HeadlessBrowser:
 
 
 def render(server, width: int, height: int, timeout_s: float = CONNECT_TIMEOUT_S) -> np.ndarray:
-    """(height, width, 4) uint8 RGBA of the scene as a headless browser draws it."""
+    """(height, width, 4) uint8 RGBA of the scene as a headless browser draws it: rendered
+    until two renders in a row agree (and, if empty, stay so for :data:`BLANK_WAIT_S`)."""
     with HeadlessBrowser(f"http://{server.get_host()}:{server.get_port()}", width, height) as b:
         deadline = time.monotonic() + timeout_s
         while not server.get_clients():
@@ -96,11 +102,26 @@ def render(server, width: int, height: int, timeout_s: float = CONNECT_TIMEOUT_S
             time.sleep(0.1)
         time.sleep(SETTLE_S)
         client = next(iter(server.get_clients().values()))
-        try:
-            image = client.get_render(height, width, transport_format="png", timeout=timeout_s)
-        except TimeoutError:
-            raise ViewerError(f"the browser did not render within {timeout_s:g} s") from None
-    return np.asarray(image)
+        deadline = time.monotonic() + timeout_s
+        previous, blank_since = None, None
+        while True:
+            try:
+                image = np.asarray(
+                    client.get_render(height, width, transport_format="png", timeout=timeout_s)
+                )
+            except TimeoutError:
+                raise ViewerError(f"the browser did not render within {timeout_s:g} s") from None
+            now = time.monotonic()
+            drawn = bool(image[..., 3].any()) if image.shape[-1] == 4 else True
+            if not drawn and blank_since is None:
+                blank_since = now
+            settled = previous is not None and np.array_equal(image, previous)
+            if settled and (drawn or now - blank_since >= BLANK_WAIT_S):
+                return image
+            if now > deadline:
+                raise ViewerError(f"the browser's picture did not settle within {timeout_s:g} s")
+            previous = image
+            time.sleep(POLL_S)
 
 
 def write_png(image: np.ndarray, path: str | Path) -> Path:
