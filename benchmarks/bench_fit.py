@@ -58,8 +58,9 @@ def main() -> None:
             noisy,
         )
     times: dict[str, list[float]] = {label: [] for label in runs}
-    for fitter, kps in runs.values():
-        fitter.fit(kps[0])
+    for fitter, kps in runs.values():  # compile (or load) every step before timing
+        for kp in kps[:3]:
+            fitter.fit(kp)
     for _ in range(args.repeats):
         for label, (fitter, kps) in runs.items():
             fitter.reset()

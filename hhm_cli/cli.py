@@ -57,6 +57,14 @@ RateOption = Annotated[
         "messages use their stamps).",
     ),
 ]
+TouchOption = Annotated[
+    bool,
+    typer.Option(
+        "--touch/--no-touch",
+        help="With --smooth: fit thumb and finger tips that the keypoints show touching as "
+        "touching (default on).",
+    ),
+]
 """The keypoint fit's smoothing, the same options for fit, map and serve."""
 
 
@@ -491,6 +499,7 @@ def map_cmd(
     smooth: SmoothOption = 0.0,
     smooth_accel: SmoothAccelOption = None,
     rate: RateOption = None,
+    touch: TouchOption = True,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -517,7 +526,7 @@ def map_cmd(
         target = output if to_file else sys.stdout
         from hhm_cli.fitting.tracking import smoothing_from
 
-        smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate))
+        smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
         options = KeypointMapOptions(
             units, with_gains, actuated_only, skip_bad_rows, on_bad, smoothing
         )
@@ -754,6 +763,7 @@ def fit_cmd(
     smooth: SmoothOption = 0.0,
     smooth_accel: SmoothAccelOption = None,
     rate: RateOption = None,
+    touch: TouchOption = True,
 ) -> None:
     """Master joints from hand-tracking keypoints (radians, header of names): the palm by a
     rigid fit, then each finger by bounded least squares, frame to frame."""
@@ -763,7 +773,7 @@ def fit_cmd(
     from hhm_cli.io.csvio import write_joint_csv, write_rows
     from hhm_cli.io.keypoint_csv import fit_keypoint_file, master_hand
 
-    smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate))
+    smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     hand = _run(lambda: master_hand(master))
     fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, smoothing))
     header, rows = list(hand.joint_names), fitted.q
@@ -841,6 +851,7 @@ def serve_cmd(
     smooth: SmoothOption = 0.0,
     smooth_accel: SmoothAccelOption = None,
     rate: RateOption = None,
+    touch: TouchOption = True,
     busy_wait_ms: Annotated[
         float | None,
         typer.Option(
@@ -859,7 +870,7 @@ def serve_cmd(
     from hhm_cli.io.batch import load_mapper
     from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService
 
-    smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate))
+    smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     progress, update = _progress()
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))

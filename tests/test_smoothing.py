@@ -6,6 +6,8 @@ authors' motion (the filter's acceleration was chosen on generated pinch motions
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from test_keypoints import keypoints_of
@@ -96,7 +98,8 @@ def test_the_filter_is_a_kalman_filter(master):
             e[j] = 1e-7
             jac[:, j] = (h(centre[cols] + e) - h(centre[cols] - e)) / 2e-7
         offset = base[pts].ravel() - jac @ centre[cols]
-        # start: the first frame's least squares, spread as in tracking.JointTracker.start
+        # start: the first frame's least squares, spread as in
+        # tracking.ConstantVelocityTracker.start
         info = jac.T @ (jac / r_diag[:, None])
         z0 = observed[0, pts].ravel() - offset
         x = np.concatenate([np.linalg.solve(info, jac.T @ (z0 / r_diag)), np.zeros(n)])
@@ -178,14 +181,71 @@ def test_smoothing_options_are_checked_and_reach_the_fit(master, tmp_path):
     plain = KeypointFitter(master, LAYOUT)
     unsmoothed = np.array([plain.fit(f, i).q for i, f in enumerate(frames)])
     assert np.abs(expected - unsmoothed).max() > 1e-3
+    res = runner.invoke(
+        app, ["fit", str(src), "--smooth", "2", "--rate", "60", "--no-touch", "-o", str(out)]
+    )
+    assert res.exit_code == 0, res.output
+    apart = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0, touch=False))
+    expected = np.array([apart.fit(f, i).q for i, f in enumerate(frames)])
+    assert np.abs(np.loadtxt(out, delimiter=",", skiprows=1) - expected).max() < 1e-7
     for args, needle in (
         (["--smooth", "-1"], "--smooth -1 mm"),
         (["--smooth", "2", "--rate", "0"], "--rate 0 Hz"),
         (["--smooth", "2", "--smooth-accel", "nan"], "--smooth-accel nan"),
         (["--rate", "60"], "need --smooth"),
+        (["--no-touch"], "need --smooth"),
     ):
         res = runner.invoke(app, ["fit", str(src), *args])
         assert res.exit_code == 2 and needle in res.output, (args, res.output)
         assert "Traceback" not in res.output
     with pytest.raises(InputDataError, match="expected"):
         smoothing_from(100.0)
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_a_smoothed_30hz_stream_with_dropped_and_lost_frames_has_no_jump(master, seed_mapper, seed):
+    """Issue 13's dropout bound with smoothing on: the authors' motion as a 30 Hz stream with
+    stamps (every other frame, 2 mm noise), 5 % of frames never sent and 5 % missing a keypoint
+    (rejected by the fit, which then keeps its state). Across every gap the output moves no
+    more per period than the uninterrupted stream's largest step per period (measured: 0.20-
+    0.23 against 0.38-0.42 rad). Unlike the plain fit, the output is not the uninterrupted
+    stream's: a filter's answer depends on the frames it saw (up to 0.3 rad apart here, the
+    weakly seen thumb_1 most)."""
+    from hhm_cli.evaluation.motion import tips_to_tips
+
+    q = tips_to_tips(801).q[::2]
+    rng = np.random.default_rng(seed)
+    frames = np.array([keypoints_of(master, x, LAYOUT) for x in q])
+    frames += rng.normal(0.0, 0.002, frames.shape)
+    stamps = np.arange(len(q)) / 30.0
+    drop = rng.random(len(q)) < 0.05
+    lost = ~drop & (rng.random(len(q)) < 0.05)
+    drop[:2] = lost[:2] = False
+
+    def stream(skip_dropped):
+        fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=30.0))
+        seed_mapper.reset()
+        out = {}
+        for i, (f, t) in enumerate(zip(frames, stamps)):
+            if skip_dropped and drop[i]:
+                continue
+            if skip_dropped and lost[i]:
+                f = f.copy()
+                f[rng.integers(len(f))] = np.nan
+            try:
+                fitted = fitter.fit(f, i, time_s=t)
+            except InputDataError:
+                assert skip_dropped and lost[i]
+                continue
+            out[i] = seed_mapper.map(fitted.q).q_slave
+        return out
+
+    full = stream(False)
+    got = stream(True)
+    assert len(got) == len(q) - drop.sum() - lost.sum() and drop.sum() and lost.sum()
+    worst_full = max(np.abs(full[i + 1] - full[i]).max() for i in range(len(q) - 1))
+    rows = sorted(got)
+    per_period = [
+        np.abs(got[b] - got[a]).max() / (b - a) for a, b in itertools.pairwise(rows) if b - a > 1
+    ]
+    assert per_period and max(per_period) <= worst_full

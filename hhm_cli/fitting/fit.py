@@ -22,14 +22,15 @@ The operator's own segment lengths come from :mod:`hhm_cli.fitting.calibrate`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.layouts import Layout
 from hhm_cli.fitting.solver import fit_points
-from hhm_cli.fitting.tracking import JointTracker, Smoothing
+from hhm_cli.fitting.touch import TouchKeeper
+from hhm_cli.fitting.tracking import ConstantVelocityTracker, Smoothing
 from hhm_cli.model.ik import chain_arrays
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 
@@ -59,6 +60,9 @@ class FitResult:
     excursions: tuple[str, ...] = ()
     """Master joints the keypoints push past a limit: the fit holds them at it (the frame's
     excursions, counted as joint input beyond the limits is)."""
+    touch: dict[str, float] = field(default_factory=dict)
+    """With smoothing, per finger, the probability that its tip touches the thumb's, by which
+    their fitted tips were drawn together (:mod:`hhm_cli.fitting.touch`); empty without."""
 
 
 def _distinct(origins: np.ndarray) -> np.ndarray:
@@ -139,11 +143,19 @@ class KeypointFitter:
         self.smoothing = smoothing
         self._trackers = (
             [
-                JointTracker(master.lower_rad[cols].size, smoothing)
+                ConstantVelocityTracker(
+                    master.lower_rad[cols].size, smoothing.keypoint_noise_m, smoothing.accel_rad_s2
+                )
                 for _r, _a, _j, cols, _w, _x in self._fingers
             ]
             if smoothing is not None
             else []
+        )
+        roles = [role for role, *_ in self._fingers]
+        self._touch = (
+            TouchKeeper(tuple(r for r in roles if r != "thumb"), smoothing.keypoint_noise_m)
+            if smoothing is not None and smoothing.touch and "thumb" in roles and len(roles) > 1
+            else None
         )
         self._last_time_s: float | None = None
         self._held = np.zeros(len(master.lower_rad), dtype=np.int64)
@@ -154,6 +166,8 @@ class KeypointFitter:
         self._last_time_s = None
         for tracker in self._trackers:
             tracker.reset()
+        if self._touch is not None:
+            self._touch.reset()
 
     def _step_s(self, time_s: float | None) -> float:
         """The time since the last frame: from the stamps where they increase, else one
@@ -258,10 +272,29 @@ class KeypointFitter:
                 (tracker.update if tracker.started else tracker.start)(x.copy(), normal)
             residual[role] = r
         self._previous = q.copy()
+        touch = {}
+        if self._touch is not None:
+            q, touch = self._touched(q, in_hand, dt)
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t
         names = master.joint_names
         excursions = tuple(names[j] for j in np.flatnonzero(held))
         return FitResult(
-            q=q, residual_m=residual, transform_hand_in_input=transform, excursions=excursions
+            q=q,
+            residual_m=residual,
+            transform_hand_in_input=transform,
+            excursions=excursions,
+            touch=touch,
         )
+
+    def _touched(
+        self, q: np.ndarray, in_hand: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, dict[str, float]]:
+        """The output with touching tips drawn together; the filters keep their own answer."""
+        out = q.copy()
+        observed, chains = {}, {}
+        for (role, _a, _j, cols, rows, _w), tracker in zip(self._fingers, self._trackers):
+            observed[role] = in_hand[rows[-1]]
+            chains[role] = (self.master.finger(role), cols, tracker.covariance)
+        lower, upper = self.master.lower_rad, self.master.upper_rad
+        return out, self._touch.apply(out, observed, chains, lower, upper, dt)

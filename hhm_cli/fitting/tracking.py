@@ -58,6 +58,8 @@ class Smoothing:
     """Standard deviation of each keypoint coordinate (m)."""
     accel_rad_s2: float = ACCEL_RAD_S2
     rate_hz: float = RATE_HZ
+    touch: bool = True
+    """Keep a touch a touch (:mod:`hhm_cli.fitting.touch`)."""
 
     def __post_init__(self) -> None:
         for name, value, (lo, hi), unit in (
@@ -69,13 +71,16 @@ class Smoothing:
                 raise InputDataError(f"{name} {value:g} {unit}: expected {lo:g} to {hi:g} {unit}")
 
 
-class JointTracker:
-    """One finger's state (joints and their speeds) and its covariance."""
+class ConstantVelocityTracker:
+    """``n`` values and their speeds, and their covariance: one finger's joints (rad; the
+    measurement is the fit, of noise ``noise`` m per keypoint coordinate) or a 3-D vector (m;
+    measured directly, of noise ``noise`` m). ``accel`` is the values' unpredicted
+    acceleration (rad/s^2 or m/s^2)."""
 
-    def __init__(self, n: int, smoothing: Smoothing) -> None:
+    def __init__(self, n: int, noise: float, accel: float) -> None:
         self.n = n
-        self.smoothing = smoothing
-        self._r = smoothing.keypoint_noise_m**2
+        self.accel = accel
+        self._r = noise**2
         self._state: np.ndarray | None = None
         self._cov = np.zeros((2 * n, 2 * n))
         self._pred = np.zeros(2 * n)
@@ -96,12 +101,38 @@ class JointTracker:
             self._state,
             self._cov,
             dt_s,
-            self.smoothing.accel_rad_s2**2,
+            self.accel**2,
             self._pred,
             self._pred_cov,
             self._pxx_inv,
         )
         return self._pred[: self.n].copy(), self._r * self._pxx_inv
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """(n, n) the values' covariance after the last update (a view)."""
+        return self._cov[: self.n, : self.n]
+
+    def observe(self, z: np.ndarray, dt_s: float) -> np.ndarray:
+        """A direct, noisy measurement of the values (a vector tracked as it is seen): the
+        filtered values after it."""
+        if not self.started:
+            self.start(z, np.eye(self.n))
+            return z.copy()
+        x = np.empty(self.n)
+        _observe(
+            self._state,
+            self._cov,
+            np.ascontiguousarray(z, dtype=float),
+            dt_s,
+            self.accel**2,
+            self._r,
+            self._pred,
+            self._pred_cov,
+            self._pxx_inv,
+            x,
+        )
+        return x
 
     def start(self, q: np.ndarray, normal: np.ndarray) -> None:
         """The first frame: the fitted joints at rest, their spread from the fit's Jacobian."""
@@ -154,17 +185,34 @@ def _update(pred, pred_cov, pxx_inv, q, info, state, cov):
     cov[:, :] = 0.5 * (new + new.T)
 
 
+@numba.njit(cache=True, nogil=True)
+def _observe(state, cov, z, dt, a2, r, pred, pred_cov, pxx_inv, x):
+    """Predict, take the MAP of ``|x - z|^2 + r (x - x_pred)^T P_xx^-1 (x - x_pred)`` (a
+    direct measurement of noise ``r``), update: one compiled step for a tracked vector."""
+    n = z.shape[0]
+    _predict(state, cov, dt, a2, pred, pred_cov, pxx_inv)
+    weight = r * pxx_inv
+    x[:] = np.linalg.solve(np.eye(n) + weight, z + weight @ pred[:n])
+    _update(pred, pred_cov, pxx_inv, x, np.eye(n) / r, state, cov)
+
+
 def smoothing_from(
-    noise_mm: float, accel_rad_s2: float | None = None, rate_hz: float | None = None
+    noise_mm: float,
+    accel_rad_s2: float | None = None,
+    rate_hz: float | None = None,
+    touch: bool = True,
 ) -> Smoothing | None:
-    """The command line's ``--smooth MM [--smooth-accel A] [--rate HZ]``: None at 0 (each frame
-    fitted on its own, the default)."""
-    if noise_mm == 0.0 and accel_rad_s2 is None and rate_hz is None:
+    """The command line's ``--smooth MM [--smooth-accel A] [--rate HZ] [--no-touch]``: None at
+    0 (each frame fitted on its own, the default)."""
+    if noise_mm == 0.0 and accel_rad_s2 is None and rate_hz is None and touch:
         return None
     if noise_mm == 0.0:
-        raise InputDataError("--smooth-accel and --rate need --smooth MM (the keypoint noise)")
+        raise InputDataError(
+            "--smooth-accel, --rate and --no-touch need --smooth MM (the keypoint noise)"
+        )
     return Smoothing(
         noise_mm * 1e-3,
         ACCEL_RAD_S2 if accel_rad_s2 is None else accel_rad_s2,
         RATE_HZ if rate_hz is None else rate_hz,
+        touch,
     )
