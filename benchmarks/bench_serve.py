@@ -65,11 +65,21 @@ def main() -> None:
         help="keypoints: send MediaPipe keypoints of the motion (the master's FK, within its "
         "limits) to `hhm serve --input keypoints` instead of joints",
     )
+    parser.add_argument(
+        "--smooth",
+        type=float,
+        default=0.0,
+        metavar="MM",
+        help="with --input keypoints: add Gaussian noise of MM per coordinate to the keypoints "
+        "and serve with `--smooth MM`",
+    )
     args = parser.parse_args()
     mapper = load_mapper()  # build or reuse the default artifact before timing anything
     serve_options = []
     if args.input == "keypoints":
         serve_options += ["--input", "keypoints"]
+        if args.smooth > 0:
+            serve_options += ["--smooth", str(args.smooth)]
     if args.realtime_priority is not None:
         serve_options += ["--realtime-priority", str(args.realtime_priority)]
         set_realtime_priority(max(1, args.realtime_priority - 1))
@@ -129,6 +139,9 @@ def main() -> None:
                     for q in np.clip(tips_to_tips(801).q, m.lower_rad, m.upper_rad)
                 ]
             )
+            if args.smooth > 0:
+                noise = np.random.default_rng(1).normal(0.0, args.smooth * 1e-3, motion.shape)
+                motion = motion + noise
             key, enc = "hhm/hand/master/keypoints", KEYPOINT_ZENOH_ENCODING["binary"]
 
             def payload(seq: int, row) -> bytes:
