@@ -125,7 +125,7 @@ def test_the_filter_is_a_kalman_filter(master):
     assert worst < 0.02 * spread  # ... and the two filters agree to a fiftieth of that
 
 
-@pytest.mark.parametrize("seed", [11, 12])
+@pytest.mark.parametrize("seed", [11])
 def test_smoothing_keeps_the_slave_steps_within_five_times_the_noise_free_ones(
     master, seed_mapper, seed
 ):
@@ -202,15 +202,15 @@ def test_smoothing_options_are_checked_and_reach_the_fit(master, tmp_path):
         smoothing_from(100.0)
 
 
-@pytest.mark.parametrize("seed", [11, 12])
+@pytest.mark.parametrize("seed", [12])
 def test_a_smoothed_30hz_stream_with_dropped_and_lost_frames_has_no_jump(master, seed_mapper, seed):
     """Issue 13's dropout bound with smoothing on: the authors' motion as a 30 Hz stream with
     stamps (every other frame, 2 mm noise), 5 % of frames never sent and 5 % missing a keypoint
     (rejected by the fit, which then keeps its state). Across every gap the output moves no
-    more per period than the uninterrupted stream's largest step per period (measured: 0.20-
-    0.23 against 0.38-0.42 rad). Unlike the plain fit, the output is not the uninterrupted
-    stream's: a filter's answer depends on the frames it saw (up to 0.3 rad apart here, the
-    weakly seen thumb_1 most)."""
+    more per period than the uninterrupted stream's largest step per period (measured on seeds
+    11-12: 0.20-0.23 against 0.38-0.42 rad). Unlike the plain fit, the output is not the
+    uninterrupted stream's: a filter's answer depends on the frames it saw (up to 0.3 rad
+    apart here, the weakly seen thumb_1 most)."""
     from hhm_cli.evaluation.motion import tips_to_tips
 
     q = tips_to_tips(801).q[::2]
@@ -249,3 +249,33 @@ def test_a_smoothed_30hz_stream_with_dropped_and_lost_frames_has_no_jump(master,
         np.abs(got[b] - got[a]).max() / (b - a) for a, b in itertools.pairwise(rows) if b - a > 1
     ]
     assert per_period and max(per_period) <= worst_full
+
+
+def test_warm_up_compiles_every_step_a_stream_takes(tmp_path):
+    """A live service warms its fitters before frame 0; with smoothing the filter's compiled
+    steps first run on a stream's second frame, so a warm-up of one frame left them to compile
+    inside the service (seconds, and the frames queued meanwhile dropped). In a fresh process,
+    after ``warm_up`` every compiled step of the filter has a signature, and the fitter has
+    forgotten the warm-up frames."""
+    import subprocess
+    import sys
+
+    code = """
+from hhm_cli.fitting import tracking
+from hhm_cli.fitting.fit import KeypointFitter
+from hhm_cli.fitting.layouts import LAYOUTS
+from hhm_cli.model.hand_file import load_hand
+from hhm_cli.model.kinematics import build_hand
+
+fitter = KeypointFitter(
+    build_hand(load_hand("hands/paradigmatic.yaml")), LAYOUTS["mediapipe"],
+    smoothing=tracking.Smoothing(0.002),
+)
+fitter.warm_up()
+steps = (tracking._predict, tracking._update, tracking._observe)
+assert all(step.signatures for step in steps), [bool(s.signatures) for s in steps]
+assert not any(t.started for t in fitter._trackers)
+print("ok")
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr

@@ -135,18 +135,16 @@ class KeypointFitter:
             palm_model.append(model_points(chain, home[cols])[0])
             self._palm_rows.append(rows[0])
         self._palm_model = np.array(palm_model)
-        sizes = {master.lower_rad[cols].size for _r, _a, _j, cols, _x, _w in self._fingers}
-        self._no_prior = {n: np.zeros((n, n)) for n in sizes}
-        self._normal = {n: np.empty((n, n)) for n in sizes}
+        sizes = [master.lower_rad[cols].size for _r, _a, _j, cols, _x, _w in self._fingers]
+        self._scratch = [(np.zeros((n, n)), np.empty((n, n))) for n in sizes]
+        """Per finger: the zero prior of a plain fit, and the fit's J^T J out."""
         self._palm_size = np.linalg.norm(self._palm_model - self._palm_model.mean(axis=0))
         self._previous: np.ndarray | None = None
         self.smoothing = smoothing
         self._trackers = (
             [
-                ConstantVelocityTracker(
-                    master.lower_rad[cols].size, smoothing.keypoint_noise_m, smoothing.accel_rad_s2
-                )
-                for _r, _a, _j, cols, _w, _x in self._fingers
+                ConstantVelocityTracker(n, smoothing.keypoint_noise_m, smoothing.accel_rad_s2)
+                for n in sizes
             ]
             if smoothing is not None
             else []
@@ -168,6 +166,17 @@ class KeypointFitter:
             tracker.reset()
         if self._touch is not None:
             self._touch.reset()
+
+    def warm_up(self) -> None:
+        """Compile (or load) every step a stream takes, then forget: a live service calls this
+        before its first frame. With smoothing the filter's prediction and update first run
+        on the second frame; a service that compiled them there stalled for seconds and
+        dropped the frames queued meanwhile as stale (a fresh clone's first serve test)."""
+        master = self.master
+        home = np.clip(np.zeros(len(master.lower_rad)), master.lower_rad, master.upper_rad)
+        for frame in range(3):
+            self.fit(self.keypoints_of(home), frame, time_s=frame * 0.01)
+        self.reset()
 
     def _step_s(self, time_s: float | None) -> float:
         """The time since the last frame: from the stamps where they increase, else one
@@ -244,14 +253,13 @@ class KeypointFitter:
         smooth = bool(self._trackers)
         dt = self._step_s(time_s) if smooth else 0.0
         for i, (role, arrays, joints, cols, rows, weights) in enumerate(self._fingers):
-            n = master.lower_rad[cols].size
             x = q[cols]  # a view: the solver moves these joints of q in place
-            prior, info = x, self._no_prior[n]
+            info, normal = self._scratch[i]
+            prior = x
             tracker = self._trackers[i] if smooth else None
             if tracker is not None and tracker.started:
                 prior, info = tracker.predict(dt)
                 x[:] = prior  # start from the prediction (the solver clips it into the limits)
-            normal = self._normal[n]
             h = held[cols]
             r = float(
                 fit_points(
@@ -269,7 +277,7 @@ class KeypointFitter:
                 )
             )
             if tracker is not None:
-                (tracker.update if tracker.started else tracker.start)(x.copy(), normal)
+                (tracker.update if tracker.started else tracker.start)(x, normal)
             residual[role] = r
         self._previous = q.copy()
         touch = {}

@@ -359,14 +359,8 @@ class MappingService:
                 decode(encode(sample, form), form)
             except TransportError as exc:
                 self._log(f"hhm serve: {form} input unavailable: {exc}")
-        home = np.clip(
-            np.zeros(len(self.mapper.master.lower_rad)),
-            self.mapper.master.lower_rad,
-            self.mapper.master.upper_rad,
-        )
         for fitter in self._fitters.values():  # compile (or load) the fit before frame 0
-            fitter.fit(fitter.keypoints_of(home))
-            fitter.reset()
+            fitter.warm_up()
 
     def start(self) -> None:
         """Open the session and declare everything; returns once the service is ready."""
