@@ -35,8 +35,9 @@ from hhm_cli.errors import InputDataError
 
 ACCEL_RAD_S2 = 10.0
 """The joints' unpredicted acceleration (rad/s^2; the process noise). Chosen on generated pinch
-motions at 60 Hz (``pinch_motion`` seeds 9001-9010, noise seeds 1-2, 2 mm noise), judged on
-the authors' motion and on other seeds (docs/keypoints.md has both tables)."""
+motions at 60 Hz (``pinch_motion`` seeds 9001-9020, slow and fast, noise seeds 1-2, 2 mm
+noise) as the best worse-of (median gap / 3 mm, median step ratio / 5); judged on the
+authors' motion and on seeds 9101-9120 (``scripts/smoothing_table.py``, docs/keypoints.md)."""
 RATE_HZ = 30.0
 """The frame rate of input that carries no stamps (a webcam's); files say theirs with
 ``--rate``."""
