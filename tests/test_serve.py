@@ -656,7 +656,14 @@ def test_a_restarted_sender_is_a_new_stream(service, reference_motion):
     _send_seqs(client, svc.keys.master, range(100), reference_motion[0])
     assert _wait(lambda: received and received[-1].seq == 99)
     _send_seqs(client, svc.keys.master, range(100), reference_motion[1])
-    assert _wait(lambda: svc.counters.mapped + svc.counters.dropped_stale == 200)
+    # every frame handled, and every published one delivered here (the counters move before
+    # the last outputs reach this subscriber: a fresh clone's run read seqs[-1] == 97)
+    assert _wait(
+        lambda: (
+            svc.counters.mapped + svc.counters.dropped_stale == 200
+            and len(received) == svc.counters.mapped
+        )
+    )
     seqs = [m.seq for m in received]
     restart = next(i for i in range(1, len(seqs)) if seqs[i] < seqs[i - 1])
     assert seqs[:restart] == sorted(seqs[:restart]) and seqs[restart:] == sorted(seqs[restart:])
