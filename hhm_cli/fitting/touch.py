@@ -114,19 +114,24 @@ def _close(q, thumb, finger, keep, lower, upper) -> None:
         miss = target - d
         if miss @ miss < CLOSE_ENOUGH_M**2:
             return
-        for first in (True, False):
-            s = sum(jac @ cov @ jac.T for cov, jac, _c, _s in parts)
-            lam = np.linalg.pinv(s, rcond=1e-12) @ miss
-            held = False
-            for part in parts if first else ():
-                cov, jac, cols, sign = part
-                step = sign * (cov @ jac.T @ lam)
-                x = q[cols]
-                out = ((x <= lower[cols]) & (step < 0.0)) | ((x >= upper[cols]) & (step > 0.0))
-                if out.any():
-                    part[0] = cov * np.outer(~out, ~out)
-                    held = True
-            if not held:
-                break
+        lam = _multiplier(parts, miss)
+        held = False
+        for part in parts:  # a joint at a limit that the move pushes outward is held
+            cov, jac, cols, sign = part
+            step = sign * (cov @ jac.T @ lam)
+            x = q[cols]
+            out = ((x <= lower[cols]) & (step < 0.0)) | ((x >= upper[cols]) & (step > 0.0))
+            if out.any():
+                part[0] = cov * np.outer(~out, ~out)
+                held = True
+        if held:
+            lam = _multiplier(parts, miss)
         for cov, jac, cols, sign in parts:
             q[cols] = np.clip(q[cols] + sign * (cov @ jac.T @ lam), lower[cols], upper[cols])
+
+
+def _multiplier(parts, miss: np.ndarray) -> np.ndarray:
+    """The tip-space multiplier of the least change (covariance metric) that moves the tip
+    vector by ``miss``."""
+    s = sum(jac @ cov @ jac.T for cov, jac, _c, _s in parts)
+    return np.linalg.pinv(s, rcond=1e-12) @ miss
