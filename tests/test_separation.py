@@ -109,3 +109,37 @@ def test_an_unknown_separation_is_refused_with_the_choices(write_yaml, tmp_path)
     path.write_text(text)
     with pytest.raises(HhmError, match=r"mapping\.separation.*wide.*scaled, kept"):
         load_pair(path)
+
+
+def test_the_thumb_band_fit_aims_where_kept_takes_the_thumb(mappers, seed_build):
+    """The band fit of ``hhm pair init`` (hhm_cli/mapping/thumb_fit.py) under 'kept': its
+    thumb target for a master thumb and finger tip is the compiled kernel's (a separate,
+    compiled implementation of the same rule), and the fit problem's targets are not eq. (23)
+    of the thumb tip alone, which they were before."""
+    from hhm_cli.mapping.thumb_fit import band_problem, kept_thumb_targets
+
+    scaled, kept = mappers
+    ints, floats, params = kept._kernel_data(kept._params_track)
+    n_tips = floats[2].shape[0]
+    out, mid = np.empty(3), np.empty(3)
+    rng = np.random.default_rng(11)
+    for index, pair in enumerate(kept.pair_runtimes):
+        thumb, finger = int(ints[10][index]), int(ints[11][index])
+        centroid = seed_build.artifact.pairs[index].master.centroid_m
+        for _ in range(20):
+            m_pos = centroid + rng.normal(scale=0.02, size=(n_tips, 3))
+            pipeline._pair_target(ints, floats, params, index, m_pos, thumb, out, mid)
+            ours = kept_thumb_targets(pair.cartesian, m_pos[[thumb]], m_pos[[finger]])[0]
+            np.testing.assert_allclose(ours, out, rtol=0, atol=1e-14)
+
+    problem_kept, problem_scaled = band_problem(kept), band_problem(scaled)
+    thumb = kept.master.finger("thumb")
+    tips = thumb.tip_positions(problem_kept.q_m)
+    f = np.column_stack([p.transition.value(tips) for p in kept.pair_runtimes])
+    alone = np.empty_like(tips)
+    for j, p in enumerate(kept.pair_runtimes):
+        sel = np.argmax(f, axis=1) == j
+        alone[sel] = p.cartesian.apply(tips[sel])
+    moved = np.linalg.norm(problem_kept.target - alone, axis=1)
+    assert np.median(moved) > 1e-3  # kept targets are not the thumb's eq. (23) ...
+    assert len(problem_kept.q_m) <= len(problem_scaled.q_m)  # ... and need a finger in H_s too

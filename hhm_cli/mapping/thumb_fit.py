@@ -10,8 +10,16 @@ thumb map is fitted again, by the same search as :mod:`hhm_cli.model.pair_init`,
     min  sum_t f_t | p_s(clamp(scale * q_m,t[source] + offset)) - c(p_m(q_m,t)) |^2
 
 over master thumb samples whose tip lies in some pair's H_s (f_t > 0, eq. 10: the thumb's
-own transition value), ``c`` the Cartesian map of the pair with the largest f_t: the map
+own transition value), ``c`` the Cartesian target of the pair with the largest f_t: the map
 that makes the joint-mapped thumb already sit where the band takes it.
+
+Where the pair keeps the separation (``mapping.separation: kept``) the thumb's target is not
+a function of the thumb alone: it is the mapped midpoint of the two master tips plus the
+thumb's rotated, unscaled offset from it (the compiled pipeline's ``_pair_target``). Each
+thumb sample is then paired with a master finger sample whose tip is also in that H_s, and
+weighted by the pair's transition value min(f_t, f_f) (eq. 11), as the mapping weighs it.
+Fitting such a pair to eq. (23)'s scaled targets instead fits the thumb to places the band
+never takes it.
 
 :func:`init_pair` is ``hhm pair init``: fit (:mod:`hhm_cli.model.pair_init`), write,
 build, fit the thumb to the band, and rewrite the pair file with the band fit when it lowers
@@ -72,11 +80,43 @@ def band_problem(mapper: HybridMapper, seed: int = 0) -> FitProblem | None:
     inside = weight > 0.0
     if inside.sum() < MIN_BAND_SAMPLES:
         return None
-    target = np.empty((int(inside.sum()), 3))
+    q, tips, best, weight = q[inside], tips[inside], best[inside], weight[inside]
+    target = np.empty((len(q), 3))
     for j, p in enumerate(pairs):
-        sel = best[inside] == j
-        target[sel] = p.cartesian.apply(tips[inside][sel])
-    return FitProblem(m_chain, s_chain, q[inside], target, weight[inside])
+        sel = best == j
+        if not p.cartesian.keep_separation:
+            target[sel] = p.cartesian.apply(tips[sel])
+            continue
+        finger_tips, finger_f = _finger_band_samples(mapper, p, rng)
+        if len(finger_tips) == 0:  # no finger tip reaches this H_s: the pair never blends
+            weight[sel] = 0.0
+            target[sel] = tips[sel]
+            continue
+        pick = rng.integers(len(finger_tips), size=int(sel.sum()))
+        target[sel] = kept_thumb_targets(p.cartesian, tips[sel], finger_tips[pick])
+        weight[sel] = np.minimum(weight[sel], finger_f[pick])  # eq. (11)
+    keep = weight > 0.0
+    if keep.sum() < MIN_BAND_SAMPLES:
+        return None
+    return FitProblem(m_chain, s_chain, q[keep], target[keep], weight[keep])
+
+
+def kept_thumb_targets(cartesian, thumb_m: np.ndarray, finger_m: np.ndarray) -> np.ndarray:
+    """(N, 3) the slave thumb's targets of a pair that keeps the separation, for (N, 3) master
+    thumb and finger tips: the Cartesian map of their midpoint plus the thumb's offset from
+    it, rotated into the slave's {G} and not scaled."""
+    mid = 0.5 * (thumb_m + finger_m)
+    return cartesian.apply(mid) + (thumb_m - mid) @ cartesian.rotation.T
+
+
+def _finger_band_samples(mapper: HybridMapper, pair, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Master finger tips of ``pair`` drawn within the limits whose transition value is
+    positive, with that value."""
+    chain = mapper.master.finger(pair.master_finger)
+    q = rng.uniform(chain.lower_rad, chain.upper_rad, (BAND_SAMPLES, chain.n_joints))
+    tips = chain.tip_positions(q)
+    f = pair.transition.value(tips)
+    return tips[f > 0.0], f[f > 0.0]
 
 
 def fit_thumb_to_band(mapper: HybridMapper, seed: int = 0) -> BandFit | None:
