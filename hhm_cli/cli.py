@@ -198,6 +198,14 @@ def pair_init(
         typer.Option("--finger", help="SLAVE_ROLE=MASTER_ROLE (default: same roles; repeatable)."),
     ] = None,
     name: Annotated[str | None, typer.Option("--name", help="Pair name.")] = None,
+    settings: Annotated[
+        Path | None,
+        typer.Option(
+            "--settings",
+            help="YAML of build: and mapping: sections, copied into the pair (comments too) "
+            "before the thumb is fitted to its band.",
+        ),
+    ] = None,
 ) -> None:
     """Write a pair file whose joint map (eq. 24) is fitted from both hands' kinematics."""
     from hhm_cli.atomic import check_writable
@@ -207,7 +215,7 @@ def pair_init(
     _run(lambda: check_writable(output))
     progress, update = _progress()
     with progress:
-        fit, _ = _run(lambda: init_pair(master, slave, output, fingers, name, update))
+        fit, _ = _run(lambda: init_pair(master, slave, output, fingers, name, update, settings))
     for f in fit.fits:
         typer.echo(
             f"{f.role:7s} <- {f.master_role:7s} fit RMS {f.rms_mm:6.2f} mm, "

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from hhm_cli.model.hand_file import load_hand
 from hhm_cli.model.kinematics import build_hand
 from hhm_cli.model.pair_file import load_pair
@@ -75,6 +77,52 @@ def test_pair_init_writes_a_pair_that_loads_builds_and_maps(tmp_path):
     assert "fit RMS" in text and ("refitted in the band" in text or "kept" in text)
     kin = build_hand(load_hand(TEST_HANDS / "coupled_hand.yaml"))
     assert kin.finger("index").n_joints == 2
+
+
+def _band_samples(pair_file: Path) -> int:
+    """The sample count the band fit wrote into the thumb's comment."""
+    line = next(x for x in pair_file.read_text().splitlines() if "samples in H_s" in x)
+    return int(line.split("refitted in the band to the Cartesian targets, ")[1].split()[0])
+
+
+def test_pair_init_settings_go_into_the_file_before_the_band_fit(tmp_path):
+    """``--settings``: its sections reach the pair file verbatim (comments too), and the
+    thumb is fitted to the band they set: a wider s (2.0 against the default 1.2) puts more
+    of the same master thumb samples inside H_s."""
+    settings = tmp_path / "settings.yaml"
+    settings.write_text("build:\n  # wider, for the thumb's travel\n  scale: 2.0\n")
+    args = [str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml")]
+    fingers = ["--finger", "thumb=thumb", "--finger", "index=index"]
+    plain, wide = tmp_path / "plain.yaml", tmp_path / "wide.yaml"
+    for out, extra in ((plain, []), (wide, ["--settings", str(settings)])):
+        proc = _hhm("pair", "init", *args, "-o", str(out), *fingers, *extra, cache=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    assert "  # wider, for the thumb's travel\n  scale: 2.0\n" in wide.read_text()
+    assert load_pair(wide).build.scale == 2.0
+    assert _band_samples(wide) > 1.5 * _band_samples(plain)
+
+
+@pytest.mark.parametrize(
+    ("text", "problem"),
+    [
+        ("build:\n  scale: 2.0\nfingers: {}\n", "fingers: unknown key (a settings file holds only"),
+        ("mapping:\n  posture: 1\n", "mapping.posture: unknown key (valid keys: "),
+        ("build:\n  scale: -1\n", "build.scale: the hull scale s must be within"),
+    ],
+)  # fmt: skip
+def test_bad_settings_are_one_line_naming_the_file_and_nothing_is_written(tmp_path, text, problem):
+    (tmp_path / "out").mkdir()
+    settings = tmp_path / "out" / "settings.yaml"
+    settings.write_text(text)
+    out = tmp_path / "out" / "pair.yaml"
+    proc = _hhm(
+        "pair", "init", str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml"),
+        "-o", str(out), "--settings", str(settings), cache=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"hhm: error: {settings}: {problem}")
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.parent.iterdir()) == ["settings.yaml"]
 
 
 def test_a_slave_joint_no_master_joint_matches_is_held():

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hhm_cli.errors import HandFileError
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.model.pair_file import load_pair
 from hhm_cli.model.pair_init import (
@@ -43,6 +44,7 @@ from hhm_cli.model.pair_init import (
     PairFit,
     fit_files,
     fit_map,
+    read_settings,
     write_pair,
 )
 
@@ -150,11 +152,26 @@ def init_pair(
     finger_map: dict[str, str] | None = None,
     name: str | None = None,
     progress: Callable[[str, float], None] | None = None,
+    settings: str | Path | None = None,
 ) -> tuple[PairFit, BandFit | None]:
-    """``hhm pair init`` (module docstring): the pair file written, and the band fit."""
+    """``hhm pair init`` (module docstring): the pair file written, and the band fit.
+
+    ``settings``: a file of ``build`` and ``mapping`` sections (:func:`read_settings`) written
+    into the pair before the band is built, so that the thumb is fitted to the band the pair
+    will map with (a wider s, a master margin), not to the default one."""
     from hhm_cli.build.builder import ensure_artifact
 
-    fit = fit_files(master_path, slave_path, finger_map)
+    settings_text = read_settings(settings) if settings is not None else ""
+    fit = replace(fit_files(master_path, slave_path, finger_map), settings_text=settings_text)
+    if settings_text:  # the settings' values, checked before the build and the output
+        check = Path(output).with_name(f".{Path(output).name}.settings-check.yaml")
+        try:
+            write_pair(fit, check, name)
+            load_pair(check)
+        except HandFileError as exc:  # name the user's file, not the scratch one
+            raise HandFileError(settings, exc.key, exc.problem) from None
+        finally:
+            check.unlink(missing_ok=True)
     write_pair(fit, output, name)
     built = ensure_artifact(output, progress=progress)
     band = fit_thumb_to_band(HybridMapper(built.artifact, load_pair(output)))

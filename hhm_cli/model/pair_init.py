@@ -39,11 +39,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.optimize import least_squares, linear_sum_assignment
 from scipy.spatial import cKDTree
 
 from hhm_cli.atomic import atomic_text
-from hhm_cli.errors import KinematicsError
+from hhm_cli.errors import HandFileError, KinematicsError
 from hhm_cli.model.hand_file import ROLES, load_hand
 from hhm_cli.model.kinematics import (
     FingerChain,
@@ -333,6 +334,9 @@ class PairFit:
     fits: tuple[FingerFit, ...]
     notes: tuple[str, ...] = ()
     """Comment lines written under the fits (e.g. the thumb's band refit)."""
+    settings_text: str = ""
+    """The ``build:`` and ``mapping:`` sections, verbatim with their comments
+    (:func:`read_settings`), written after the joint map."""
 
 
 def fit_files(
@@ -396,6 +400,38 @@ def write_pair(fit: PairFit, output: str | Path, name: str | None = None) -> Pat
                 f"offset: {math.degrees(j.offset_rad):.4f}}}"
             )
     lines += [f"# {n}" for n in fit.notes]
+    if fit.settings_text:
+        lines.append(fit.settings_text.rstrip("\n"))
     with atomic_text(output) as fh:
         fh.write("\n".join(lines) + "\n")
     return output
+
+
+SETTINGS_SECTIONS = ("build", "mapping")
+
+
+def read_settings(path: str | Path) -> str:
+    """The text of a settings file for ``hhm pair init --settings``: YAML with only the pair
+    file's ``build`` and ``mapping`` sections, kept verbatim (comments included) so that the
+    reasons for each setting travel into the pair file. Their values are validated with the
+    written pair (:func:`hhm_cli.model.pair_file.load_pair`), before any build."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+        doc = yaml.safe_load(text)
+    except OSError as exc:
+        raise HandFileError(path, "", f"cannot read: {exc.strerror or exc}") from exc
+    except yaml.YAMLError as exc:
+        raise HandFileError(path, "", f"not valid YAML: {str(exc).splitlines()[0]}") from exc
+    if doc is None:
+        return ""
+    if not isinstance(doc, dict):
+        raise HandFileError(path, "", f"expected a mapping of {', '.join(SETTINGS_SECTIONS)}")
+    unknown = [k for k in doc if k not in SETTINGS_SECTIONS]
+    if unknown:
+        raise HandFileError(
+            path,
+            str(unknown[0]),
+            f"unknown key (a settings file holds only: {', '.join(SETTINGS_SECTIONS)})",
+        )
+    return text
