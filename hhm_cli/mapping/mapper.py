@@ -205,8 +205,9 @@ class HybridMapper:
         settings = (self._weights, self._max_iter, self._tol, self._switch)
         rounds = params.pinch_rounds
         thumb_w = params.thumb_orientation_weight
-        self._params_track = pipeline.kernel_params(*settings, True, rounds, thumb_w)
-        self._params_independent = pipeline.kernel_params(*settings, False, rounds, thumb_w)
+        joint = params.pinch_closure == "joint"
+        self._params_track = pipeline.kernel_params(*settings, True, rounds, thumb_w, joint)
+        self._params_independent = pipeline.kernel_params(*settings, False, rounds, thumb_w, joint)
         self._state = pipeline.new_state(self._packed)
         self._row_out = pipeline.new_outputs(self._packed, 1)
         self._warm_up()

@@ -50,6 +50,7 @@ from hhm_cli.mapping.blend import (
     _select_with,
     blend_memory_size,
 )
+from hhm_cli.mapping.closure import close_pair
 from hhm_cli.model.ik import IkWeights, _carve1, _carve2, _pose
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 from hhm_cli.model.threads import run_ranges
@@ -282,9 +283,10 @@ def kernel_params(
     track: bool,
     pinch_rounds: int = 0,
     thumb_orientation_weight: float | None = None,
+    joint_closure: bool = False,
 ):
     """The scalar parameters of :func:`map_range`, in its order (the thumb's orientation
-    weight last: ``weights.orientation`` unless given)."""
+    weight: ``weights.orientation`` unless given; last, ``mapping.pinch_closure: joint``)."""
     thumb_w = weights.orientation if thumb_orientation_weight is None else thumb_orientation_weight
     return (
         float(weights.orientation),
@@ -301,6 +303,7 @@ def kernel_params(
         int(pinch_rounds),
         float(PINCH_STOP_M),
         float(thumb_w),
+        bool(joint_closure),
     )
 
 
@@ -411,6 +414,60 @@ def _pair_target(ints, floats, params, pair, m_pos, tip, out, mid):
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
+def _chain_of(ints, floats, fi):
+    """Slave finger ``fi`` as the IK's chain tuple (:func:`hhm_cli.model.ik.chain_arrays`)."""
+    sa, sb = ints[3][fi], ints[3][fi + 1]
+    c0, c1 = ints[4][fi], ints[5][fi]
+    return (
+        floats[4][sa:sb],
+        floats[5][sa:sb],
+        floats[6][fi],
+        floats[7][fi],
+        floats[8][c0:c1],
+        floats[9][c0:c1],
+        floats[10][fi],
+    )
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _close_the_pinch(
+    ints, floats, params, row, pair, thumb, finger, gain, weight, q, m_pos, q_out, q_joint_f,
+    scratch, vectors, memory,
+):  # fmt: skip
+    """``mapping.pinch_closure: joint`` for the pinching pair of row ``row``
+    (:mod:`hhm_cli.mapping.closure`): the goal is the gap of the two eq. (16) targets,
+    ``(1 - k)`` that of the joint-mapped tips plus ``k`` that of the Cartesian ones; the
+    thumb's and the finger's outputs are moved in place. ``q_joint_f``: the finger's joint
+    map; ``vectors`` rows 4-7 are free here."""
+    j_src, j_scale, j_offset = ints[20], floats[23], floats[24]
+    s_lo, s_hi = floats[8], floats[9]
+    chain_t, chain_f = _chain_of(ints, floats, thumb), _chain_of(ints, floats, finger)
+    t0, t1 = ints[4][thumb], ints[5][thumb]
+    f0, f1 = ints[4][finger], ints[5][finger]
+    goal, p_q, c_t, mid = vectors[4], vectors[5], vectors[6], vectors[7]
+    n_t = t1 - t0
+    q_joint_t = memory[:n_t]
+    for j in range(n_t):  # eq. (24), clamped, for the thumb
+        v = q[max(j_src[t0 + j], 0)] * j_scale[t0 + j] + j_offset[t0 + j]
+        q_joint_t[j] = min(max(v, s_lo[t0 + j]), s_hi[t0 + j])
+    rot = memory[n_t : n_t + 9].reshape((3, 3))
+    _pose(chain_t[0], chain_t[1], chain_t[2], chain_t[3], q_joint_t, rot, p_q, scratch)
+    for a in range(3):
+        goal[a] = (1.0 - gain) * p_q[a]
+    _pose(chain_f[0], chain_f[1], chain_f[2], chain_f[3], q_joint_f, rot, p_q, scratch)
+    _pair_target(ints, floats, params, pair, m_pos, ints[6][thumb], c_t, mid)
+    for a in range(3):
+        goal[a] += gain * c_t[a] - (1.0 - gain) * p_q[a]
+    _pair_target(ints, floats, params, pair, m_pos, ints[6][finger], c_t, mid)
+    for a in range(3):
+        goal[a] -= gain * c_t[a]
+    close_pair(
+        chain_t, chain_f, q_out[row, t0:t1], q_out[row, f0:f1], goal, weight,
+        memory[n_t + 9 :], scratch,
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
 def _master_tips(ints, floats, q, m_rot, m_pos, scratch):
     """Every master finger's tip pose for the master joints ``q`` (step 1)."""
     m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
@@ -483,6 +540,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
     select_iterations, track, limit_tol = params[6], params[7], params[9]
     pinch_rounds, pinch_stop, w_o_thumb = params[11], params[12], params[13]
+    joint_closure = params[14]
     prev_q, has_prev, prev_out = state
     q_out, k_out, f_out, thumb_out, residual, out_of_limits, failures, bad_input = outs
     n_mf = m_tip_local.shape[0]
@@ -721,6 +779,22 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                     scratch,
                 )
             if paired and (mode == 2 or not rounds_on) and first >= 0 and second >= 0:
+                if joint_closure and weight > 0.0:  # the rounds' smoothstep weight
+                    _close_the_pinch(
+                        ints, floats, params, row, pair, first, fi, gain, weight, q, m_pos,
+                        q_out, q_joint[0], scratch, vectors, blend_memory,
+                    )  # fmt: skip
+                    ta, tb = s_step_off[first], s_step_off[first + 1]
+                    _pose(
+                        s_steps[ta:tb],
+                        s_couple[ta:tb],
+                        s_tip_local[first],
+                        s_tip_rot[first],
+                        q_out[row, s_col_lo[first] : s_col_hi[first]],
+                        tip_rot,
+                        thumb_at,
+                        scratch,
+                    )  # the others keep their place relative to the thumb where it now is
                 n_sched = _append_others(sched, n_sched, n_fingers, first, second)
             if not rounds_on:
                 if is_thumb:

@@ -42,6 +42,8 @@ MAX_PINCH_ROUNDS = 50
 """Most pinch rounds a pair file may ask for (``mapping.pinch_rounds``)."""
 SEPARATIONS: tuple[str, ...] = ("scaled", "kept")
 """``mapping.separation``: see :attr:`MappingParams.separation`."""
+PINCH_CLOSURES: tuple[str, ...] = ("rounds", "joint")
+"""``mapping.pinch_closure``: see :attr:`MappingParams.pinch_closure`."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +123,12 @@ class MappingParams:
     the finger it pinches with, the thumb is solved again toward the finger's reached tip,
     then the finger again, up to this many rounds (alternating projections onto the two tips'
     workspaces, docs/mapping.md "Pinch rounds"); 0: one pass, thumb first."""
+    pinch_closure: str = "rounds"
+    """How the pinching pair's remaining gap is closed where its k is above 0.5: 'rounds'
+    (the pinch rounds alone, as many as ``pinch_rounds``) or 'joint' (after the blends, damped
+    Gauss-Newton steps of both chains together toward the gap of their eq. (16) targets, by
+    the same smoothstep weight: a continuous function of the one-pass answer, so no branch
+    switches; docs/mapping.md "Pinch closure")."""
 
 
 @dataclass(frozen=True)
@@ -368,6 +376,7 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
             "pinch_rounds",
             "separation",
             "thumb_orientation_weight",
+            "pinch_closure",
         ),
     )
     orientation = ctx.choice(
@@ -384,6 +393,9 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         spec.get("transition", d.transition), "mapping.transition", ("radial", "rbf")
     )
     separation = ctx.choice(spec.get("separation", d.separation), "mapping.separation", SEPARATIONS)
+    closure = ctx.choice(
+        spec.get("pinch_closure", d.pinch_closure), "mapping.pinch_closure", PINCH_CLOSURES
+    )
     values = {n: ctx.number(spec.get(n, getattr(d, n)), f"mapping.{n}") for n in names}
     for n in ("orientation_weight", "posture_weight"):
         if values[n] < 0:
@@ -412,4 +424,5 @@ def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
         pinch_rounds=int(rounds),
         separation=separation,
         thumb_orientation_weight=thumb_w,
+        pinch_closure=closure,
     )
