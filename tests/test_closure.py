@@ -15,7 +15,6 @@ import pytest
 from conftest import HANDS
 from scipy.optimize import minimize
 
-from hhm_cli.errors import HhmError
 from hhm_cli.mapping import closure
 from hhm_cli.model.hand_file import load_hand
 from hhm_cli.model.ik import chain_arrays, scratch_rows
@@ -93,17 +92,6 @@ def test_weight_zero_moves_nothing_and_limits_hold(ub_hand):
     assert left > 0.5
     assert (ct >= thumb.lower_rad).all() and (ct <= thumb.upper_rad).all()
     assert (cf >= index.lower_rad).all() and (cf <= index.upper_rad).all()
-
-
-def test_an_unknown_closure_is_refused_with_the_choices(tmp_path):
-    text = (HANDS / "paradigmatic_ubhand.yaml").read_text()
-    text = text.replace("master: paradigmatic.yaml", f"master: {HANDS / 'paradigmatic.yaml'}")
-    text = text.replace("slave: ubhand.yaml", f"slave: {HANDS / 'ubhand.yaml'}")
-    text = text.replace("mapping:\n", "mapping:\n  pinch_closure: glue\n")
-    path = tmp_path / "pair.yaml"
-    path.write_text(text)
-    with pytest.raises(HhmError, match=r"mapping\.pinch_closure.*glue.*rounds, joint"):
-        load_pair(path)
 
 
 def test_the_seed_pair_with_the_joint_closure_closes_and_streams_as_batch(seed_build):

@@ -100,14 +100,21 @@ def test_kept_output_stays_within_the_slave_limits_and_stream_equals_batch(mappe
     assert (batch.q_slave <= kept.slave.upper_rad).all()
 
 
-def test_an_unknown_separation_is_refused_with_the_choices(write_yaml, tmp_path):
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("separation: wide", r"mapping\.separation.*wide.*scaled, kept"),
+        ("pinch_closure: glue", r"mapping\.pinch_closure.*glue.*rounds, joint"),
+    ],
+)
+def test_an_unknown_mapping_choice_is_refused_with_the_choices(tmp_path, line, match):
     text = (HANDS / "paradigmatic_ubhand.yaml").read_text()
     text = text.replace("master: paradigmatic.yaml", f"master: {HANDS / 'paradigmatic.yaml'}")
     text = text.replace("slave: ubhand.yaml", f"slave: {HANDS / 'ubhand.yaml'}")
-    text = text.replace("mapping:\n", "mapping:\n  separation: wide\n")
+    text = text.replace("mapping:\n", f"mapping:\n  {line}\n")
     path = tmp_path / "pair.yaml"
     path.write_text(text)
-    with pytest.raises(HhmError, match=r"mapping\.separation.*wide.*scaled, kept"):
+    with pytest.raises(HhmError, match=match):
         load_pair(path)
 
 
