@@ -7,11 +7,11 @@ slave: allegro_right.yaml
 angle_unit: deg
 fingers: {thumb: thumb, index: index, middle: middle, ring: ring}
 joint_map:
-  # thumb <- master thumb: fit RMS 27.68 mm, largest 111.20 mm (refitted in the band to the Cartesian targets, 3804 samples in H_s; before: 40.38 mm)
-  'joint_12.0': {source: 'thumb_2', scale: 0.745417, offset: -16.1584}
-  'joint_13.0': {source: 'thumb_1', scale: 0.76077, offset: 141.0307}
-  'joint_14.0': {source: 'thumb_1', scale: 0.157021, offset: 80.2758}
-  'joint_15.0': {source: 'thumb_3', scale: 1.08277, offset: -17.4491}
+  # thumb <- master thumb: fit RMS 32.10 mm, largest 113.19 mm (refitted in the band to the Cartesian targets, 16289 samples in H_s; before: 39.17 mm)
+  'joint_12.0': {source: 'thumb_2', scale: 0.517026, offset: 0.2029}
+  'joint_13.0': {source: 'thumb_1', scale: 0.259155, offset: 89.4156}
+  'joint_14.0': {source: 'thumb_1', scale: 0.152337, offset: 71.2828}
+  'joint_15.0': {source: 'thumb_3', scale: 0.777366, offset: 0.2135}
   # index <- master index: fit RMS 22.57 mm, largest 43.68 mm (in each finger's {G} frame, lengths per reach)
   'joint_0.0': {source: 'index_1', scale: -1, offset: 0.0000}
   'joint_1.0': {source: 'index_2', scale: 1, offset: 0.0000}
@@ -27,21 +27,24 @@ joint_map:
   'joint_9.0': {source: 'ring_2', scale: 1, offset: 0.0000}
   'joint_10.0': {source: 'ring_3', scale: 1, offset: 0.0000}
   'joint_11.0': {source: 'ring_4', scale: 1, offset: 0.0000}
-# Added by hand after `hhm pair init` (docs/hands.md, build and mapping): the settings the
-# earlier hand-written Allegro pair used, chosen then on the 801-frame tips-to-tips motion:
-# a wider band than the paper's 1.2, master workspaces sampled 15 deg beyond the limits, and
-# a posture weight 30x the default. Judged on generated pinches (seeds 600-607, used for
-# nothing else; docs/mapping.md): gaps at most 0.62 mm, thumb steps at most 7.3x (14.9x with
-# the old hand-written thumb map; 96x at the default s = 1.2, where gaps are 0.04 mm).
+# Settings for `hhm pair init hands/paradigmatic.yaml hands/allegro_right.yaml -o
+# hands/paradigmatic_allegro.yaml --settings hands/settings/allegro.yaml` (docs/hands.md), written into
+# the pair before its thumb is fitted to the band. Band and weights are the seed pair's
+# (s = 2.2, 15 deg master margin, orientation 1e-2 / thumb 1e-3; docs/mapping.md, "The seed
+# pair's settings"), chosen on the UB Hand, not on this hand. Chosen on this hand's pinch
+# seeds 800-819, as the smallest worst step with every gap within 1 mm (docs/mapping.md,
+# "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
+# the joint closure at posture 3e-2: worst step 2.36x, none of 20 above 5x, gaps
+# 0.004 mm (two rounds at posture 3e-3: 3.88x, 0.004 mm).
 build:
   granularity_mm: 1.0
-  scale: 1.5
+  scale: 2.2
   master_limit_margin: 15
 mapping:
-  posture_weight: 3.0e-3
-  # Added 2026-12-15: this pair's b is 1.38 for the index (the slave's thumb-index hull is
-  # larger than the master's), so eq. (23) would make every master thumb-index gap 38 %
-  # wider on the Allegro; 'kept' places the two targets about the mapped midpoint at the
-  # master's own gap (docs/mapping.md "Separation"). hhm compare inside the index band:
-  # 0.00 mm median distance error against 9.20 scaled and 8.45 for the joint map.
+  posture_weight: 3.0e-2
+  orientation_weight: 1.0e-2
+  thumb_orientation_weight: 1.0e-3
+  tolerance_rad: 1.0e-8
+  pinch_rounds: 0
+  pinch_closure: joint
   separation: kept

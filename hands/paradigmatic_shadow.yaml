@@ -7,12 +7,12 @@ slave: shadow_right.yaml
 angle_unit: deg
 fingers: {thumb: thumb, index: index, middle: middle, ring: ring, little: little}
 joint_map:
-  # thumb <- master thumb: fit RMS 24.69 mm, largest 95.80 mm (refitted in the band to the Cartesian targets, 3869 samples in H_s; before: 44.18 mm)
-  'THJ5': {source: 'thumb_1', scale: 0.122244, offset: 44.5804}
-  'THJ4': {source: 'thumb_1', scale: 0.36432, offset: 103.7597}
-  'THJ3': {source: 'thumb_1', scale: -0.967867, offset: -40.7716}
-  'THJ2': {source: 'thumb_2', scale: 1.34624, offset: -127.9551}
-  'THJ1': {source: 'thumb_3', scale: 1.50406, offset: -24.4570}
+  # thumb <- master thumb: fit RMS 25.50 mm, largest 84.21 mm (refitted in the band to the Cartesian targets, 16289 samples in H_s; before: 35.17 mm)
+  'THJ5': {source: 'thumb_1', scale: 0.106239, offset: 28.2032}
+  'THJ4': {source: 'thumb_2', scale: 0.458586, offset: 33.7304}
+  'THJ3': {source: 'thumb_1', scale: 0.379616, offset: 44.6044}
+  'THJ2': {source: 'thumb_2', scale: 1.28918, offset: -127.0574}
+  'THJ1': {source: 'thumb_3', scale: 0.774868, offset: 35.8055}
   # index <- master index: fit RMS 5.83 mm, largest 18.99 mm (in each finger's {G} frame, lengths per reach)
   'FFJ4': {source: 'index_1', scale: 1, offset: 0.0000}
   'FFJ3': {source: 'index_2', scale: 1, offset: 0.0000}
@@ -34,9 +34,24 @@ joint_map:
   'LFJ3': {source: 'little_2', scale: 1, offset: 0.0000}
   'LFJ2': {source: 'little_3', scale: 1, offset: 0.0000}
   'LFJ1': {source: 'little_4', scale: 1, offset: 0.0000}
-# Added 2026-12-15 (docs/mapping.md, "Separation"): each pair's thumb-finger gap is the
-# master's, not b times it. Chosen on the authors' motion and pinch seeds 3100-3109 (worst
-# step 765x -> 144x); judged on seeds 3110-3129: worst pinch step 256x -> 175x, tripod 445x
-# -> 265x, worst pinch gap unchanged (0.70 mm).
+# Settings for `hhm pair init hands/paradigmatic.yaml hands/shadow_right.yaml -o
+# hands/paradigmatic_shadow.yaml --settings hands/settings/shadow.yaml` (docs/hands.md), written into
+# the pair before its thumb is fitted to the band. Band and weights are the seed pair's
+# (s = 2.2, 15 deg master margin, orientation 1e-2 / thumb 1e-3; docs/mapping.md, "The seed
+# pair's settings"), chosen on the UB Hand, not on this hand. Chosen on this hand's pinch
+# seeds 800-819, as the smallest worst step with every gap within 1 mm (docs/mapping.md,
+# "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
+# the joint closure at posture 3e-2: worst step 14.0x, 2 of 20 above 5x, gaps
+# 0.004 mm (one round: 12.4-40.6x and gaps of 4.5-14.7 mm).
+build:
+  granularity_mm: 1.0
+  scale: 2.2
+  master_limit_margin: 15
 mapping:
+  posture_weight: 3.0e-2
+  orientation_weight: 1.0e-2
+  thumb_orientation_weight: 1.0e-3
+  tolerance_rad: 1.0e-8
+  pinch_rounds: 0
+  pinch_closure: joint
   separation: kept

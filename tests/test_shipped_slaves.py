@@ -1,0 +1,123 @@
+"""Issue 11's bounds on every shipped URDF slave, at the settings it ships with: pinches close
+to 1 mm by the slave's own forward kinematics, on generated pinches whose seeds chose nothing
+(5300-5303; the settings were chosen on seeds 800-819) and at the tips-to-tips motion's
+contacts; the output within the limits, the stream equal to the batch, the URDF's mimic
+relations kept (read here from the URDF itself).
+
+The step bound (5x the master's step) is not asserted: it does not hold on every motion for
+three of these hands (docs/mapping.md, "Every shipped slave" has the figures)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from conftest import HANDS
+
+from hhm_cli.evaluation.motion import pinch_motion, tips_to_tips
+from hhm_cli.mapping.mapper import HybridMapper
+from hhm_cli.model.pair_file import load_pair
+
+PAIRS = (
+    "paradigmatic_allegro",
+    "paradigmatic_ability_fitted",
+    "paradigmatic_g1_dex3",
+    "paradigmatic_shadow",
+)
+SEEDS = range(5300, 5304)
+CONTACTS = {"index": 100, "middle": 300, "ring": 500, "little": 700}
+GAP_M = 1e-3
+
+
+@pytest.fixture(scope="module", params=PAIRS)
+def shipped(request, tmp_path_factory):
+    from hhm_cli.build.builder import ensure_artifact
+
+    path = HANDS / f"{request.param}.yaml"
+    out = tmp_path_factory.mktemp(request.param) / "artifact.h5"
+    return HybridMapper(ensure_artifact(path, output=out).artifact, load_pair(path))
+
+
+def _gap_m(mapper: HybridMapper, q_slave: np.ndarray, finger: str) -> float:
+    kin = mapper.slave
+    tips = [kin.finger(r).tip_pose(q_slave[kin.slices[r]])[1] for r in ("thumb", finger)]
+    return float(np.linalg.norm(tips[0] - tips[1]))
+
+
+def test_generated_pinches_close_within_a_millimetre(shipped):
+    paired = tuple(p.master_finger for p in shipped.pair_runtimes)
+    slave_of = {m: s for s, m in shipped.pair.finger_map.items()}
+    for seed in SEEDS:
+        motion = pinch_motion(shipped.master, np.random.default_rng(seed), fingers=paired)
+        batch = shipped.map_batch(motion.q)
+        row = motion.contact_rows[0]
+        finger = slave_of[motion.fingers_at(0)[0]]
+        assert _gap_m(shipped, batch.q_slave[row], finger) < GAP_M, (seed, finger)
+        assert (batch.q_slave >= shipped.slave.lower_rad).all()
+        assert (batch.q_slave <= shipped.slave.upper_rad).all()
+        if seed == SEEDS[0]:
+            shipped.reset()
+            stream = np.array([shipped.map(q).q_slave for q in motion.q])
+            shipped.reset()
+            np.testing.assert_allclose(stream, batch.q_slave, rtol=0, atol=1e-6)
+
+
+def test_the_tips_to_tips_contacts_close_where_the_pair_exists(shipped):
+    """Each slave finger whose pair was built closes its tips-to-tips contact to 1 mm (the
+    master's own tips there are within 0.5 mm, but for the little finger's 2.75 mm); a pair
+    left out is one the build's exact test found the tips cannot make."""
+    q = shipped.map_batch(tips_to_tips(801).q).q_slave
+    for s_role, m_role in shipped.pair.finger_map.items():
+        if s_role == "thumb" or m_role not in CONTACTS:
+            continue
+        if s_role not in shipped.pair_fingers:
+            continue
+        gap = _gap_m(shipped, q[CONTACTS[m_role]], s_role)
+        allowed = GAP_M + (2.75e-3 if m_role == "little" else 0.0)
+        assert gap < allowed, (s_role, gap)
+
+
+def test_the_urdf_mimic_relations_hold_in_the_output(shipped):
+    """Every ``<mimic>`` of the slave's URDF, read here with ElementTree, holds in the full
+    output (followers computed from their drivers) to 1e-9 rad. (The Ability's URDF names its
+    drivers without the hand's prefix; its hand file's couplings fix that, and so does this
+    test, by the prefix, not by reading the hand file.)"""
+    models = {f.chain.model_path for f in shipped.pair.slave.fingers}
+    (model,) = models  # each shipped slave is one model file
+    assert model.suffix == ".urdf"
+    motion = pinch_motion(shipped.master, np.random.default_rng(SEEDS[0]))
+    full = shipped.output_joints(shipped.map_batch(motion.q).q_slave)
+    col = {n: i for i, n in enumerate(shipped.output_joint_names())}
+    checked = 0
+    for joint in ET.parse(model).getroot().iter("joint"):
+        mimic, name = joint.find("mimic"), joint.get("name")
+        if mimic is None or name not in col:
+            continue
+        driver = mimic.get("joint")
+        if driver not in col:  # the Ability's URDF names "index_q1" for "Right_index_q1"
+            driver = f"{name.split('_')[0]}_{driver}"
+        mult = float(mimic.get("multiplier", 1.0))
+        off = float(mimic.get("offset", 0.0))
+        expected = mult * full[:, col[driver]] + off
+        np.testing.assert_allclose(full[:, col[name]], expected, atol=1e-9)
+        checked += 1
+    has_mimics = shipped.slave.joint_names != shipped.output_joint_names()
+    assert checked > 0 or not has_mimics
+
+
+@pytest.mark.parametrize(
+    ("pair", "settings"),
+    [
+        ("paradigmatic_allegro", "allegro"),
+        ("paradigmatic_ability_fitted", "ability"),
+        ("paradigmatic_g1_dex3", "g1_dex3"),
+        ("paradigmatic_shadow", "shadow"),
+    ],
+)
+def test_each_shipped_pair_carries_its_settings_file_verbatim(pair, settings):
+    """The pair files are ``hhm pair init … --settings hands/settings/X.yaml`` output: their
+    build and mapping sections are the settings file's text (a hand edit of one without the
+    other would leave the thumb fitted to another band)."""
+    text = (HANDS / "settings" / f"{settings}.yaml").read_text()
+    assert text.rstrip("\n") in (HANDS / f"{pair}.yaml").read_text()
