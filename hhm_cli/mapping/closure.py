@@ -37,8 +37,10 @@ STOP_M = 1e-6
 """The closure stops once the tips' gap is within this of its goal."""
 
 
+@numba.njit(cache=True, nogil=True)
 def memory_size(n_t: int, n_f: int) -> int:
-    """Floats of working memory :func:`close_pair` needs."""
+    """Floats of working memory :func:`close_pair` needs (compiled: the pipeline's
+    ``map_range`` sizes its memory with it)."""
     return 9 + 6 + 6 * (n_t + n_f) + 9 + 9 + n_t + n_f
 
 

@@ -51,6 +51,7 @@ from hhm_cli.mapping.blend import (
     blend_memory_size,
 )
 from hhm_cli.mapping.closure import close_pair
+from hhm_cli.mapping.closure import memory_size as closure_memory
 from hhm_cli.model.ik import IkWeights, _carve1, _carve2, _pose
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 from hhm_cli.model.threads import run_ranges
@@ -512,7 +513,9 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
         + 12 * n_mf
         + 10 * max_n
         + 69  # see the carving at the top of _map_rows
-        + blend_memory_size(max_n, max_model, 1)
+        + max(  # the blends' memory, which the pinch closure reuses between them
+            blend_memory_size(max_n, max_model, 1), max_n + 9 + closure_memory(max_n, max_n)
+        )
     )
     flags = (
         np.zeros(1, dtype=np.int64),
