@@ -108,6 +108,8 @@ def test_pair_init_settings_go_into_the_file_before_the_band_fit(tmp_path):
         ("build:\n  scale: 2.0\nfingers: {}\n", "fingers: unknown key (a settings file holds only"),
         ("mapping:\n  posture: 1\n", "mapping.posture: unknown key (valid keys: "),
         ("build:\n  scale: -1\n", "build.scale: the hull scale s must be within"),
+        ("build: [\n", "not valid YAML"),
+        ("- scale\n", "expected a mapping of build, mapping"),
     ],
 )  # fmt: skip
 def test_bad_settings_are_one_line_naming_the_file_and_nothing_is_written(tmp_path, text, problem):
