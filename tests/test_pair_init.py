@@ -140,3 +140,15 @@ def test_a_slave_joint_no_master_joint_matches_is_held():
     ]  # fmt: skip
     ring = {j.slave_joint: j for j in next(f for f in fit.fits if f.role == "ring").joints}
     assert little["LFJ4"].scale == ring["RFJ4"].scale
+
+
+def test_a_missing_settings_file_is_one_line_and_nothing_is_written(tmp_path):
+    out = tmp_path / "pair.yaml"
+    missing = tmp_path / "absent.yaml"
+    proc = _hhm(
+        "pair", "init", str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml"),
+        "-o", str(out), "--settings", str(missing), cache=tmp_path / "cache",
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr == f"hhm: error: {missing}: cannot read: No such file or directory\n"
+    assert not out.exists()
