@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import fcntl
 from pathlib import Path
 
 import pytest
@@ -37,12 +38,30 @@ def paradigmatic_doc() -> dict:
 
 
 @pytest.fixture(scope="session")
-def seed_build(tmp_path_factory):
-    """The seed pair built once per test session at the default parameters (about 25 s)."""
+def shared_build(tmp_path_factory, worker_id):
+    """``ensure_artifact`` of a shipped pair, built once per test run however many pytest-xdist
+    workers ask for it: into a folder the workers share, under a lock per pair, so a second
+    worker waits for the first's build and then reads it (a build takes 20-30 s; two at once
+    on two cores take as long as both in a row, and starve the rest of the suite)."""
     from hhm_cli.build.builder import ensure_artifact
 
-    out = tmp_path_factory.mktemp("artifact") / "seed.h5"
-    return ensure_artifact(HANDS / "paradigmatic_ubhand.yaml", out)
+    root = tmp_path_factory.getbasetemp()
+    shared = (root.parent if worker_id != "master" else root) / "shared_builds"
+    shared.mkdir(exist_ok=True)
+
+    def _build(pair_file: Path):
+        out = shared / f"{pair_file.stem}.h5"
+        with open(shared / f"{pair_file.stem}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            return ensure_artifact(pair_file, out)
+
+    return _build
+
+
+@pytest.fixture(scope="session")
+def seed_build(shared_build):
+    """The seed pair built once per test run at the default parameters (about 25 s)."""
+    return shared_build(HANDS / "paradigmatic_ubhand.yaml")
 
 
 @pytest.fixture(scope="session")

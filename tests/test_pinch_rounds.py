@@ -19,13 +19,14 @@ import pytest
 
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.motion import pinch_motion
-from hhm_cli.evaluation.pinches import evaluate_pinches
+from hhm_cli.evaluation.pinches import draw_pinches, evaluate_pinches
 from hhm_cli.mapping import pipeline
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.model import threads
 from hhm_cli.model.pair_file import load_pair
 
 JUDGED = list(range(3000, 3020))
+FIFTY = list(range(3000, 3050))
 
 
 def _variant(seed_build, seed_pair, **mapping) -> HybridMapper:
@@ -34,20 +35,29 @@ def _variant(seed_build, seed_pair, **mapping) -> HybridMapper:
 
 
 @pytest.fixture(scope="module")
+def judged_motions(seed_mapper):
+    """The pinches of seeds 3000-3049, drawn once for every mapping of the seed pair below
+    (the tests that share them run on one worker: their ``xdist_group``)."""
+    return draw_pinches(seed_mapper, FIFTY)
+
+
+@pytest.fixture(scope="module")
 def one_pass(seed_build, seed_pair):
     """The seed pair without pinch rounds (the thumb's miss moves the finger, once)."""
     return _variant(seed_build, seed_pair, pinch_rounds=0)
 
 
-def test_generated_pinches_close_to_half_a_millimetre(seed_mapper, one_pass):
+@pytest.mark.xdist_group("seed_pinches")
+def test_generated_pinches_close_to_half_a_millimetre(seed_mapper, one_pass, judged_motions):
     """Twenty generated pinches (rest -> a random reachable master pinch -> rest): the slave
     thumb-finger gap at contact, by Pinocchio FK of the output, is at most 0.5 mm with the
     shipped pair; in one pass the same pinches stay open by more than 1 mm somewhere, so the
     bound is what the rounds do. Smoothness is not paid for it: the worst slave step over the
     master step is within 10 % of the one-pass mapping's."""
     assert seed_mapper.pair.mapping.pinch_rounds == 2
-    rounds = evaluate_pinches(seed_mapper, JUDGED)
-    once = evaluate_pinches(one_pass, JUDGED)
+    motions = judged_motions[: len(JUDGED)]
+    rounds = evaluate_pinches(seed_mapper, JUDGED, motions=motions)
+    once = evaluate_pinches(one_pass, JUDGED, motions=motions)
     assert max(o.gap_mm for o in rounds) <= 0.5
     assert max(o.gap_mm for o in once) > 1.0
     worst = max(o.worst_step_ratio for o in rounds)
@@ -131,16 +141,16 @@ def test_bad_pinch_rounds_is_one_clear_line(write_yaml, seed_pair, value, proble
         load_pair(write_yaml("pair.yaml", doc))
 
 
+@pytest.mark.xdist_group("seed_pinches")
 def test_fingers_stay_within_five_times_the_master_step_on_fifty_judged_pinches(
-    seed_build, seed_pair, seed_mapper
+    seed_build, seed_pair, seed_mapper, judged_motions
 ):
     """The seed pair's fingers, held by their orientation weight (1e-2), move at most 5x the
     master's largest step on every frame of the 50 generated pinches of seeds 3000-3049 (chose
     nothing; docs/mapping.md, "The seed pair's settings"), and every pinch closes to 0.5 mm.
     With the default weight the same fingers swing past 5x (the ring abduction 37 deg in one
     frame on seed 3009), so the bound is the weight's doing."""
-    judged = list(range(3000, 3050))
-    outcomes = evaluate_pinches(seed_mapper, judged)
+    outcomes = evaluate_pinches(seed_mapper, FIFTY, motions=judged_motions)
     fingers = [r for r in seed_mapper.slave.slices if r != "thumb"]
     assert max(max(o.step_ratio[r] for r in fingers) for o in outcomes) <= 5.0
     assert max(o.gap_mm for o in outcomes) <= 0.5
@@ -148,5 +158,5 @@ def test_fingers_stay_within_five_times_the_master_step_on_fifty_judged_pinches(
         seed_build, seed_pair, orientation_weight=1e-4, thumb_orientation_weight=None,
         pinch_rounds=1,
     )  # fmt: skip
-    before = evaluate_pinches(light, judged[:20])
+    before = evaluate_pinches(light, FIFTY[:20], motions=judged_motions[:20])
     assert max(max(o.step_ratio[r] for r in fingers) for o in before) > 5.0

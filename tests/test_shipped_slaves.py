@@ -31,12 +31,9 @@ GAP_M = 1e-3
 
 
 @pytest.fixture(scope="module", params=PAIRS)
-def shipped(request, tmp_path_factory):
-    from hhm_cli.build.builder import ensure_artifact
-
+def shipped(request, shared_build):
     path = HANDS / f"{request.param}.yaml"
-    out = tmp_path_factory.mktemp(request.param) / "artifact.h5"
-    return HybridMapper(ensure_artifact(path, output=out).artifact, load_pair(path))
+    return HybridMapper(shared_build(path).artifact, load_pair(path))
 
 
 def _gap_m(mapper: HybridMapper, q_slave: np.ndarray, finger: str) -> float:

@@ -101,6 +101,28 @@ def evaluate_motion(
     return PinchOutcome(seed, "+".join(touching), gap, master_gap, ratio, gain_step, floors)
 
 
+def draw_pinches(
+    mapper: HybridMapper,
+    seeds: list[int],
+    finger: str | None = None,
+    frames: int = 401,
+    kind: str = "pinch",
+) -> list[Motion]:
+    """One generated pinch motion per seed (``numpy.random.default_rng(seed)``); ``kind`` as
+    :data:`hhm_cli.evaluation.motion.PINCH_KINDS`. Pinches are drawn only with the master
+    fingers of the artifact's pairs: a finger the slave lacks, or whose pair was left out (its
+    tips cannot meet), has no pinch to close. Why apart from :func:`evaluate_pinches`: the
+    drawing (bounded least squares from random starts, about a second a motion) costs far more
+    than the mapping, so comparing mappings of one pair on the same motions draws them once."""
+    paired = tuple(p.master_finger for p in mapper.pair_runtimes)
+    return [
+        pinch_motion(
+            mapper.master, np.random.default_rng(seed), finger, frames, fingers=paired, kind=kind
+        )
+        for seed in seeds
+    ]
+
+
 def evaluate_pinches(
     mapper: HybridMapper,
     seeds: list[int],
@@ -109,16 +131,16 @@ def evaluate_pinches(
     kind: str = "pinch",
     floor: bool = False,
     reach_slack_m: float = REACH_SLACK_M,
+    motions: list[Motion] | None = None,
 ) -> list[PinchOutcome]:
-    """One generated pinch motion per seed (``numpy.random.default_rng(seed)``), mapped and
-    measured; ``kind`` as :data:`hhm_cli.evaluation.motion.PINCH_KINDS`. Pinches are drawn
-    only with the master fingers of the artifact's pairs: a finger the slave lacks, or whose
-    pair was left out (its tips cannot meet), has no pinch to close. ``floor`` adds each
-    motion's step floors (a few seconds a motion)."""
-    paired = tuple(p.master_finger for p in mapper.pair_runtimes)
-    out = []
-    for seed in seeds:
-        rng = np.random.default_rng(seed)
-        motion = pinch_motion(mapper.master, rng, finger, frames, fingers=paired, kind=kind)
-        out.append(evaluate_motion(mapper, motion, seed, floor, reach_slack_m))
-    return out
+    """The motions of :func:`draw_pinches` (or ``motions``, drawn by it for these seeds and
+    a pair with the same master and pairs), mapped and measured. ``floor`` adds each motion's
+    step floors (a few seconds a motion)."""
+    if motions is None:
+        motions = draw_pinches(mapper, seeds, finger, frames, kind)
+    elif len(motions) != len(seeds):
+        raise HhmError(f"{len(motions)} motions for {len(seeds)} seeds")
+    return [
+        evaluate_motion(mapper, motion, seed, floor, reach_slack_m)
+        for seed, motion in zip(seeds, motions)
+    ]
