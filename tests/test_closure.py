@@ -1,5 +1,5 @@
 """``mapping.pinch_closure: joint`` (hhm_cli/mapping/closure.py): the pinching pair's gap
-closed by damped steps of both chains at once.
+closed by both chains at once, at the configuration nearest to the blends' answer.
 
 The expectations are independent of the kernel: the tips come from the numpy forward
 kinematics, the minimum-norm step from scipy's SLSQP on the exact (nonlinear) constraint, and
@@ -57,17 +57,19 @@ def _min_norm(thumb, finger, x0, goal):
     )
 
 
-def test_a_reachable_gap_closes_with_the_least_joint_motion(ub_hand):
+def test_a_reachable_gap_closes_at_the_nearest_configuration(ub_hand):
     """From configurations whose tips are 1-3 mm apart, the closure reaches the goal (numpy
-    FK) and moves the joints no more than scipy's minimum-norm solution of the exact
-    constraint does, to 10 % (the damping shortens early steps, the iteration then needs a
-    little more)."""
+    FK) at the configuration nearest to where it started: scipy's SLSQP solution of the
+    exact (nonlinear) constraint, to 1e-5 rad. Some starts have a joint at a limit, so the
+    held joints are checked too."""
     thumb, index = ub_hand.finger("thumb"), ub_hand.finger("index")
     rng = np.random.default_rng(5)
     done = 0
-    while done < 5:
+    while done < 8:
         q_t = rng.uniform(thumb.lower_rad, thumb.upper_rad) * 0.6 + 0.2 * thumb.upper_rad
         q_f = rng.uniform(index.lower_rad, index.upper_rad) * 0.6 + 0.2 * index.upper_rad
+        if done % 2:  # a finger joint at its upper limit
+            q_f[1] = index.upper_rad[1]
         gap = _gap(thumb, index, q_t, q_f)
         goal = gap * (1.0 - 2e-3 / np.linalg.norm(gap))  # 2 mm closer along the gap
         ct, cf, left = _close(thumb, index, q_t, q_f, goal, 1.0)
@@ -76,8 +78,7 @@ def test_a_reachable_gap_closes_with_the_least_joint_motion(ub_hand):
         x0 = np.concatenate([q_t, q_f])
         res = _min_norm(thumb, index, x0, goal)
         assert res.success
-        ours = np.linalg.norm(np.concatenate([ct, cf]) - x0)
-        assert ours <= 1.1 * np.linalg.norm(res.x - x0) + 1e-9
+        np.testing.assert_allclose(np.concatenate([ct, cf]), res.x, rtol=0, atol=1e-5)
         done += 1
 
 

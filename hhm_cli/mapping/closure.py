@@ -8,17 +8,21 @@ points), each frame's projections can end at a different one of them, and the ou
 147x the master's step on pinch seeds 800-819, where the one-pass mapping steps at most
 2.7x and the step floor of any mapping is below 1.5x.
 
-Instead: after the blends, a few damped Gauss-Newton steps of the stacked problem
+Instead: after the blends, the configuration of thumb and finger nearest to the blends'
+answer ``b`` (Euclidean in the joints, within the limits) whose tips' gap is the one eq. (16)
+asks of the two tips, ``(1 - k) (p_{T,Q} - p_{F,Q}) + k (p_{T,C} - p_{F,C})``, approached by
+the same smoothstep weight as the rounds: a projection onto the set of configurations with
+that gap, by sequential quadratic programming (:func:`close_pair`). A projection depends only
+on the point projected and the set, both continuous in the master's motion, so the closure
+cannot switch branches where its set is smooth; it moves the pair only as far as the gap
+needs, and not at all where the blends already meet their targets (inside H with reachable
+targets: q_C exactly, as the paper).
 
-    min  |J_T dq_T - J_F dq_F + r|^2 + lambda |dq|^2,   r = (p_T - p_F) - goal,
-
-from the blends' answer (``dq = -J^T (J J^T + lambda I)^-1 r``, joints at a limit that the
-step pushes further frozen), where ``goal`` is the gap that eq. (16) asks of the two tips:
-``(1 - k) (p_{T,Q} - p_{F,Q}) + k (p_{T,C} - p_{F,C})``, approached by the same smoothstep
-weight as the rounds. A fixed, damped iteration from a continuous start is continuous in
-its inputs, so the closure cannot switch branches on its own; it moves the pair only along
-the gap, as little as it can (the minimum-norm step), and not at all where the blends
-already meet their targets (inside H with reachable targets: q_C exactly, as the paper).
+Until 2026-12-21 the closure was damped Gauss-Newton steps from ``b`` (each the minimum-norm
+step from the last iterate), which end on the set but not at its nearest point: where the
+gap needed a long move and a joint met its limit on the way, the end point depended on the
+iteration's path, and the Shadow's ring abduction jumped 14x the master's step in one frame
+(pinch seed 817), where the projection steps 4.4x.
 """
 
 from __future__ import annotations
@@ -28,20 +32,26 @@ import numpy as np
 
 from hhm_cli.model.ik import _carve1, _carve2, _pose_jacobian
 
-DAMPING_M = 1e-2
-"""sqrt(lambda): a direction in which the pair's tips move less than this per radian is
-damped, so a near-singular chain (a finger close to straight) is not thrown across its range
-to close a millimetre; chosen as a tenth of a finger's length (no motion was used)."""
-ITERATIONS = 20
+LAMBDA_REL = 1e-6
+"""Damping of the 3x3 system, relative to its mean eigenvalue: it keeps a near-singular pair
+(tips that cannot move apart in some direction) from a huge step, and biases the answer by
+about this fraction of the gap's correction (1e-7 m on the Shadow's ring pinch of seed 817,
+where the closure moves the joints 0.35 rad)."""
+STEP_CAP_RAD = 0.2
+"""The most a joint moves in one iteration (a trust region): a linearisation is not trusted
+further than this."""
+ITERATIONS = 30
 STOP_M = 1e-6
-"""The closure stops once the tips' gap is within this of its goal."""
+"""The closure stops once the tips' gap is within this of its goal and an iteration moved
+no joint more than :data:`STOP_RAD`."""
+STOP_RAD = 1e-9
 
 
 @numba.njit(cache=True, nogil=True)
 def memory_size(n_t: int, n_f: int) -> int:
     """Floats of working memory :func:`close_pair` needs (compiled: the pipeline's
     ``map_range`` sizes its memory with it)."""
-    return 9 + 6 + 6 * (n_t + n_f) + 9 + 9 + n_t + n_f
+    return 9 + 6 + 6 * (n_t + n_f) + 9 + 12 + 7 * (n_t + n_f)
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
@@ -52,8 +62,18 @@ def _tip_jacobian(chain, q, rot, pos, jac_p, jac_w, scratch):
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def close_pair(chain_t, chain_f, q_t, q_f, goal, weight, memory, scratch):
-    """Move ``q_t`` and ``q_f`` (in place, within their chains' limits) so that the tips' gap
-    ``p_T - p_F`` goes a fraction ``weight`` of the way from where it is to ``goal`` (3,).
+    """Move ``q_t`` and ``q_f`` (in place, within their chains' limits) to the configuration
+    nearest to where they are (Euclidean in the joints) whose tips' gap ``p_T - p_F`` has gone
+    a fraction ``weight`` of the way from where it is to ``goal`` (3,).
+
+    Sequential quadratic programming with the identity as the Hessian: each iteration solves
+    the constraint linearised at the current ``q``, ``g(q) + J (x - q) = aim``, for the ``x``
+    nearest the start ``b``, ``x = b - J^T (J J^T)^-1 (g(q) - aim + J (b - q))``, with the
+    joints that would leave their limits held at them (the rest solve again), and moves to it
+    (at most :data:`STEP_CAP_RAD` a joint). Its fixed point is the projection's (the
+    constraint met, ``x - b`` in the row space of J), so the answer depends on where the
+    blends put the pair and on the goal only, not on how the iteration got there.
+
     ``chain_*`` as :func:`hhm_cli.model.ik.chain_arrays` (limits at 4 and 5); ``memory`` of
     :func:`memory_size` floats, ``scratch`` the pose kernel's (rows, 3). Returns the gap's
     remaining distance from its goal (m)."""
@@ -66,61 +86,100 @@ def close_pair(chain_t, chain_f, q_t, q_f, goal, weight, memory, scratch):
     jwt, at = _carve2(memory, at, 3, n_t)
     jwf, at = _carve2(memory, at, 3, n_f)
     a, at = _carve2(memory, at, 3, 3)
-    r, at = _carve1(memory, at, 3)
+    c, at = _carve1(memory, at, 3)
     y, at = _carve1(memory, at, 3)
+    rhs, at = _carve1(memory, at, 3)
     aim, at = _carve1(memory, at, 3)
     free_t, at = _carve1(memory, at, n_t)
     free_f, at = _carve1(memory, at, n_f)
+    b_t, at = _carve1(memory, at, n_t)
+    b_f, at = _carve1(memory, at, n_f)
+    d_t, at = _carve1(memory, at, n_t)
+    d_f, at = _carve1(memory, at, n_f)
+    x_t, at = _carve1(memory, at, n_t)
+    x_f, at = _carve1(memory, at, n_f)
     lo_t, hi_t, lo_f, hi_f = chain_t[4], chain_t[5], chain_f[4], chain_f[5]
-    lam = DAMPING_M * DAMPING_M
+    for j in range(n_t):
+        b_t[j] = q_t[j]
+    for j in range(n_f):
+        b_f[j] = q_f[j]
     _tip_jacobian(chain_t, q_t, rot, p_t, jt, jwt, scratch)
     _tip_jacobian(chain_f, q_f, rot, p_f, jf, jwf, scratch)
     for i in range(3):
         aim[i] = (1.0 - weight) * (p_t[i] - p_f[i]) + weight * goal[i]
-    left = 0.0
     for _ in range(ITERATIONS):
         left = 0.0
-        for i in range(3):
-            r[i] = p_t[i] - p_f[i] - aim[i]
-            left += r[i] * r[i]
+        for i in range(3):  # c = g(q) - aim + J (b - q), J = [J_T, -J_F]
+            acc = p_t[i] - p_f[i] - aim[i]
+            left += acc * acc
+            for j in range(n_t):
+                acc += jt[i, j] * (b_t[j] - q_t[j])
+            for j in range(n_f):
+                acc -= jf[i, j] * (b_f[j] - q_f[j])
+            c[i] = acc
         left = np.sqrt(left)
-        if left < STOP_M:
-            break
         for j in range(n_t):
-            free_t[j] = 1.0
+            free_t[j], d_t[j] = 1.0, 0.0
         for j in range(n_f):
-            free_f[j] = 1.0
-        for _pass in range(n_t + n_f + 1):  # each pass frees no joint, or freezes one more
+            free_f[j], d_f[j] = 1.0, 0.0
+        for _pass in range(n_t + n_f + 1):  # each pass holds more joints, or is the last
+            trace = 0.0
             for i in range(3):
                 for k in range(3):
-                    acc = lam if i == k else 0.0
+                    acc = 0.0
                     for j in range(n_t):
                         acc += free_t[j] * jt[i, j] * jt[k, j]
                     for j in range(n_f):
                         acc += free_f[j] * jf[i, j] * jf[k, j]
                     a[i, k] = acc
-            _solve3(a, r, y)
-            frozen = False
-            for j in range(n_t):  # dq_T = -J_T^T y
+                trace += a[i, i]
+                rhs[i] = c[i]  # the held joints' moves are part of the right-hand side
+                for j in range(n_t):
+                    rhs[i] += (1.0 - free_t[j]) * jt[i, j] * d_t[j]
+                for j in range(n_f):
+                    rhs[i] -= (1.0 - free_f[j]) * jf[i, j] * d_f[j]
+            if trace <= 0.0:  # every joint held (or none moves a tip): no step is left
+                break
+            for i in range(3):
+                a[i, i] += LAMBDA_REL * trace / 3.0
+            _solve3(a, rhs, y)
+            held = False
+            for j in range(n_t):  # x_T = b_T - J_T^T y
                 if free_t[j] == 0.0:
                     continue
                 d = -(jt[0, j] * y[0] + jt[1, j] * y[1] + jt[2, j] * y[2])
-                if (d > 0.0 and q_t[j] >= hi_t[j]) or (d < 0.0 and q_t[j] <= lo_t[j]):
-                    free_t[j], frozen = 0.0, True
-            for j in range(n_f):  # dq_F = +J_F^T y
+                v = b_t[j] + d
+                if v > hi_t[j] or v < lo_t[j]:
+                    free_t[j], held = 0.0, True
+                    d_t[j] = min(max(v, lo_t[j]), hi_t[j]) - b_t[j]
+                else:
+                    d_t[j] = d
+            for j in range(n_f):  # x_F = b_F + J_F^T y
                 if free_f[j] == 0.0:
                     continue
                 d = jf[0, j] * y[0] + jf[1, j] * y[1] + jf[2, j] * y[2]
-                if (d > 0.0 and q_f[j] >= hi_f[j]) or (d < 0.0 and q_f[j] <= lo_f[j]):
-                    free_f[j], frozen = 0.0, True
-            if not frozen:
+                v = b_f[j] + d
+                if v > hi_f[j] or v < lo_f[j]:
+                    free_f[j], held = 0.0, True
+                    d_f[j] = min(max(v, lo_f[j]), hi_f[j]) - b_f[j]
+                else:
+                    d_f[j] = d
+            if not held:
                 break
+        moved = 0.0
         for j in range(n_t):
-            d = -free_t[j] * (jt[0, j] * y[0] + jt[1, j] * y[1] + jt[2, j] * y[2])
-            q_t[j] = min(max(q_t[j] + d, lo_t[j]), hi_t[j])
+            x_t[j] = b_t[j] + d_t[j] - q_t[j]
+            moved = max(moved, abs(x_t[j]))
         for j in range(n_f):
-            d = free_f[j] * (jf[0, j] * y[0] + jf[1, j] * y[1] + jf[2, j] * y[2])
-            q_f[j] = min(max(q_f[j] + d, lo_f[j]), hi_f[j])
+            x_f[j] = b_f[j] + d_f[j] - q_f[j]
+            moved = max(moved, abs(x_f[j]))
+        if left < STOP_M and moved < STOP_RAD:
+            break
+        scale = 1.0 if moved <= STEP_CAP_RAD else STEP_CAP_RAD / moved
+        for j in range(n_t):
+            q_t[j] = min(max(q_t[j] + scale * x_t[j], lo_t[j]), hi_t[j])
+        for j in range(n_f):
+            q_f[j] = min(max(q_f[j] + scale * x_f[j], lo_f[j]), hi_f[j])
         _tip_jacobian(chain_t, q_t, rot, p_t, jt, jwt, scratch)
         _tip_jacobian(chain_f, q_f, rot, p_f, jf, jwf, scratch)
     left = 0.0
