@@ -190,24 +190,37 @@ def test_cartesian_map_equals_eqs_22_23(seed_build):
 
 
 def test_cartesian_map_pulls_outside_targets_onto_the_slave_hull(seed_build):
-    """mapping.pull_into_slave_hull: a target outside S_H moves radially toward g_S onto
-    the hull's boundary; a target inside stays where eqs. (22)-(23) put it."""
+    """mapping.pull_into_slave_hull: a target outside S_H goes to the hull's nearest point
+    (trimesh's closest point of each face, the least over the faces: a different
+    algorithm); a target inside stays where eqs. (22)-(23) put it; and the pull never moves
+    a target further than the unpulled one moved (nearest-point maps onto convex sets are
+    non-expansive), which the radial pull of before broke on thin hulls."""
+    import trimesh
+
     rng = np.random.default_rng(5)
     for pair in seed_build.artifact.pairs:
         t_mg, t_sg = pair.master.transform_g_in_hand, pair.slave.transform_g_in_hand
-        equations = pair.slave.hull.equations
+        hull = pair.slave.hull
         plain = CartesianMap.from_frames(t_mg, t_sg, pair.b)
-        pulled = CartesianMap.from_frames(t_mg, t_sg, pair.b, equations)
+        pulled = CartesianMap.from_frames(t_mg, t_sg, pair.b, hull)
         pts = pair.master.centroid_m + rng.normal(scale=0.04, size=(400, 3))
         free, moved = plain.apply(pts), pulled.apply(pts)
-        outside = (free @ equations[:, :3].T + equations[:, 3]).max(axis=1) > 0.0
+        outside = hull.signed_distance(free) > 0.0
         assert 20 < outside.sum() < 380
         np.testing.assert_allclose(moved[~outside], free[~outside], rtol=0, atol=1e-15)
-        boundary = (moved[outside] @ equations[:, :3].T + equations[:, 3]).max(axis=1)
-        np.testing.assert_allclose(boundary, 0.0, atol=1e-12)
-        g_s = pair.slave.centroid_m
-        direction = np.cross(moved[outside] - g_s, free[outside] - g_s)
-        np.testing.assert_allclose(direction, 0.0, atol=1e-12)  # along the ray from g_S
+        tri = hull.vertices_m[hull.faces]
+        out_pts = free[outside]
+        each = trimesh.triangles.closest_point(
+            np.tile(tri, (len(out_pts), 1, 1)), np.repeat(out_pts, len(tri), axis=0)
+        ).reshape(len(out_pts), len(tri), 3)
+        nearest = each[
+            np.arange(len(out_pts)), np.linalg.norm(each - out_pts[:, None], axis=2).argmin(1)
+        ]
+        np.testing.assert_allclose(moved[outside], nearest, rtol=0, atol=1e-12)
+        near = pts + rng.normal(scale=1e-3, size=pts.shape)
+        step_pulled = np.linalg.norm(pulled.apply(near) - moved, axis=1)
+        step_free = np.linalg.norm(plain.apply(near) - free, axis=1)
+        assert (step_pulled <= step_free + 1e-12).all()
 
 
 def test_orientation_compensation_maps_home_to_home(seed_build, seed_pair):

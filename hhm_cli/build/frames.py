@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hhm_cli.build.hull import Hull, nearest_points
 from hhm_cli.errors import BuildError
 from hhm_cli.model.kinematics import FingerChain
 
@@ -56,23 +57,25 @@ def scale_b(
 @dataclass(frozen=True)
 class CartesianMap:
     """Eqs. (22)-(23) for one pair as ``p_slave = linear @ p_master + offset_m``, optionally
-    followed by a radial pull of targets that fall outside the slave hull back onto it.
+    followed by a pull of targets that fall outside the slave hull onto its nearest point.
 
     Why the pull: eq. (21) matches the hulls' extents along {G} x only, so some master hull
     points land outside the slave hull, where the slave thumb and finger cannot both reach
     (seed pair, middle pinch: 1.6 mm outside, thumb 2 mm short). Both tips of a master pinch
-    share one target, and pulling that target toward ``g_S`` until it is on the slave hull
-    keeps it shared and (nearly) reachable, so a pinch stays a pinch. Points inside the
-    slave hull are unchanged; the pull is continuous (the gauge of a convex hull is).
+    share one target, and pulling that target onto the slave hull keeps it shared and
+    (nearly) reachable, so a pinch stays a pinch. Points inside the slave hull are unchanged.
+    The pull is to the nearest point of the hull (:func:`hhm_cli.build.hull.nearest_on_hull`),
+    which never moves faster than the unpulled target; until 2026-12-21 it was radial toward
+    ``g_S``, which on a thin hull (the G1 Dex3's, its fingers flexing in planes) turned a
+    0.19 mm step of the target into 2.7 mm (pinch seed 805).
     """
 
     linear: np.ndarray
     """(3, 3) ``b R_SG R_MG^T``."""
     offset_m: np.ndarray
     """(3,) ``g_S - linear @ g_M``."""
-    slave_centroid_m: np.ndarray | None = None
-    slave_gauge_normals: np.ndarray | None = None
-    """(F, 3) ``n_j / r_j`` of the slave hull about ``g_S``; None: no pull (eq. 23 only)."""
+    slave_hull: Hull | None = None
+    """The slave hull S_H the targets are pulled onto; None: no pull (eq. 23 only)."""
     keep_separation: bool = False
     """Place a pair's two targets about the mapped midpoint at the master's separation
     (``mapping.separation: kept``; the compiled pipeline's ``_pair_target`` does it)."""
@@ -88,33 +91,22 @@ class CartesianMap:
         transform_mg_in_hand: np.ndarray,
         transform_sg_in_hand: np.ndarray,
         b: float,
-        slave_hull_equations: np.ndarray | None = None,
+        slave_hull: Hull | None = None,
         keep_separation: bool = False,
     ) -> CartesianMap:
         rot = transform_sg_in_hand[:3, :3] @ transform_mg_in_hand[:3, :3].T
         linear = b * rot
-        g_s = transform_sg_in_hand[:3, 3]
-        offset = g_s - linear @ transform_mg_in_hand[:3, 3]
-        normals = None
-        if slave_hull_equations is not None:
-            dist = -(slave_hull_equations[:, :3] @ g_s + slave_hull_equations[:, 3])
-            normals = slave_hull_equations[:, :3] / dist[:, None]
+        offset = transform_sg_in_hand[:3, 3] - linear @ transform_mg_in_hand[:3, 3]
         return cls(
-            linear=linear,
-            offset_m=offset,
-            slave_centroid_m=g_s,
-            slave_gauge_normals=normals,
-            keep_separation=keep_separation,
+            linear=linear, offset_m=offset, slave_hull=slave_hull, keep_separation=keep_separation
         )
 
     def apply(self, master_tip_m: np.ndarray) -> np.ndarray:
         """(N, 3) slave Cartesian targets ``S p_C`` of eq. (23) for (N, 3) master tips."""
         out = np.asarray(master_tip_m) @ self.linear.T + self.offset_m
-        if self.slave_gauge_normals is None:
+        if self.slave_hull is None:
             return out
-        rel = out - self.slave_centroid_m
-        sigma = (rel @ self.slave_gauge_normals.T).max(axis=1)
-        return self.slave_centroid_m + rel / np.maximum(sigma, 1.0)[:, None]
+        return nearest_points(self.slave_hull, out)
 
 
 def cartesian_targets(

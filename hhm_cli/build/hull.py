@@ -421,3 +421,84 @@ def gauge_value(normals, start, facets, cells, d0, d1, d2):
         if val > sigma:
             sigma = val
     return sigma
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def _nearest_on_triangle(p, a, b, c):
+    """The point of triangle ``abc`` nearest to ``p``, as three floats, by which of its seven
+    Voronoi regions (three vertices, three edges, the face) ``p`` projects into."""
+    ab0, ab1, ab2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    ac0, ac1, ac2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    ap0, ap1, ap2 = p[0] - a[0], p[1] - a[1], p[2] - a[2]
+    d1 = ab0 * ap0 + ab1 * ap1 + ab2 * ap2
+    d2 = ac0 * ap0 + ac1 * ap1 + ac2 * ap2
+    if d1 <= 0.0 and d2 <= 0.0:  # vertex a
+        return a[0], a[1], a[2]
+    bp0, bp1, bp2 = p[0] - b[0], p[1] - b[1], p[2] - b[2]
+    d3 = ab0 * bp0 + ab1 * bp1 + ab2 * bp2
+    d4 = ac0 * bp0 + ac1 * bp1 + ac2 * bp2
+    if d3 >= 0.0 and d4 <= d3:  # vertex b
+        return b[0], b[1], b[2]
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:  # edge ab
+        t = d1 / (d1 - d3)
+        return a[0] + t * ab0, a[1] + t * ab1, a[2] + t * ab2
+    cp0, cp1, cp2 = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    d5 = ab0 * cp0 + ab1 * cp1 + ab2 * cp2
+    d6 = ac0 * cp0 + ac1 * cp1 + ac2 * cp2
+    if d6 >= 0.0 and d5 <= d6:  # vertex c
+        return c[0], c[1], c[2]
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:  # edge ac
+        t = d2 / (d2 - d6)
+        return a[0] + t * ac0, a[1] + t * ac1, a[2] + t * ac2
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:  # edge bc
+        t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return b[0] + t * (c[0] - b[0]), b[1] + t * (c[1] - b[1]), b[2] + t * (c[2] - b[2])
+    s = 1.0 / (va + vb + vc)  # the face
+    v, w = vb * s, vc * s
+    return a[0] + v * ab0 + w * ac0, a[1] + v * ab1 + w * ac1, a[2] + v * ab2 + w * ac2
+
+
+@numba.njit(cache=True, nogil=True, _nrt=False)
+def nearest_on_hull(vertices, faces, equations, x, out):
+    """The point of the convex hull (``vertices`` (V, 3), ``faces`` (F, 3), ``equations``
+    (F, 4) as :class:`Hull`) nearest to ``x`` (3,), into ``out`` (which may be ``x``): ``x``
+    itself inside.
+
+    Outside, the nearest point is on a face whose plane ``x`` is beyond (the vector from it to
+    ``x`` lies in the normal cone there, spanned by the normals of the faces through it, and
+    one of those must point toward ``x``), so only those faces are searched. Why nearest,
+    not radial toward the centroid: the nearest-point map onto a convex set is
+    non-expansive (it never moves faster than ``x``), where the radial one amplifies motion
+    across a thin hull without bound."""
+    x0, x1, x2 = x[0], x[1], x[2]
+    b0, b1, b2 = x0, x1, x2
+    best = np.inf
+    for f in range(faces.shape[0]):
+        e = equations[f]
+        if e[0] * x0 + e[1] * x1 + e[2] * x2 + e[3] <= 0.0:
+            continue
+        n0, n1, n2 = _nearest_on_triangle(
+            x, vertices[faces[f, 0]], vertices[faces[f, 1]], vertices[faces[f, 2]]
+        )
+        d = (n0 - x0) ** 2 + (n1 - x1) ** 2 + (n2 - x2) ** 2
+        if d < best:
+            best, b0, b1, b2 = d, n0, n1, n2
+    out[0], out[1], out[2] = b0, b1, b2
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_points(vertices, faces, equations, points, out):
+    for i in range(points.shape[0]):
+        nearest_on_hull(vertices, faces, equations, points[i], out[i])
+
+
+def nearest_points(hull: Hull, points_m: np.ndarray) -> np.ndarray:
+    """(N, 3) the points of ``hull`` nearest to (N, 3) ``points_m`` (:func:`nearest_on_hull`)."""
+    pts = np.ascontiguousarray(np.atleast_2d(points_m), dtype=np.float64)
+    out = np.empty_like(pts)
+    faces = np.ascontiguousarray(hull.faces, dtype=np.int64)
+    _nearest_points(hull.vertices_m, faces, hull.equations, pts, out)
+    return out

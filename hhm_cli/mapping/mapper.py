@@ -171,7 +171,7 @@ class HybridMapper:
                 p.master.transform_g_in_hand,
                 p.slave.transform_g_in_hand,
                 p.b,
-                p.slave.hull.equations if params.pull_into_slave_hull else None,
+                p.slave.hull if params.pull_into_slave_hull else None,
                 keep_separation=params.separation == "kept",
             )
             self._pairs.append(PairRuntime(p.finger, p.master_finger, transition, cart))

@@ -43,7 +43,13 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from hhm_cli.build.hull import GAUGE_CELLS, INSIDE_TOL_M, gauge_cells, gauge_value
+from hhm_cli.build.hull import (
+    GAUGE_CELLS,
+    INSIDE_TOL_M,
+    gauge_cells,
+    gauge_value,
+    nearest_on_hull,
+)
 from hhm_cli.mapping.blend import (
     _blend_with,
     _mul3,
@@ -161,7 +167,7 @@ def pack(
     s_step_off, s_steps, s_couple, s_tip_local, s_tip_rot = chains(s_chains)
     s_col = [f.slave_cols for f in fingers]
 
-    # gauges: the radial transitions' (master hulls) and the pulls' (slave hulls)
+    # gauges: the radial transitions' (of the master hulls)
     g_normals, g_centroid, g_start, g_facets = [], [], [], []
     n_facets = 0
 
@@ -176,6 +182,7 @@ def pack(
         return len(g_centroid) - 1
 
     p_kind, p_gauge, p_pull, p_scale = [], [], [], []
+    pull_face_off, pull_faces, pull_vertices, pull_equations = [0], [], [], []
     r_nodes, r_weights, r_poly, h_eq = [], [], [], []
     r_sizes, h_inner, h_outer = [], [], []
     n_eq = 0
@@ -202,9 +209,13 @@ def pack(
                 n_eq += len(hull.equations)
         if len(r_poly) < len(p_kind):
             r_poly.append(np.zeros(4))
-        c = p.cartesian
-        if c.slave_gauge_normals is not None:
-            p_pull.append(add_gauge(c.slave_gauge_normals, c.slave_centroid_m))
+        hull = p.cartesian.slave_hull
+        if hull is not None:  # the pull's hull: faces (vertex indices of all pulls' vertices)
+            p_pull.append(len(pull_face_off) - 1)
+            pull_faces.append(hull.faces + sum(len(v) for v in pull_vertices))
+            pull_vertices.append(hull.vertices_m)
+            pull_equations.append(hull.equations)
+            pull_face_off.append(pull_face_off[-1] + len(hull.faces))
         else:
             p_pull.append(-1)
 
@@ -234,6 +245,8 @@ def pack(
         _i64(h_outer) if h_outer else np.zeros(0, dtype=np.int64),
         _i64(joint_map.source_index),
         _i64([p.cartesian.keep_separation for p in pairs]),
+        _i64(pull_face_off),
+        _i64(np.concatenate(pull_faces)) if pull_faces else np.zeros((0, 3), dtype=np.int64),
     )
     floats = (
         m_steps,
@@ -264,6 +277,8 @@ def pack(
         _f64(master.lower_rad),
         _f64(master.upper_rad),
         _f64(np.stack([p.cartesian.rotation for p in pairs])) if pairs else np.zeros((0, 3, 3)),
+        stacked(pull_vertices, (0, 3)),
+        stacked(pull_equations, (0, 4)),
     )
     return Packed(
         ints=ints,
@@ -374,23 +389,17 @@ def _transition(ints, floats, params, p, x):
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _cartesian(ints, floats, params, pair, x, out):
     """The Cartesian target of master tip ``x`` under pair ``pair`` (eqs. 22-23), pulled onto
-    the slave hull where the pair says so, into ``out`` (3,)."""
-    p_pull, g_start, g_facets = ints[14], ints[15], ints[16]
-    cart_linear, cart_offset, g_normals, g_centroid = floats[15], floats[16], floats[17], floats[18]
-    cells = params[8]
-    n_cells = 6 * cells * cells + 1
+    the nearest point of the slave hull where the pair says so, into ``out`` (3,)."""
+    cart_linear, cart_offset = floats[15], floats[16]
     for a in range(3):
         acc = cart_offset[pair, a]
         for b in range(3):
             acc += cart_linear[pair, a, b] * x[b]
         out[a] = acc
-    g = p_pull[pair]
-    if g >= 0:  # pulled radially onto the slave hull
-        c = g_centroid[g]
-        start = g_start[g * n_cells : (g + 1) * n_cells]
-        d0, d1, d2 = out[0] - c[0], out[1] - c[1], out[2] - c[2]
-        sigma = max(gauge_value(g_normals, start, g_facets, cells, d0, d1, d2), 1.0)
-        out[0], out[1], out[2] = c[0] + d0 / sigma, c[1] + d1 / sigma, c[2] + d2 / sigma
+    g = ints[14][pair]
+    if g >= 0:
+        f0, f1 = ints[22][g], ints[22][g + 1]
+        nearest_on_hull(floats[28], ints[23][f0:f1], floats[29][f0:f1], out, out)
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
