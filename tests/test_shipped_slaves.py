@@ -4,8 +4,9 @@ to 1 mm by the slave's own forward kinematics, on generated pinches whose seeds 
 contacts; the output within the limits, the stream equal to the batch, the URDF's mimic
 relations kept (read here from the URDF itself).
 
-The step bound (5x the master's step) is not asserted: it does not hold on every motion for
-three of these hands (docs/mapping.md, "Every shipped slave" has the figures)."""
+The step bound (5x the master's step) is not asserted on generated motions: it does not hold
+on every motion for the Ability and the Shadow (docs/mapping.md, "Every shipped slave" has the
+figures); one regression test below asserts it where the G1's radial pull broke it."""
 
 from __future__ import annotations
 
@@ -118,3 +119,19 @@ def test_each_shipped_pair_carries_its_settings_file_verbatim(pair, settings):
     other would leave the thumb fitted to another band)."""
     text = (HANDS / "settings" / f"{settings}.yaml").read_text()
     assert text.rstrip("\n") in (HANDS / f"{pair}.yaml").read_text()
+
+
+def test_the_g1_pull_onto_its_thin_hull_keeps_a_pinch_within_the_step_bound(shared_build):
+    """Regression (docs/mapping.md, "Pulling onto the slave hull"): on the G1 Dex3's pinch
+    seed 805, where a target pulled *radially* onto its thin contact hull stepped 2.7 mm for
+    a 0.19 mm step of the unpulled one and the index followed at 9.5x the master's step, the
+    nearest-point pull keeps every slave joint within the issue's 5x bound (the bound is the
+    issue's, not chosen on this seed), the pinch still closed to 1 mm."""
+    from hhm_cli.evaluation.pinches import evaluate_pinches
+
+    path = HANDS / "paradigmatic_g1_dex3.yaml"
+    mapper = HybridMapper(shared_build(path).artifact, load_pair(path))
+    assert mapper.pair.mapping.pull_into_slave_hull
+    (outcome,) = evaluate_pinches(mapper, [805])
+    assert outcome.worst_step_ratio <= 5.0, outcome.step_ratio
+    assert outcome.gap_mm < 1.0
