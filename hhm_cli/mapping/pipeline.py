@@ -546,7 +546,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     j_src = ints[20]
     m_steps, m_tip_local = floats[0], floats[2]
     s_steps, s_couple, s_tip_local, s_tip_rot = floats[4], floats[5], floats[6], floats[7]
-    s_lo, s_hi, s_inv_reach, s_orient = floats[8], floats[9], floats[10], floats[11]
+    s_lo, s_hi, s_orient = floats[8], floats[9], floats[11]
     book_tips, book_q, cart_offset = floats[12], floats[13], floats[16]
     j_scale, j_offset, m_lo, m_hi = floats[23], floats[24], floats[25], floats[26]
     w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
@@ -689,15 +689,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             sa, sb = s_step_off[fi], s_step_off[fi + 1]
             c0, c1 = s_col_lo[fi], s_col_hi[fi]
             n = c1 - c0
-            chain = (
-                s_steps[sa:sb],
-                s_couple[sa:sb],
-                s_tip_local[fi],
-                s_tip_rot[fi],
-                s_lo[c0:c1],
-                s_hi[c0:c1],
-                s_inv_reach[fi],
-            )
+            chain = _chain_of(ints, floats, fi)
             q_joint = buf[0:n].reshape((1, n))
             start_q = buf[n : 2 * n].reshape((1, n))
             q_fin = buf[2 * n : 3 * n].reshape((1, n))
