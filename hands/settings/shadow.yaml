@@ -6,7 +6,8 @@
 # seeds 800-819, as the smallest worst step with every gap within 1 mm (docs/mapping.md,
 # "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
 # the joint closure at posture 3e-2: worst step 14.0x, 2 of 20 above 5x, gaps
-# 0.004 mm (one round: 12.4-40.6x and gaps of 4.5-14.7 mm).
+# 0.004 mm (one round: 12.4-40.6x and gaps of 4.5-14.7 mm). Those figures are the closure's
+# of then; with the closure as a projection (2026-12-21, nothing changed here): 8.76x, 1 of 20.
 build:
   granularity_mm: 1.0
   scale: 2.2

@@ -125,10 +125,10 @@ class MappingParams:
     workspaces, docs/mapping.md "Pinch rounds"); 0: one pass, thumb first."""
     pinch_closure: str = "rounds"
     """How the pinching pair's remaining gap is closed where its k is above 0.5: 'rounds'
-    (the pinch rounds alone, as many as ``pinch_rounds``) or 'joint' (after the blends, damped
-    Gauss-Newton steps of both chains together toward the gap of their eq. (16) targets, by
-    the same smoothstep weight: a continuous function of the one-pass answer, so no branch
-    switches; docs/mapping.md "Pinch closure")."""
+    (the pinch rounds alone, as many as ``pinch_rounds``) or 'joint' (after the blends, both
+    chains together to the configuration nearest the one-pass answer whose tips' gap is that
+    of their eq. (16) targets, by the same smoothstep weight: a projection, so it does not
+    depend on the path; docs/mapping.md "Pinch closure")."""
 
 
 @dataclass(frozen=True)
