@@ -79,6 +79,20 @@ def test_motion_cli_pinches_and_bad_input(tmp_path):
     assert result.exit_code == 2 and "odd" in result.stderr
 
 
+def test_evaluate_pinches_refuses_motions_that_do_not_match_the_seeds(seed_mapper):
+    """Motions drawn once and handed in (draw_pinches) must be one per seed: a mismatch is
+    refused in one line, not measured against the wrong seed."""
+    from hhm_cli.errors import HhmError
+    from hhm_cli.evaluation.pinches import draw_pinches, evaluate_pinches
+
+    motions = draw_pinches(seed_mapper, [1001])
+    with pytest.raises(HhmError, match=r"1 motions for 2 seeds \(one motion per seed"):
+        evaluate_pinches(seed_mapper, [1001, 1002], motions=motions)
+    (drawn,) = evaluate_pinches(seed_mapper, [1001], motions=motions)
+    (fresh,) = evaluate_pinches(seed_mapper, [1001])
+    assert drawn == fresh
+
+
 def test_evaluate_pinches_measures_the_contact_gap_independently(seed_mapper):
     """The evaluator's gap is the slave tips' distance at the contact row: recomputed here
     from the mapped joints with the slave's Pinocchio model through a fresh chain build."""

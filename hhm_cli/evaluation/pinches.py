@@ -139,7 +139,10 @@ def evaluate_pinches(
     if motions is None:
         motions = draw_pinches(mapper, seeds, finger, frames, kind)
     elif len(motions) != len(seeds):
-        raise HhmError(f"{len(motions)} motions for {len(seeds)} seeds")
+        raise HhmError(
+            f"{len(motions)} motions for {len(seeds)} seeds "
+            "(one motion per seed, as draw_pinches gives)"
+        )
     return [
         evaluate_motion(mapper, motion, seed, floor, reach_slack_m)
         for seed, motion in zip(seeds, motions)
