@@ -11,7 +11,8 @@ points), each frame's projections can end at a different one of them, and the ou
 Instead: after the blends, the configuration of thumb and finger nearest to the blends'
 answer ``b`` (Euclidean in the joints, within the limits) whose tips' gap is the one eq. (16)
 asks of the two tips, ``(1 - k) (p_{T,Q} - p_{F,Q}) + k (p_{T,C} - p_{F,C})``, approached by
-the same smoothstep weight as the rounds: a projection onto the set of configurations with
+the same weight as the rounds (0 up to f = 0.5, then linear in f to 1 in the hull): a
+projection onto the set of configurations with
 that gap, by sequential quadratic programming (:func:`close_pair`). A projection depends only
 on the point projected and the set, both continuous in the master's motion, so the closure
 cannot switch branches where its set is smooth; it moves the pair only as far as the gap

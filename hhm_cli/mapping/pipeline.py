@@ -13,11 +13,11 @@ the paper is silent; this module runs them, per frame (row):
    for the finger it pinches with; ``R_map`` (eqs. 18-19); q_C's start (the previous frame's
    q_C when tracking, else the multi-start); q_C and the blend
    (:func:`hhm_cli.mapping.blend._blend_with`);
-5. with pinch rounds (``mapping.pinch_rounds``), where the pinching pair's k is above
+5. with pinch rounds (``mapping.pinch_rounds``), where the pinching pair's f is above
    :data:`PINCH_FROM`: q_C of the thumb and of that finger again in turn, each toward where
    the other's tip got to and aimed past it by its own last miss (alternating projections,
    with the posture term's pull compensated), then both blends with the final target shifts,
-   weighted by a smoothstep of k (docs/mapping.md, "Pinch rounds").
+   weighted linearly in f from PINCH_FROM (docs/mapping.md, "Pinch rounds").
 
 Why one call: a frame is about 30 us of compiled arithmetic, and every Python step around a
 kernel call costs 1-5 us; a 1 kHz stream touches Python once per frame, and the batch path runs
@@ -70,9 +70,13 @@ solved to the full tolerance."""
 TRACK_CHUNK = 512
 """Rows per tracked chunk of the batch path."""
 PINCH_FROM = 0.5
-"""The pinch rounds act where k is above this, with a weight rising smoothly from 0 here to 1
-at k = 1 (in the hull): they are for the pinch about to be made. Below it the pair is mapped
-in one pass, thumb first, whose answer does not depend on the path that led to the frame."""
+"""The pinch rounds and the pinch closure act where the pinching pair's transition f (eq. 11)
+is above this (k is then above 0.5 too), with a weight rising linearly in f from 0 here to 1
+at f = 1 (in the hull): they are for the pinch about to be made. Below it the pair is mapped
+in one pass, thumb first, whose answer does not depend on the path that led to the frame.
+Linear in f, not a smoothstep in k (until 2026-12-21): the smoothstep's steepest slope, at
+k = 0.75, is twice the linear one's per unit of f, and the closure's correction followed it
+(docs/mapping.md, "Pinch closure")."""
 PINCH_STOP_M = 1e-6
 """The pinch rounds (``mapping.pinch_rounds``) stop once the finger is within this of its
 target: then, inside the hull, the tips are as far apart as the master's."""
@@ -674,9 +678,10 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 for a in range(3):
                     blended = (1.0 - gain) * thumb_pq[a] + gain * thumb_c[a]
                     pos_c[0, a] += thumb_at[a] - blended
-            # the rounds' weight: 0 up to k = PINCH_FROM, then a smoothstep to 1 at k = 1
-            ramp = min(1.0, max(0.0, (gain - PINCH_FROM) / (1.0 - PINCH_FROM)))
-            weight = ramp * ramp * (3.0 - 2.0 * ramp)
+            # the rounds' and the closure's weight: 0 up to f = PINCH_FROM, then linear in f
+            # to 1 at f = 1
+            f_pair = f_out[row, pair]
+            weight = min(1.0, max(0.0, (f_pair - PINCH_FROM) / (1.0 - PINCH_FROM)))
             rounds_on = pinch_rounds > 0 and (is_thumb or paired) and weight > 0.0
             for a in range(3):
                 pos_base[a] = pos_c[0, a]
@@ -783,7 +788,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                     scratch,
                 )
             if paired and (mode == 2 or not rounds_on) and first >= 0 and second >= 0:
-                if joint_closure and weight > 0.0:  # the rounds' smoothstep weight
+                if joint_closure and weight > 0.0:  # the rounds' weight
                     _close_the_pinch(
                         ints, floats, params, row, pair, first, fi, gain, weight, q, m_pos,
                         q_out, q_joint[0], scratch, vectors, blend_memory,

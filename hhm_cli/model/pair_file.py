@@ -127,7 +127,7 @@ class MappingParams:
     """How the pinching pair's remaining gap is closed where its k is above 0.5: 'rounds'
     (the pinch rounds alone, as many as ``pinch_rounds``) or 'joint' (after the blends, both
     chains together to the configuration nearest the one-pass answer whose tips' gap is that
-    of their eq. (16) targets, by the same smoothstep weight: a projection, so it does not
+    of their eq. (16) targets, by the same weight, linear in f: a projection, so it does not
     depend on the path; docs/mapping.md "Pinch closure")."""
 
 
