@@ -36,7 +36,11 @@ joint map. docs/mapping.md has the measurements and the pair file chooses
 (``mapping.priority``).
 
 Joint limits are always respected: every iterate is clamped into the box, and a joint at a
-bound whose step would push it outward is frozen for that step so the others take over.
+bound whose step would push it outward is frozen for that step so the others take over; the
+weighted solver re-solves until no joint left free is pushed outward (the re-solved step can
+push another: with one pass, that joint was clamped, the cost rose, and at the Shadow thumb's
+pinches, two joints at their limits and the target out of reach, the solve did not converge
+in 1000 iterations, tests/test_ik_limits.py).
 
 The functions that allocate nothing are compiled without numba's reference counting
 (``_nrt=False``): an array view or argument otherwise costs two atomic operations, and those
@@ -398,14 +402,14 @@ def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iter
                     hess[i, j] = kept_hess[i, j]
                 hess[i, i] += damping
             _spd_solve(hess, grad, chol, step)
-        blocked_any = False
-        for j in range(n):
-            if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
-                blocked_any = True
-        if blocked_any:
+        for _hold in range(n):  # hold the joints the step pushes outward, until none does
+            blocked_any = False
             for j in range(n):
                 if (q[j] <= lo[j] and step[j] < 0.0) or (q[j] >= hi[j] and step[j] > 0.0):
+                    blocked_any = True
                     hold_joint(hess, grad, j)
+            if not blocked_any:
+                break
             _spd_solve(hess, grad, chol, step)
         moved = 0.0
         for j in range(n):
