@@ -135,3 +135,24 @@ def test_the_g1_pull_onto_its_thin_hull_keeps_a_pinch_within_the_step_bound(shar
     (outcome,) = evaluate_pinches(mapper, [805])
     assert outcome.worst_step_ratio <= 5.0, outcome.step_ratio
     assert outcome.gap_mm < 1.0
+
+
+def test_the_shadow_does_not_creep_where_the_master_turns_round(shared_build):
+    """Regression (tests/test_ik_limits.py): on the Shadow's pinch seed 6075 the tracked
+    thumb, two joints at their limits, had crept off the answer a fresh start gives, and
+    jumped back at the contact row where the master turns round: 171x the master's step
+    there. With the weighted solve holding every joint its step pushes outward, every slave
+    joint stays within the issue's 5x bound (the bound is the issue's, not chosen on this
+    seed) and the tracked answer is the fresh one."""
+    from hhm_cli.evaluation.pinches import draw_pinches, evaluate_pinches
+
+    path = HANDS / "paradigmatic_shadow.yaml"
+    mapper = HybridMapper(shared_build(path).artifact, load_pair(path))
+    motions = draw_pinches(mapper, [6075])
+    (outcome,) = evaluate_pinches(mapper, [6075], motions=motions)
+    assert outcome.worst_step_ratio <= 5.0, outcome.step_ratio
+    assert outcome.gap_mm < 1.0
+    rows = slice(150, 250)  # the band about the contact at row 200
+    tracked = mapper.map_batch(motions[0].q).q_slave[rows]
+    fresh = mapper.map_batch(motions[0].q, independent=True).q_slave[rows]
+    assert np.abs(tracked - fresh).max() < 1e-6
