@@ -37,6 +37,8 @@ joint_map:
 # the joint closure at posture 3e-2: worst step 2.36x, none of 20 above 5x, gaps
 # 0.004 mm (two rounds at posture 3e-3: 3.88x, 0.004 mm); with the closure as a projection
 # (2026-12-21, nothing changed here): 2.36x, none of 20, 0.004 mm.
+# With the closure's ramp linear in f and the solver holding every joint at its limits
+# (later that day, nothing changed here): 2.38x, none of 20, 0.004 mm.
 build:
   granularity_mm: 1.0
   scale: 2.2
