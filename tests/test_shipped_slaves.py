@@ -141,9 +141,10 @@ def test_the_shadow_does_not_creep_where_the_master_turns_round(shared_build):
     """Regression (tests/test_ik_limits.py): on the Shadow's pinch seed 6075 the tracked
     solves, with joints at their limits, had crept off the answers a fresh start gives (up to
     0.019 rad, from row 151 on), and jumped back at the contact row where the master turns
-    round: the middle finger's MFJ4 171x the master's step there. With the weighted solve holding every joint its step pushes outward, every slave
-    joint stays within the issue's 5x bound (the bound is the issue's, not chosen on this
-    seed) and the tracked answer is the fresh one."""
+    round: the middle finger's MFJ4 171x the master's step there. With the weighted solve
+    holding every joint its step pushes outward, every slave joint stays within the issue's
+    5x bound (the bound is the issue's, not chosen on this seed) and the tracked answer is the
+    fresh one."""
     from hhm_cli.evaluation.pinches import draw_pinches, evaluate_pinches
 
     path = HANDS / "paradigmatic_shadow.yaml"
