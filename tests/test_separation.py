@@ -42,7 +42,7 @@ def test_the_compiled_targets_are_eq_23_of_the_midpoint_plus_the_turned_offset(m
     with 'scaled', eqs. (22)-(23) of the tip itself."""
     rng = np.random.default_rng(7)
     for mapper, kept in zip(mappers, (False, True)):
-        ints, floats, params = mapper._kernel_data(mapper._params_track)
+        ints, floats, _ = mapper._kernel_data(mapper._params_track)
         n_tips = floats[2].shape[0]
         out, mid = np.empty(3), np.empty(3)
         for index, pair in enumerate(seed_build.artifact.pairs):
@@ -53,7 +53,7 @@ def test_the_compiled_targets_are_eq_23_of_the_midpoint_plus_the_turned_offset(m
                 m_pos = pair.master.centroid_m + rng.normal(scale=0.02, size=(n_tips, 3))
                 centre = 0.5 * (m_pos[thumb] + m_pos[finger])
                 for tip in (thumb, finger):
-                    pipeline._pair_target(ints, floats, params, index, m_pos, tip, out, mid)
+                    pipeline._pair_target(ints, floats, index, m_pos, tip, out, mid)
                     if kept:
                         expected = cartesian_targets(centre, t_mg, t_sg, pair.b)[0]
                         expected = expected + turn @ (m_pos[tip] - centre)
@@ -126,7 +126,7 @@ def test_the_thumb_band_fit_aims_where_kept_takes_the_thumb(mappers, seed_build)
     from hhm_cli.mapping.thumb_fit import band_problem, kept_thumb_targets
 
     scaled, kept = mappers
-    ints, floats, params = kept._kernel_data(kept._params_track)
+    ints, floats, _ = kept._kernel_data(kept._params_track)
     n_tips = floats[2].shape[0]
     out, mid = np.empty(3), np.empty(3)
     rng = np.random.default_rng(11)
@@ -135,7 +135,7 @@ def test_the_thumb_band_fit_aims_where_kept_takes_the_thumb(mappers, seed_build)
         centroid = seed_build.artifact.pairs[index].master.centroid_m
         for _ in range(20):
             m_pos = centroid + rng.normal(scale=0.02, size=(n_tips, 3))
-            pipeline._pair_target(ints, floats, params, index, m_pos, thumb, out, mid)
+            pipeline._pair_target(ints, floats, index, m_pos, thumb, out, mid)
             ours = kept_thumb_targets(pair.cartesian, m_pos[[thumb]], m_pos[[finger]])[0]
             np.testing.assert_allclose(ours, out, rtol=0, atol=1e-14)
 

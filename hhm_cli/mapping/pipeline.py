@@ -391,7 +391,7 @@ def _transition(ints, floats, params, p, x):
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _cartesian(ints, floats, params, pair, x, out):
+def _cartesian(ints, floats, pair, x, out):
     """The Cartesian target of master tip ``x`` under pair ``pair`` (eqs. 22-23), pulled onto
     the nearest point of the slave hull where the pair says so, into ``out`` (3,)."""
     cart_linear, cart_offset = floats[15], floats[16]
@@ -407,18 +407,18 @@ def _cartesian(ints, floats, params, pair, x, out):
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _pair_target(ints, floats, params, pair, m_pos, tip, out, mid):
+def _pair_target(ints, floats, pair, m_pos, tip, out, mid):
     """The Cartesian target of master tip ``m_pos[tip]`` (the pair's thumb or finger) under
     pair ``pair`` into ``out``: :func:`_cartesian` of it, or, where the pair keeps the
     separation (``mapping.separation: kept``), :func:`_cartesian` of the pair's midpoint
     plus the tip's rotated, unscaled offset from it. ``mid`` (3,) is scratch."""
     if ints[21][pair] == 0:
-        _cartesian(ints, floats, params, pair, m_pos[tip], out)
+        _cartesian(ints, floats, pair, m_pos[tip], out)
         return
     t, f = ints[10][pair], ints[11][pair]
     for a in range(3):
         mid[a] = 0.5 * (m_pos[t, a] + m_pos[f, a])
-    _cartesian(ints, floats, params, pair, mid, out)
+    _cartesian(ints, floats, pair, mid, out)
     rot = floats[27][pair]
     for a in range(3):
         acc = 0.0
@@ -445,7 +445,7 @@ def _chain_of(ints, floats, fi):
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _close_the_pinch(
-    ints, floats, params, row, pair, thumb, finger, gain, weight, q, m_pos, q_out, q_joint_f,
+    ints, floats, row, pair, thumb, finger, gain, weight, q, m_pos, q_out, q_joint_f,
     scratch, vectors, memory,
 ):  # fmt: skip
     """``mapping.pinch_closure: joint`` for the pinching pair of row ``row``
@@ -469,10 +469,10 @@ def _close_the_pinch(
     for a in range(3):
         goal[a] = (1.0 - gain) * p_q[a]
     _pose(chain_f[0], chain_f[1], chain_f[2], chain_f[3], q_joint_f, rot, p_q, scratch)
-    _pair_target(ints, floats, params, pair, m_pos, ints[6][thumb], c_t, mid)
+    _pair_target(ints, floats, pair, m_pos, ints[6][thumb], c_t, mid)
     for a in range(3):
         goal[a] += gain * c_t[a] - (1.0 - gain) * p_q[a]
-    _pair_target(ints, floats, params, pair, m_pos, ints[6][finger], c_t, mid)
+    _pair_target(ints, floats, pair, m_pos, ints[6][finger], c_t, mid)
     for a in range(3):
         goal[a] -= gain * c_t[a]
     close_pair(
@@ -668,13 +668,13 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 has_prev[fi] = 0
                 continue
             mf = s_master[fi]
-            _pair_target(ints, floats, params, pair, m_pos, mf, pos_c[0], mid)  # eqs. (22)-(23)
+            _pair_target(ints, floats, pair, m_pos, mf, pos_c[0], mid)  # eqs. (22)-(23)
             is_thumb = s_pair[fi] == -2
             paired = s_pair[fi] >= 0 and thumb_pair == s_pair[fi]
             if s_pair[fi] >= 0 and not paired and thumb_done:
                 # a finger in its band beside the thumb's pair (a tripod): it keeps its place
                 # relative to where the thumb is, not to where its own pair would put it
-                _pair_target(ints, floats, params, pair, m_pos, s_master[thumb_fi], thumb_c, mid)
+                _pair_target(ints, floats, pair, m_pos, s_master[thumb_fi], thumb_c, mid)
                 for a in range(3):
                     blended = (1.0 - gain) * thumb_pq[a] + gain * thumb_c[a]
                     pos_c[0, a] += thumb_at[a] - blended
@@ -790,7 +790,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
             if paired and (mode == 2 or not rounds_on) and first >= 0 and second >= 0:
                 if joint_closure and weight > 0.0:  # the rounds' weight
                     _close_the_pinch(
-                        ints, floats, params, row, pair, first, fi, gain, weight, q, m_pos,
+                        ints, floats, row, pair, first, fi, gain, weight, q, m_pos,
                         q_out, q_joint[0], scratch, vectors, blend_memory,
                     )  # fmt: skip
                     ta, tb = s_step_off[first], s_step_off[first + 1]
