@@ -144,28 +144,9 @@ def close_pair(chain_t, chain_f, q_t, q_f, goal, weight, memory, scratch):
             for i in range(3):
                 a[i, i] += LAMBDA_REL * trace / 3.0
             _solve3(a, rhs, y)
-            held = False
-            for j in range(n_t):  # x_T = b_T - J_T^T y
-                if free_t[j] == 0.0:
-                    continue
-                d = -(jt[0, j] * y[0] + jt[1, j] * y[1] + jt[2, j] * y[2])
-                v = b_t[j] + d
-                if v > hi_t[j] or v < lo_t[j]:
-                    free_t[j], held = 0.0, True
-                    d_t[j] = min(max(v, lo_t[j]), hi_t[j]) - b_t[j]
-                else:
-                    d_t[j] = d
-            for j in range(n_f):  # x_F = b_F + J_F^T y
-                if free_f[j] == 0.0:
-                    continue
-                d = jf[0, j] * y[0] + jf[1, j] * y[1] + jf[2, j] * y[2]
-                v = b_f[j] + d
-                if v > hi_f[j] or v < lo_f[j]:
-                    free_f[j], held = 0.0, True
-                    d_f[j] = min(max(v, lo_f[j]), hi_f[j]) - b_f[j]
-                else:
-                    d_f[j] = d
-            if not held:
+            held_t = _chain_step(jt, y, -1.0, b_t, lo_t, hi_t, free_t, d_t)  # x_T = b_T - J_T^T y
+            held_f = _chain_step(jf, y, 1.0, b_f, lo_f, hi_f, free_f, d_f)  # x_F = b_F + J_F^T y
+            if not (held_t or held_f):
                 break
         moved = 0.0
         for j in range(n_t):
@@ -187,6 +168,25 @@ def close_pair(chain_t, chain_f, q_t, q_f, goal, weight, memory, scratch):
     for i in range(3):
         left += (p_t[i] - p_f[i] - aim[i]) ** 2
     return np.sqrt(left)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
+def _chain_step(jac, y, sign, b, lo, hi, free, d):
+    """One chain's part of the step ``x = b + sign J^T y`` into ``d`` (``x - b``) for its free
+    joints; a joint that would leave its limits is held at the limit (``free`` cleared).
+    Returns whether any was."""
+    held = False
+    for j in range(b.shape[0]):
+        if free[j] == 0.0:
+            continue
+        dj = sign * (jac[0, j] * y[0] + jac[1, j] * y[1] + jac[2, j] * y[2])
+        v = b[j] + dj
+        if v > hi[j] or v < lo[j]:
+            free[j], held = 0.0, True
+            d[j] = min(max(v, lo[j]), hi[j]) - b[j]
+        else:
+            d[j] = dj
+    return held
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
