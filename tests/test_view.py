@@ -405,6 +405,54 @@ def test_live_view_follows_a_running_service(seed_build):
         service.stop()
 
 
+def test_live_view_draws_each_frame_once_with_its_own_slave(seed_build):
+    """A frame is drawn when its master and the service's slave for it (same seq) have both
+    arrived, in either order, and only then: drawing on each message drew every frame twice,
+    the first time beside the previous frame's slave (61 frames shown of 60 sent, once)."""
+    from types import SimpleNamespace
+
+    from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, encode
+    from hhm_cli.io.transport import ServiceKeys
+    from hhm_cli.mapping.mapper import HybridMapper
+    from hhm_cli.view.live import LiveSource
+
+    mapper = HybridMapper.from_files(seed_build.path)
+    session = SimpleNamespace(declare_subscriber=lambda key, handler: SimpleNamespace())
+    info = {
+        "master_joint_names": list(mapper.master_joint_names),
+        "slave_joint_names": list(mapper.slave_joint_names),
+    }
+    live = LiveSource(session, ServiceKeys.for_name("t"), info, mapper)
+
+    def sample(seq: int, q: np.ndarray, names) -> SimpleNamespace:
+        payload = encode(JointMessage(seq, 0, q, tuple(names)), "binary")
+        return SimpleNamespace(
+            encoding=ZENOH_ENCODING["binary"],
+            payload=SimpleNamespace(to_bytes=lambda: payload),
+        )
+
+    motion = np.loadtxt(REFERENCE_MOTION, delimiter=",", skiprows=1)
+    masters = motion[[100, 300, 500]]
+    slaves = [mapper.map(q).q_slave + 0.01 * i for i, q in enumerate(masters)]  # told apart
+    live._on_master(sample(0, masters[0], mapper.master_joint_names))
+    assert live.latest() is None  # its slave is not here yet
+    live._on_slave(sample(0, slaves[0], mapper.slave_joint_names))
+    shown = live.latest()
+    assert np.array_equal(shown.q_master, masters[0]) and np.array_equal(shown.q_slave, slaves[0])
+    assert live.latest() is None  # drawn once
+    live._on_slave(sample(1, slaves[1], mapper.slave_joint_names))  # the slave first
+    assert live.latest() is None
+    live._on_master(sample(2, masters[2], mapper.master_joint_names))  # 1's master is late
+    assert live.latest() is None
+    live._on_master(sample(1, masters[1], mapper.master_joint_names))
+    shown = live.latest()
+    assert np.array_equal(shown.q_master, masters[1]) and np.array_equal(shown.q_slave, slaves[1])
+    live._on_slave(sample(2, slaves[2], mapper.slave_joint_names))
+    shown = live.latest()
+    assert np.array_equal(shown.q_master, masters[2]) and np.array_equal(shown.q_slave, slaves[2])
+    assert live.received == {"master": 3, "slave": 3, "undecodable": 0}
+
+
 def test_view_runs_as_a_library_and_stops_on_request(seed_build):
     """The command is a library call: it serves, draws, and returns when told to stop."""
     from hhm_cli.view.launch import ViewOptions, view

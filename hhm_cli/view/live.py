@@ -5,6 +5,10 @@ mapping. The transition weights k are not on the wire, so they come from this pr
 mapper run on the same master frames (same artifact, as a stream: the same k the service
 computed, since k depends on the master frame alone). A message that cannot be decoded is
 counted and skipped; the viewer keeps drawing.
+
+A frame is drawn once, when both its master and the service's slave for it (the same
+sequence number) have arrived, in either order: drawing on each of the two messages drew a
+frame twice, the first time with the previous frame's slave.
 """
 
 from __future__ import annotations
@@ -18,6 +22,9 @@ from hhm_cli.io.codecs import DecodeError, arrange, decode, encoding_of
 from hhm_cli.io.transport import ServiceKeys
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.view.viewer import Shown
+
+WAITING_FRAMES = 64
+"""Frames kept per stream while their counterpart is due (a fraction of a second at 100 Hz)."""
 
 
 class LiveSource:
@@ -34,40 +41,61 @@ class LiveSource:
         self.slave_names = tuple(info["slave_joint_names"])
         actuated = tuple(info.get("slave_actuated_joint_names", self.slave_names))
         self._pick = [self.slave_names.index(n) for n in mapper.slave_joint_names if n in actuated]
+        self._covers = len(self._pick) == len(mapper.slave_joint_names)
+        """Whether the service's slave carries every joint the viewer draws; if not, the
+        viewer draws its own mapping of each master frame."""
         self._lock = threading.Lock()
         self._master: np.ndarray | None = None
         self._slave: np.ndarray | None = None
         self._fresh = False
+        self._waiting: dict[str, dict[int, np.ndarray]] = {"master": {}, "slave": {}}
+        """Frames whose counterpart has not arrived yet, by sequence number."""
         self.received = {"master": 0, "slave": 0, "undecodable": 0}
         self._subs = [
             session.declare_subscriber(keys.master, self._on_master),
             session.declare_subscriber(keys.slave, self._on_slave),
         ]
 
-    def _decode(self, sample, names: tuple[str, ...]) -> np.ndarray | None:
+    def _decode(self, sample, names: tuple[str, ...]) -> tuple[int, np.ndarray] | None:
         try:
             form = encoding_of(str(sample.encoding))
             message = decode(bytes(sample.payload.to_bytes()), form)
-            return arrange(message, names)
+            return message.seq, arrange(message, names)
         except (DecodeError, InputDataError):
             with self._lock:
                 self.received["undecodable"] += 1
             return None
 
+    def _arrived(self, stream: str, seq: int, q: np.ndarray) -> None:
+        """Count ``q`` and pair it with the other stream's frame of the same ``seq``."""
+        other = "slave" if stream == "master" else "master"
+        with self._lock:
+            self.received[stream] += 1
+            match = self._waiting[other].pop(seq, None)
+            if match is None:
+                waiting = self._waiting[stream]
+                waiting[seq] = q
+                if len(waiting) > WAITING_FRAMES:  # its counterpart never came
+                    waiting.pop(next(iter(waiting)))
+                return
+            self._master, self._slave = (q, match) if stream == "master" else (match, q)
+            self._fresh = True
+
     def _on_master(self, sample) -> None:
-        q = self._decode(sample, self.master_names)
-        if q is not None:
-            with self._lock:
-                self._master, self._fresh = q, True
-                self.received["master"] += 1
+        got = self._decode(sample, self.master_names)
+        if got is None:
+            return
+        if self._covers:
+            self._arrived("master", *got)
+            return
+        with self._lock:
+            self.received["master"] += 1
+            self._master, self._slave, self._fresh = got[1], None, True
 
     def _on_slave(self, sample) -> None:
-        q = self._decode(sample, self.slave_names)
-        if q is not None and len(self._pick) == len(self.mapper.slave_joint_names):
-            with self._lock:
-                self._slave = q[self._pick]
-                self._fresh = True
-                self.received["slave"] += 1
+        got = self._decode(sample, self.slave_names)
+        if got is not None and self._covers:
+            self._arrived("slave", got[0], got[1][self._pick])
 
     def latest(self) -> Shown | None:
         """The newest frames, if anything arrived since the last call."""
