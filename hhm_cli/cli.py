@@ -314,13 +314,13 @@ def _progress() -> tuple[_Progress, Callable[[str, float], None]]:
 
 def _summary_table(rows) -> str:
     head = f"{'pair':8s} {'side':6s} {'voxels':>8s} {'hull V':>6s} {'volume mm3':>11s} "
-    head += f"{'centroid (x, y, z) mm':>26s} {'b':>6s}"
+    head += f"{'centroid (x, y, z) mm':>26s} {'b':>6s} {'s':>5s}"
     lines = [head, "-" * len(head)]
     for r in rows:
         c = ", ".join(f"{v:7.2f}" for v in r.centroid_mm)
         lines.append(
             f"{r.finger:8s} {r.side:6s} {r.voxels:8d} {r.hull_vertices:6d} "
-            f"{r.volume_mm3:11.0f} {c:>26s} {r.b:6.3f}"
+            f"{r.volume_mm3:11.0f} {c:>26s} {r.b:6.3f} {r.s:5.2f}"
         )
     return "\n".join(lines)
 
@@ -336,7 +336,12 @@ def build_cmd(
     granularity_mm: Annotated[
         float | None, typer.Option("--granularity-mm", help="Voxel size d (eq. 4).")
     ] = None,
-    scale: Annotated[float | None, typer.Option("--scale", help="Hull scale s (eq. 9).")] = None,
+    scale: Annotated[
+        float | None,
+        typer.Option(
+            "--scale", help="Hull scale s (eq. 9) of every pair (the file's scale_by_finger too)."
+        ),
+    ] = None,
     force: Annotated[bool, typer.Option("--force", help="Rebuild even if up to date.")] = False,
 ) -> None:
     """Precompute the thumb-finger workspaces, hulls and frames into one HDF5 artifact."""
@@ -403,7 +408,9 @@ def inspect_cmd(
         f"in {artifact.build_seconds:.1f} s"
     )
     typer.echo(
-        f"d = {p.granularity_m * 1e3:g} mm, s = {p.scale:g}, tip step {p.tip_step_m * 1e3:g} mm, "
+        f"d = {p.granularity_m * 1e3:g} mm, s = {p.scale:g}"
+        + "".join(f" ({f}: {v:g})" for f, v in p.finger_scales)
+        + f", tip step {p.tip_step_m * 1e3:g} mm, "
         f"inputs sha256 {artifact.input_sha256[:12]}"
     )
     for item in artifact.inputs:

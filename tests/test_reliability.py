@@ -213,6 +213,25 @@ def test_bad_scale_fails_before_the_build(scale):
 
 
 @pytest.mark.parametrize(
+    ("by_finger", "key", "needle"),
+    [
+        ({"thumb": 2.0}, "build.scale_by_finger.thumb", "valid keys: index, middle, ring, little"),
+        ({"pinky": 2.0}, "build.scale_by_finger.pinky", "valid keys: index, middle, ring, little"),
+        ({"little": 1.0}, "build.scale_by_finger.little", "(1, 10]"),
+        ({"little": "wide"}, "build.scale_by_finger.little", "expected a number"),
+        ([2.0], "build.scale_by_finger", "expected a mapping"),
+    ],
+)
+def test_bad_scale_by_finger_fails_before_the_build(write_yaml, by_finger, key, needle):
+    doc = yaml.safe_load((HANDS / "paradigmatic_ubhand.yaml").read_text())
+    doc["master"], doc["slave"] = str(HANDS / "paradigmatic.yaml"), str(HANDS / "ubhand.yaml")
+    doc["build"]["scale_by_finger"] = by_finger
+    path = write_yaml("pair.yaml", doc)
+    for command in (["pair", "show", str(path)], ["build", str(path)]):
+        _one_line_exit_2(runner.invoke(app, command), "pair.yaml", key, needle)
+
+
+@pytest.mark.parametrize(
     ("value", "needle"),
     [(1e300, "longer than any hand"), (10**400, "number too large"), (1e5, "longer than any hand")],
 )

@@ -4,7 +4,8 @@ Schema (documented for users in ``docs/artifact.md``, readable with plain h5py):
 
     /                       attrs: format="hhm-artifact", format_version, hhm_version,
                                    created_utc, pair_name, input_sha256, build_seconds
-    /params                 attrs: granularity_m, scale, tip_step_m
+    /params                 attrs: granularity_m, scale, tip_step_m, master_limit_margin_rad,
+                                   finger_scales (JSON {finger: s}, only where a pair has its own)
     /inputs/<i>             text dataset per input file; attrs: role, path, sha256
     /pairs/<finger>         attrs: master_finger, b
       /master, /slave       attrs: point_count, interior_count, volume_m3
@@ -216,7 +217,7 @@ def write_artifact(artifact: Artifact, path: Path) -> Path:
         f.attrs["build_seconds"] = artifact.build_seconds
         params = f.create_group("params")
         for key, value in artifact.params.as_dict().items():
-            params.attrs[key] = value
+            params.attrs[key] = json.dumps(value) if isinstance(value, dict) else value
         inputs = f.create_group("inputs")
         for n, item in enumerate(artifact.inputs):
             ds = inputs.create_dataset(str(n), data=item.text, dtype=h5py.string_dtype())
@@ -289,6 +290,15 @@ def _read_hull(group: h5py.Group) -> SideHull:
     )
 
 
+def _read_params(group: h5py.Group) -> BuildParams:
+    attrs = dict(group.attrs)
+    scales = json.loads(_text(attrs.pop("finger_scales", "{}")))
+    return BuildParams(
+        **{k: float(v) for k, v in attrs.items()},
+        finger_scales=tuple((str(k), float(v)) for k, v in scales.items()),
+    )
+
+
 def _text(value: object) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
@@ -323,7 +333,7 @@ def read_artifact(path: str | Path, pair: PairSpec | None = None) -> Artifact:
                     f"{path}: artifact format version {version}, this hhm reads "
                     f"{FORMAT_VERSION}; rebuild with `hhm build --force`"
                 )
-            params = BuildParams(**{k: float(v) for k, v in f["params"].attrs.items()})
+            params = _read_params(f["params"])
             inputs = tuple(
                 InputFile(
                     role=_text(ds.attrs["role"]),

@@ -62,6 +62,8 @@ class PairSummary:
     volume_mm3: float
     centroid_mm: tuple[float, float, float]
     b: float
+    s: float
+    """s of eq. (9) of this pair."""
 
 
 @dataclass(frozen=True)
@@ -78,7 +80,7 @@ class BuildResult:
 
 
 def summarise(artifact: Artifact) -> list[PairSummary]:
-    """Rows (pair, side): voxel count, hull vertices, volume, centroid, b."""
+    """Rows (pair, side): voxel count, hull vertices, volume, centroid, b, s."""
     rows = []
     for p in artifact.pairs:
         for side_name, side in (("master", p.master), ("slave", p.slave)):
@@ -91,6 +93,7 @@ def summarise(artifact: Artifact) -> list[PairSummary]:
                     volume_mm3=side.hull.volume_m3 * 1e9,
                     centroid_mm=tuple(float(v) * 1e3 for v in side.centroid_m),
                     b=p.b,
+                    s=artifact.params.scale_of(p.finger),
                 )
             )
     return rows
@@ -188,6 +191,13 @@ def _contact_hull(
     return _Contact(side, "", note)
 
 
+def _scaled_by(side: SideHull, scale: float, params: BuildParams) -> SideHull:
+    """``side`` with H_s (eq. 9) of this pair's own s, where it has one."""
+    if scale == params.scale:
+        return side
+    return replace(side, scaled=scaled_hull(side.hull, side.centroid_m, scale))
+
+
 def _hand_contacts(
     kin: HandKinematics,
     fingers: list[str],
@@ -250,8 +260,9 @@ def build_artifact(
             sc.side.hull.vertices_m,
             sc.side.transform_g_in_hand,
         )
-        rbf = RbfTransition.fit(mc.side.hull, mc.side.scaled)
-        pairs.append(PairArtifact(s_role, m_role, mc.side, sc.side, b, rbf))
+        m_side, s_side = (_scaled_by(c.side, params.scale_of(s_role), params) for c in (mc, sc))
+        rbf = RbfTransition.fit(m_side.hull, m_side.scaled)
+        pairs.append(PairArtifact(s_role, m_role, m_side, s_side, b, rbf))
     if not pairs:
         raise BuildError(
             f"{pair.path}: no thumb-finger pair can touch: "
@@ -322,7 +333,7 @@ def ensure_artifact(
         pair_file: The pair file (default: the seed pair).
         output: Where to write (default: :func:`default_artifact_path`).
         granularity_m: Override of the pair file's d.
-        scale: Override of the pair file's s.
+        scale: Override of the pair file's s, for every pair (``scale_by_finger`` too).
         force: Rebuild even if an up-to-date artifact exists.
         progress: Stage progress callback.
     """
@@ -336,6 +347,8 @@ def ensure_artifact(
             scale if scale is not None else params.scale,
             params.tip_step_m,
             master_limit_margin_rad=params.master_limit_margin_rad,
+            # --scale sets s for every pair: the pair file's own per-finger ones go with it
+            finger_scales=params.finger_scales if scale is None else (),
         )
         pair = replace(pair, build=params)
     path = Path(output) if output is not None else default_artifact_path(pair, params)

@@ -160,13 +160,14 @@ class HybridMapper:
         self._max_iter = params.max_iterations
         self._tol = params.tolerance_rad
         self._switch = params.orientation == "switch"
-        scale = artifact.params.scale
         self._pairs: list[PairRuntime] = []
         for p in artifact.pairs:
             if params.transition == "rbf":
                 transition = p.rbf
             else:
-                transition = RadialTransition.fit(p.master.hull, p.master.centroid_m, scale)
+                transition = RadialTransition.fit(
+                    p.master.hull, p.master.centroid_m, artifact.params.scale_of(p.finger)
+                )
             cart = CartesianMap.from_frames(
                 p.master.transform_g_in_hand,
                 p.slave.transform_g_in_hand,

@@ -72,14 +72,26 @@ class BuildParams:
     master_limit_margin_rad: float = 0.0
     """Widening of every master joint range for the master workspaces only: real operators
     (and the authors' own test motion) exceed a hand model's limits when they pinch."""
+    finger_scales: tuple[tuple[str, float], ...] = ()
+    """(slave finger, s) for the pairs whose band is not ``scale`` wide. The band must carry
+    the slave from its joint map to the pinch, and how far that is differs by pair: the seed
+    pair's reference thumb map holds the thumb's first joint at 0, and a little pinch needs it
+    near 94 deg, an index pinch far less (docs/mapping.md, "A wider band for one pair")."""
 
-    def as_dict(self) -> dict[str, float]:
-        return {
+    def scale_of(self, finger: str) -> float:
+        """s of eq. (9) for the pair of slave finger ``finger``."""
+        return dict(self.finger_scales).get(finger, self.scale)
+
+    def as_dict(self) -> dict[str, object]:
+        out: dict[str, object] = {
             "granularity_m": self.granularity_m,
             "scale": self.scale,
             "tip_step_m": self.tip_step_m,
             "master_limit_margin_rad": self.master_limit_margin_rad,
         }
+        if self.finger_scales:  # only then: artifacts of pairs without it keep their hash
+            out["finger_scales"] = dict(self.finger_scales)
+        return out
 
 
 @dataclass(frozen=True)
@@ -191,7 +203,8 @@ def load_pair(path: str | Path, resolve_joints: bool = True) -> PairSpec:
     joint_map = _joint_map(ctx, doc.get("joint_map", {}), master, slave, finger_map, ang)
     if resolve_joints:
         _check_by_order(ctx, doc.get("joint_map") or {}, master, slave, finger_map)
-    build = _build_params(ctx, doc.get("build", {}), ang)
+    fingers = tuple(r for r in slave.roles if r != "thumb")  # in hand order, for the message
+    build = _build_params(ctx, doc.get("build", {}), ang, fingers)
     mapping = _mapping_params(ctx, doc.get("mapping", {}))
     return PairSpec(
         name=name,
@@ -308,18 +321,32 @@ def _check_by_order(
             )
 
 
-def _build_params(ctx: KeyContext, raw: Any, ang: float) -> BuildParams:
+def _build_params(ctx: KeyContext, raw: Any, ang: float, fingers: tuple[str, ...]) -> BuildParams:
     spec = ctx.mapping(
         raw,
         "build",
-        optional=("granularity_mm", "scale", "tip_step_mm", "master_limit_margin"),
+        optional=(
+            "granularity_mm",
+            "scale",
+            "scale_by_finger",
+            "tip_step_mm",
+            "master_limit_margin",
+        ),
     )
     p = BuildParams()
     g = ctx.number(spec.get("granularity_mm", p.granularity_m * 1000), "build.granularity_mm")
     s = ctx.number(spec.get("scale", p.scale), "build.scale")
     step = ctx.number(spec.get("tip_step_mm", p.tip_step_m * 1000), "build.tip_step_mm")
     margin = ctx.number(spec.get("master_limit_margin", 0.0), "build.master_limit_margin") * ang
-    return validated_build_params(g / 1000.0, s, step / 1000.0, ctx.fail, margin)
+    by_finger = ctx.mapping(
+        spec.get("scale_by_finger", {}), "build.scale_by_finger", optional=fingers
+    )
+    scales = tuple(
+        (role, ctx.number(by_finger[role], f"build.scale_by_finger.{role}"))
+        for role in fingers
+        if role in by_finger
+    )
+    return validated_build_params(g / 1000.0, s, step / 1000.0, ctx.fail, margin, scales)
 
 
 def validated_build_params(
@@ -328,6 +355,7 @@ def validated_build_params(
     tip_step_m: float,
     fail=None,
     master_limit_margin_rad: float = 0.0,
+    finger_scales: tuple[tuple[str, float], ...] = (),
 ) -> BuildParams:
     """Check build parameters (from a pair file or the command line).
 
@@ -342,11 +370,13 @@ def validated_build_params(
         raise _fail(
             "build.granularity_mm", f"must be within [0.05, 20] mm, got {granularity_m * 1e3:g}"
         )
-    if not 1.0 < scale <= MAX_SCALE:
-        raise _fail(
-            "build.scale",
-            f"the hull scale s must be within (1, {MAX_SCALE:g}] (eq. 9), got {scale:g}",
-        )
+    scales = [("build.scale", scale)]
+    scales += [(f"build.scale_by_finger.{role}", value) for role, value in finger_scales]
+    for key, value in scales:
+        if not 1.0 < value <= MAX_SCALE:
+            raise _fail(
+                key, f"the hull scale s must be within (1, {MAX_SCALE:g}] (eq. 9), got {value:g}"
+            )
     if not 0.1e-3 <= tip_step_m <= 50e-3:
         raise _fail("build.tip_step_mm", f"must be within [0.1, 50] mm, got {tip_step_m * 1e3:g}")
     if not 0.0 <= master_limit_margin_rad <= math.pi / 4:
@@ -359,6 +389,7 @@ def validated_build_params(
         scale=scale,
         tip_step_m=tip_step_m,
         master_limit_margin_rad=master_limit_margin_rad,
+        finger_scales=tuple(finger_scales),
     )
 
 

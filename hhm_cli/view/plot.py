@@ -107,7 +107,9 @@ def plot_hulls(
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
     fig.suptitle(
         f"{artifact.pair_name}: contact hulls H (solid) and H_s (faint, s = "
-        f"{artifact.params.scale:g}), centroids and {{G}} frames",
+        f"{artifact.params.scale:g}"
+        + "".join(f"; {f}: {v:g}" for f, v in artifact.params.finger_scales)
+        + "), centroids and {G} frames",
         fontsize=12,
     )
     fig.subplots_adjust(left=0.02, right=0.98, top=0.90, bottom=0.08, wspace=0.05)
