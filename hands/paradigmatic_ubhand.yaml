@@ -20,6 +20,12 @@ build:
   # 2.2 spreads each approach over 23-46 frames, so that no slave joint moves more than
   # 5x the master's step (4.8x measured). docs/mapping.md has the measurements.
   scale: 2.2
+  # The little pair's band is wider still: a little pinch needs that thumb joint nearest its
+  # 94 deg, so the thumb travels about 1 rad across this band, and with 2.2 it stepped 5.08x
+  # the master's step on 2 of 120 dev pinches (seeds 6000-6119). 2.6 gives 3.58x there, and
+  # the other pairs keep 2.2: s = 2.5 for every pair overlaps their bands (38 of 120 above
+  # 5x). Chosen on seeds 6000-6119, 800-819 and tripods 6100-6159 (docs/mapping.md).
+  scale_by_finger: {little: 2.6}
   # The authors' own motion exceeds the master model's limits at its pinches (thumb q2
   # 130 deg > 120, little q3 120 deg > 110), so the master workspaces are sampled with every
   # range widened by this much; the hand file keeps the model limits.

@@ -75,9 +75,11 @@ def test_grid_interior_matches_brute_force():
 
 
 def test_scaled_hull_vertices_are_exactly_scaled(seed_build):
-    """Eq. (9): h_s = s (h - g) + g, and the scaled facet equations hold for them."""
-    s = seed_build.artifact.params.scale
-    for _, _, side in _sides(seed_build.artifact):
+    """Eq. (9): h_s = s (h - g) + g, and the scaled facet equations hold for them; s is the
+    pair's own where the pair file gives one (the seed pair's little: 2.6, the rest 2.2)."""
+    scales = {"index": 2.2, "middle": 2.2, "ring": 2.2, "little": 2.6}
+    for pair, _, side in _sides(seed_build.artifact):
+        s = scales[pair.finger]
         expected = s * (side.hull.vertices_m - side.centroid_m) + side.centroid_m
         np.testing.assert_allclose(side.scaled.vertices_m, expected, atol=1e-15)
         assert np.abs(side.scaled.signed_distance(side.scaled.vertices_m)).max() < 1e-12
@@ -116,8 +118,8 @@ def _points_in_band(side, scale, n, rng):
 def test_transitions_stay_in_unit_interval_on_the_band(seed_build):
     """f within [0, 1] on random points of B_H (after clipping), for both transitions."""
     rng = np.random.default_rng(2)
-    s = seed_build.artifact.params.scale
     for pair in seed_build.artifact.pairs:
+        s = seed_build.artifact.params.scale_of(pair.finger)
         pts, _ = _points_in_band(pair.master, s, 2000, rng)
         for trans in (pair.rbf, RadialTransition.fit(pair.master.hull, pair.master.centroid_m, s)):
             f = trans.value(pts)
@@ -128,8 +130,8 @@ def test_radial_transition_is_linear_along_rays_and_continuous(seed_build):
     """The default transition: 1 on H, 0 on H_s, linear in between along each ray from g
     (eq. 10's "linear interpolation" of h_i and h_s,i), hence continuous."""
     rng = np.random.default_rng(3)
-    s = seed_build.artifact.params.scale
     for pair in seed_build.artifact.pairs:
+        s = seed_build.artifact.params.scale_of(pair.finger)
         side = pair.master
         trans = RadialTransition.fit(side.hull, side.centroid_m, s)
         np.testing.assert_allclose(trans.value(side.hull.vertices_m), 1.0, atol=1e-9)
@@ -379,6 +381,8 @@ def test_cli_inspect_export_plot(seed_build, tmp_path):
     doc = json.loads(result.stdout)
     assert [p["finger"] for p in doc["pairs"]][::2] == ["index", "middle", "ring", "little"]
     assert doc["params"]["scale"] == 2.2  # the seed pair file's s (docs/mapping.md)
+    assert doc["params"]["finger_scales"] == {"little": 2.6}  # and the little pair's own
+    assert [p["s"] for p in doc["pairs"]] == [2.2] * 6 + [2.6] * 2
     glb = tmp_path / "h.glb"
     assert runner.invoke(app, ["export", str(seed_build.path), "-o", str(glb)]).exit_code == 0
     scene = trimesh.load(glb)

@@ -157,3 +157,33 @@ def test_the_shadow_does_not_creep_where_the_master_turns_round(shared_build):
     tracked = mapper.map_batch(motions[0].q).q_slave[rows]
     fresh = mapper.map_batch(motions[0].q, independent=True).q_slave[rows]
     assert np.abs(tracked - fresh).max() < 1e-6
+
+
+def test_the_seed_pairs_little_band_is_its_own_and_keeps_a_little_pinch_within_the_bound(
+    seed_build, seed_pair
+):
+    """The seed pair's little pair has its own s (2.6, the others 2.2: docs/mapping.md, "A
+    wider band for one pair"). At run time its transition is 0 on its own H_s and linear
+    along each ray from g in between, f = (2.6 - t) / 1.6 at t times a hull vertex's offset,
+    where the others' s would already give 0. Regression: on the little pinch of seed 6064,
+    where with 2.2 the thumb crossed the band at 5.08x the master's step, every slave joint
+    stays within the issue's 5x bound (the bound is the issue's; seed 6064 was one of the dev
+    seeds that chose 2.6) and the pinch still closes."""
+    from hhm_cli.evaluation.pinches import evaluate_pinches
+
+    mapper = HybridMapper(seed_build.artifact, seed_pair)
+    by_finger = {p.finger: p for p in mapper.pair_runtimes}
+    little = by_finger["little"].transition
+    side = seed_build.artifact.pair("little").master
+    offsets = side.hull.vertices_m - side.centroid_m
+    for t in (2.3, 2.4, 2.5):
+        f = little.value(side.centroid_m + t * offsets)
+        np.testing.assert_allclose(f, (2.6 - t) / 1.6, atol=1e-9)
+    index = by_finger["index"].transition
+    offsets = seed_build.artifact.pair("index").master.hull.vertices_m
+    offsets = offsets - seed_build.artifact.pair("index").master.centroid_m
+    centroid = seed_build.artifact.pair("index").master.centroid_m
+    np.testing.assert_allclose(index.value(centroid + 2.3 * offsets), 0.0, atol=1e-12)
+    (outcome,) = evaluate_pinches(mapper, [6064])
+    assert outcome.worst_step_ratio <= 5.0, outcome.step_ratio
+    assert outcome.gap_mm < 1.0
