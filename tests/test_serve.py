@@ -784,13 +784,20 @@ def test_after_10000_random_payloads_and_a_restart_a_good_frame_is_mapped(
     service, reference_motion
 ):
     """Hostile traffic: random bytes in every encoding and binary frames with random seqs,
-    then a sender that restarts from 0. The service keeps up and maps the good frame."""
+    then a sender that restarts from 0. The service keeps up and maps the good frame.
+
+    The publishers block rather than drop (Zenoh's default for a put is to drop when its
+    send buffer is full): a burst of 10,000 puts from a test on a loaded machine lost some in
+    the sender, and the service, which counts what arrives, then never reached 10,000. What
+    is tested is the service, so every payload has to reach it."""
     svc, client, received, _, _ = service
     rng = np.random.default_rng(20261215)
     forms = ["binary", "json", "jointstate", "text/plain"]
     pub = {
         f: client.declare_publisher(
-            svc.keys.master, encoding=zenoh.Encoding(ZENOH_ENCODING.get(f, f))
+            svc.keys.master,
+            encoding=zenoh.Encoding(ZENOH_ENCODING.get(f, f)),
+            congestion_control=zenoh.CongestionControl.BLOCK,
         )
         for f in forms
     }
