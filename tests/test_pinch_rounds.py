@@ -142,17 +142,20 @@ def test_bad_pinch_rounds_is_one_clear_line(write_yaml, seed_pair, value, proble
 
 
 @pytest.mark.xdist_group("seed_pinches")
-def test_fingers_stay_within_five_times_the_master_step_on_fifty_judged_pinches(
+def test_every_joint_stays_within_five_times_the_master_step_on_fifty_judged_pinches(
     seed_build, seed_pair, seed_mapper, judged_motions
 ):
     """The seed pair's fingers, held by their orientation weight (1e-2), move at most 5x the
     master's largest step on every frame of the 50 generated pinches of seeds 3000-3049 (chose
     nothing; docs/mapping.md, "The seed pair's settings"), and every pinch closes to 0.5 mm.
     With the default weight the same fingers swing past 5x (the ring abduction 37 deg in one
-    frame on seed 3009), so the bound is the weight's doing."""
+    frame on seed 3009), so the bound is the weight's doing. The thumb is within 5x too since
+    the little pair has its own band (s = 2.6, chosen on other seeds: docs/mapping.md, "A
+    wider band for one pair"); with 2.2 it stepped 5.44x on seed 3038, a little pinch."""
     outcomes = evaluate_pinches(seed_mapper, FIFTY, motions=judged_motions)
     fingers = [r for r in seed_mapper.slave.slices if r != "thumb"]
     assert max(max(o.step_ratio[r] for r in fingers) for o in outcomes) <= 5.0
+    assert max(o.step_ratio["thumb"] for o in outcomes) <= 5.0
     assert max(o.gap_mm for o in outcomes) <= 0.5
     light = _variant(
         seed_build, seed_pair, orientation_weight=1e-4, thumb_orientation_weight=None,

@@ -4,9 +4,9 @@ to 1 mm by the slave's own forward kinematics, on generated pinches whose seeds 
 contacts; the output within the limits, the stream equal to the batch, the URDF's mimic
 relations kept (read here from the URDF itself).
 
-The step bound (5x the master's step) is not asserted on generated motions: it does not hold
-on every motion for the Ability and the Shadow (docs/mapping.md, "Every shipped slave" has the
-figures); one regression test below asserts it where the G1's radial pull broke it."""
+The step bound (no slave joint moves more than 5x the largest master joint step of the frame)
+is asserted on the same generated pinches, and on dev seeds where a mechanism once broke it
+(regression tests below); docs/mapping.md, "Every shipped slave", has it on 30 more seeds."""
 
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ PAIRS = (
 SEEDS = range(5300, 5304)
 CONTACTS = {"index": 100, "middle": 300, "ring": 500, "little": 700}
 GAP_M = 1e-3
+STEP_BOUND = 5.0
 
 
 @pytest.fixture(scope="module", params=PAIRS)
@@ -43,7 +44,7 @@ def _gap_m(mapper: HybridMapper, q_slave: np.ndarray, finger: str) -> float:
     return float(np.linalg.norm(tips[0] - tips[1]))
 
 
-def test_generated_pinches_close_within_a_millimetre(shipped):
+def test_generated_pinches_close_within_a_millimetre_within_the_step_bound(shipped):
     paired = tuple(p.master_finger for p in shipped.pair_runtimes)
     slave_of = {m: s for s, m in shipped.pair.finger_map.items()}
     for seed in SEEDS:
@@ -54,6 +55,11 @@ def test_generated_pinches_close_within_a_millimetre(shipped):
         assert _gap_m(shipped, batch.q_slave[row], finger) < GAP_M, (seed, finger)
         assert (batch.q_slave >= shipped.slave.lower_rad).all()
         assert (batch.q_slave <= shipped.slave.upper_rad).all()
+        master_step = np.abs(np.diff(motion.q, axis=0)).max(axis=1)
+        slave_step = np.abs(np.diff(batch.q_slave, axis=0)).max(axis=1)
+        moving = master_step > 1e-9
+        ratio = (slave_step[moving] / master_step[moving]).max()
+        assert ratio <= STEP_BOUND, (seed, ratio)
         if seed == SEEDS[0]:
             shipped.reset()
             stream = np.array([shipped.map(q).q_slave for q in motion.q])
