@@ -231,6 +231,20 @@ def test_bad_scale_by_finger_fails_before_the_build(write_yaml, by_finger, key, 
         _one_line_exit_2(runner.invoke(app, command), "pair.yaml", key, needle)
 
 
+def test_the_command_lines_scale_is_every_pairs_and_its_d_keeps_the_files_own():
+    """``hhm build --scale`` sets s for every pair (the seed pair file's little 2.6 goes);
+    ``--granularity-mm`` alone keeps the file's s and per-finger s."""
+    from hhm_cli.model.pair_file import load_pair, overridden_build_params
+
+    params = load_pair(HANDS / "paradigmatic_ubhand.yaml").build
+    assert [params.scale_of(f) for f in ("index", "little")] == [2.2, 2.6]
+    paper = overridden_build_params(params, scale=1.2)
+    assert [paper.scale_of(f) for f in ("index", "middle", "ring", "little")] == [1.2] * 4
+    coarse = overridden_build_params(params, granularity_m=0.002)
+    assert coarse.granularity_m == 0.002 and coarse.finger_scales == params.finger_scales
+    assert coarse.scale == 2.2
+
+
 @pytest.mark.parametrize(
     ("value", "needle"),
     [(1e300, "longer than any hand"), (10**400, "number too large"), (1e5, "longer than any hand")],

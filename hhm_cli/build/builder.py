@@ -337,19 +337,12 @@ def ensure_artifact(
         force: Rebuild even if an up-to-date artifact exists.
         progress: Stage progress callback.
     """
-    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, validated_build_params
+    from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, overridden_build_params
 
     pair = load_pair(pair_file or DEFAULT_PAIR_FILE)
     params = pair.build
     if granularity_m is not None or scale is not None:
-        params = validated_build_params(
-            granularity_m if granularity_m is not None else params.granularity_m,
-            scale if scale is not None else params.scale,
-            params.tip_step_m,
-            master_limit_margin_rad=params.master_limit_margin_rad,
-            # --scale sets s for every pair: the pair file's own per-finger ones go with it
-            finger_scales=params.finger_scales if scale is None else (),
-        )
+        params = overridden_build_params(params, granularity_m, scale)
         pair = replace(pair, build=params)
     path = Path(output) if output is not None else default_artifact_path(pair, params)
     t0 = time.perf_counter()

@@ -393,6 +393,21 @@ def validated_build_params(
     )
 
 
+def overridden_build_params(
+    params: BuildParams, granularity_m: float | None = None, scale: float | None = None
+) -> BuildParams:
+    """``params`` with the command line's d and s (``hhm build --granularity-mm --scale``),
+    checked as a pair file's are. A given s is every pair's: the pair file's
+    ``scale_by_finger`` goes with it, so ``--scale 1.2`` builds the paper's band everywhere."""
+    return validated_build_params(
+        granularity_m if granularity_m is not None else params.granularity_m,
+        scale if scale is not None else params.scale,
+        params.tip_step_m,
+        master_limit_margin_rad=params.master_limit_margin_rad,
+        finger_scales=params.finger_scales if scale is None else (),
+    )
+
+
 def _mapping_params(ctx: KeyContext, raw: Any) -> MappingParams:
     names = ("orientation_weight", "posture_weight", "max_iterations", "tolerance_rad")
     spec = ctx.mapping(
