@@ -346,11 +346,10 @@ def test_pair_whose_tips_cannot_meet_is_left_out(tmp_path):
     assert artifact.pair_fingers == ("index", "middle", "ring")
 
 
-def test_allegro_builds_the_pairs_it_has(tmp_path):
-    """The 4-finger Allegro (URDF from example-robot-data) builds thumb-index/middle/ring
-    (coarse grid here for speed; docs/build.md has the 1 mm figures)."""
-    coarse = BuildParams(granularity_m=0.003, scale=1.2, tip_step_m=0.006)
-    artifact = build_artifact(load_pair(HANDS / "paradigmatic_allegro.yaml"), coarse)
+def test_allegro_builds_the_pairs_it_has(shared_build):
+    """The 4-finger Allegro (URDF from example-robot-data) builds thumb-index/middle/ring, at
+    its shipped settings (the artifact the shipped-slave tests map with, built once)."""
+    artifact = shared_build(HANDS / "paradigmatic_allegro.yaml").artifact
     assert artifact.pair_fingers == ("index", "middle", "ring")
     for pair in artifact.pairs:
         assert pair.slave.hull.volume_m3 > 1e-6 and pair.b > 0
