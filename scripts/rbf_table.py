@@ -17,7 +17,9 @@ from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE
 
 def main() -> None:
     artifact = ensure_artifact(DEFAULT_PAIR_FILE).artifact
-    print(f"s = {artifact.params.scale:g}, d = {artifact.params.granularity_m * 1e3:g} mm")
+    p = artifact.params
+    own = "".join(f" ({finger}: {value:g})" for finger, value in p.finger_scales)
+    print(f"s = {p.scale:g}{own}, d = {p.granularity_m * 1e3:g} mm")
     print(
         "| pair | nodes | f on ∂H (should be 1) | f on ∂H_s (should be 0) "
         "| ∂H_s points with clipped f > 0.1 |\n|---|---|---|---|---|"
