@@ -308,6 +308,12 @@ def test_truncated_foreign_and_missing_files_are_refused(seed_build, tmp_path):
         del f["pairs/ring/slave/centroid_m"]
     with pytest.raises(ArtifactError, match="incomplete or damaged"):
         read_artifact(tmp_path / "partial.h5")
+    for n, text in enumerate(("{little", '{"little": "wide"}', "[2.6]")):
+        shutil.copy(seed_build.path, tmp_path / f"scales{n}.h5")
+        with h5py.File(tmp_path / f"scales{n}.h5", "a") as f:
+            f["params"].attrs["finger_scales"] = text
+        with pytest.raises(ArtifactError, match=rf"scales{n}\.h5.*damaged"):
+            read_artifact(tmp_path / f"scales{n}.h5")
 
 
 def test_failed_write_leaves_no_file(seed_build, tmp_path, monkeypatch):

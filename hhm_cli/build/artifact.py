@@ -293,6 +293,8 @@ def _read_hull(group: h5py.Group) -> SideHull:
 def _read_params(group: h5py.Group) -> BuildParams:
     attrs = dict(group.attrs)
     scales = json.loads(_text(attrs.pop("finger_scales", "{}")))
+    if not isinstance(scales, dict):
+        raise _DamagedError(f"{group.name} finger_scales is not a mapping of finger to s")
     return BuildParams(
         **{k: float(v) for k, v in attrs.items()},
         finger_scales=tuple((str(k), float(v)) for k, v in scales.items()),
