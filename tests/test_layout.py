@@ -13,6 +13,7 @@ PACKAGE = ROOT / "hhm_cli"
 STAGE = {
     "errors": 0,
     "atomic": 0,
+    "native": 0,
     "__init__": 0,
     "model": 1,
     "build": 2,

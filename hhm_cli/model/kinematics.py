@@ -14,12 +14,9 @@ millions of configurations; there the numpy recursion over arrays of N configura
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +34,7 @@ from hhm_cli.model.hand_file import (
     Joint,
     ModelChain,
 )
+from hhm_cli.native import native_stderr
 
 _AXIS_OF_TYPE = {
     "JointModelRX": (1.0, 0.0, 0.0),
@@ -454,24 +452,6 @@ def _build_dh(finger: Finger, chain: DhChain) -> FingerChain:
     )
 
 
-@contextlib.contextmanager
-def _native_stderr(lines: list[str]):
-    """Collect what native code (urdfdom, the MJCF parser) writes to file descriptor 2 into
-    ``lines`` instead of the terminal, so that a bad model gives hhm's one line, not the
-    parser's several, and the parser's own reason can go into that line."""
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with tempfile.TemporaryFile(mode="w+b") as sink:
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
-
-
 def _parser_reason(lines: list[str]) -> str:
     """The parser's first error message, without its source-file location lines."""
     for line in lines:
@@ -495,7 +475,7 @@ def load_model_file(path: Path) -> pin.Model:
 def _load_full_model(path: Path, fmt: str) -> pin.Model:
     lines: list[str] = []
     try:
-        with _native_stderr(lines):
+        with native_stderr(lines):
             if fmt == "urdf":
                 model = pin.buildModelFromUrdf(str(path))
             else:
