@@ -37,17 +37,49 @@ def paradigmatic_doc() -> dict:
     return copy.deepcopy(yaml.safe_load((HANDS / "paradigmatic.yaml").read_text()))
 
 
+BUILDER_CODE = ("hhm_cli/model", "hhm_cli/build", "hhm_cli/errors.py", "hhm_cli/atomic.py")
+"""The code an artifact is made by: a change to any of it is a new cache folder."""
+
+
+def builder_code_sha256() -> str:
+    """A hash of every source file of :data:`BUILDER_CODE` (paths and bytes): artifacts built
+    by one version of the builder are never reused by another."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for entry in BUILDER_CODE:
+        path = ROOT / entry
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            digest.update(str(f.relative_to(ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+def build_cache_dir() -> Path:
+    """Where the test run keeps the shipped pairs' artifacts between runs: ``HHM_TEST_CACHE``,
+    else ``$XDG_CACHE_HOME/hhm/test-builds`` (``~/.cache``), one folder per builder version.
+    ``ensure_artifact`` still checks each file's input hash (hand, pair and model files, build
+    parameters), so an edited hand file is rebuilt whatever the folder."""
+    import os
+
+    base = os.environ.get("HHM_TEST_CACHE")
+    if base is None:
+        home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        base = str(Path(home) / "hhm" / "test-builds")
+    return Path(base) / builder_code_sha256()
+
+
 @pytest.fixture(scope="session")
-def shared_build(tmp_path_factory, worker_id):
-    """``ensure_artifact`` of a shipped pair, built once per test run however many pytest-xdist
-    workers ask for it: into a folder the workers share, under a lock per pair, so a second
-    worker waits for the first's build and then reads it (a build takes 20-30 s; two at once
-    on two cores take as long as both in a row, and starve the rest of the suite)."""
+def shared_build():
+    """``ensure_artifact`` of a shipped pair, built once however many pytest-xdist workers and
+    test runs ask for it: into a cache folder kept between runs (:func:`build_cache_dir`,
+    keyed on the builder's code), under a lock per pair, so a second worker waits for the
+    first's build and then reads it (a build takes 20-60 s; five of them were a third of a
+    fresh CI run)."""
     from hhm_cli.build.builder import ensure_artifact
 
-    root = tmp_path_factory.getbasetemp()
-    shared = (root.parent if worker_id != "master" else root) / "shared_builds"
-    shared.mkdir(exist_ok=True)
+    shared = build_cache_dir()
+    shared.mkdir(parents=True, exist_ok=True)
 
     def _build(pair_file: Path):
         out = shared / f"{pair_file.stem}.h5"
