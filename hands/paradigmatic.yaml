@@ -2,6 +2,15 @@
 # Meattini et al. for the hybrid mapping; numbers from ../shared/reference/KINEMATICS.md.
 # Hand frame: z along the fingers, +y toward the thumb, +x the palm normal.
 # Joint rows: [alpha, a, d, lower, upper], standard DH T = Rz(q) Tz(d) Tx(a) Rx(alpha).
+# person_limits: per joint [lower, upper], the range a tracked person's keypoints may be fitted
+# in (hhm fit / hhm map --input keypoints; docs/keypoints.md). The limits above are the
+# model's. Fingers: the active ranges of a real hand (American Academy of Orthopaedic
+# Surgeons, "Joint Motion: Method of Measuring and Recording", 1965; MCP -30..90 with
+# 25 deg of spread, PIP 0..110 and DIP 0..90 with 10 deg of hyperextension each, as trackers
+# report them). Thumb: this model's thumb is not anatomical (its second and third axes are
+# parallel), so its ranges are the model's widened by 30 deg (20 at the last joint) at
+# either end: what its tip needs to oppose every finger tip of a real hand (measured on the
+# glove recording, docs/keypoints.md).
 name: paradigmatic
 description: SynGrasp paradigmatic hand (master), 5 fingers x 4 joints
 length_unit: mm
@@ -15,6 +24,7 @@ fingers:
         - [0, 35, 0, 0, 120]
         - [-90, 30, 0, 0, 90]
         - [0, 20, 0, 0, 70]
+    person_limits: [[-195, 15], [0, 135], [-15, 105], [-15, 85]]
   - role: index
     dh:
       base: {rotation: [[0, 0, 1], [0, -1, 0], [1, 0, 0]], translation: [0, 24, 73]}
@@ -23,6 +33,7 @@ fingers:
         - [0, 37, 0, 0, 85]
         - [0, 30, 0, 0, 110]
         - [-90, 15, 0, 0, 70]
+    person_limits: [[-25, 25], [-15, 90], [-10, 110], [-10, 85]]
   - role: middle
     dh:
       base: {rotation: [[0, 0, 1], [0, -1, 0], [1, 0, 0]], translation: [0, 8, 73]}
@@ -31,6 +42,7 @@ fingers:
         - [0, 40, 0, 0, 85]
         - [0, 35, 0, 0, 110]
         - [-90, 17, 0, 0, 70]
+    person_limits: [[-25, 25], [-15, 90], [-10, 110], [-10, 85]]
   - role: ring
     dh:
       base: {rotation: [[0, 0, 1], [0, -1, 0], [1, 0, 0]], translation: [0, -8, 73]}
@@ -39,6 +51,7 @@ fingers:
         - [0, 37, 0, 0, 85]
         - [0, 30, 0, 0, 110]
         - [-90, 15, 0, 0, 70]
+    person_limits: [[-25, 25], [-15, 90], [-10, 110], [-10, 85]]
   - role: little
     dh:
       base: {rotation: [[0, 0, 1], [0, -1, 0], [1, 0, 0]], translation: [0, -24, 73]}
@@ -47,3 +60,4 @@ fingers:
         - [0, 27, 0, 0, 85]
         - [0, 25, 0, 0, 110]
         - [-90, 10, 0, 0, 70]
+    person_limits: [[-25, 25], [-15, 90], [-10, 110], [-10, 85]]

@@ -66,6 +66,24 @@ TouchOption = Annotated[
     ),
 ]
 """The keypoint fit's smoothing, the same options for fit, map and serve."""
+FitOption = Annotated[
+    str,
+    typer.Option(
+        "--fit",
+        help="Keypoint fit: person (a tracked person's hand shape on the master's proportions, "
+        "contacts kept, a real hand's ranges; the default) or exact (the keypoints' positions "
+        "within the model's limits: keypoints made by the master itself; docs/keypoints.md).",
+    ),
+]
+HandOption = Annotated[
+    str,
+    typer.Option(
+        "--hand",
+        help="Keypoint fit: the side of the tracked hand, right or left (a left hand is "
+        "mirrored onto the right master: its output drives a left robot hand that mirrors "
+        "the right one).",
+    ),
+]
 
 
 def _run(fn: Callable[[], T]) -> T:
@@ -515,6 +533,8 @@ def map_cmd(
     smooth_accel: SmoothAccelOption = None,
     rate: RateOption = None,
     touch: TouchOption = True,
+    fit: FitOption = "person",
+    hand: HandOption = "right",
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -528,6 +548,9 @@ def map_cmd(
     if to_file:  # before a build or a long batch, not after
         _run(lambda: check_writable(output))
     source = _run(open_stdin) if file == "-" and input_kind == "joints" else None
+    from hhm_cli.fitting.fit import fit_options_from
+
+    fit_options = _run(lambda: fit_options_from(fit, hand))  # before any build
     progress, update = _progress()
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update))
@@ -543,7 +566,7 @@ def map_cmd(
 
         smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
         options = KeypointMapOptions(
-            units, with_gains, actuated_only, skip_bad_rows, on_bad, smoothing
+            units, with_gains, actuated_only, skip_bad_rows, on_bad, smoothing, fit_options
         )
         report = _run(lambda: map_keypoint_file(mapper, file, target, options))
     elif source is not None:
@@ -779,18 +802,22 @@ def fit_cmd(
     smooth_accel: SmoothAccelOption = None,
     rate: RateOption = None,
     touch: TouchOption = True,
+    fit: FitOption = "person",
+    hand_side: HandOption = "right",
 ) -> None:
     """Master joints from hand-tracking keypoints (radians, header of names): the palm by a
     rigid fit, then each finger by bounded least squares, frame to frame."""
     import numpy as np
 
+    from hhm_cli.fitting.fit import fit_options_from
     from hhm_cli.fitting.tracking import smoothing_from
     from hhm_cli.io.csvio import write_joint_csv, write_rows
     from hhm_cli.io.keypoint_csv import fit_keypoint_file, master_hand
 
     smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
+    fit_options = _run(lambda: fit_options_from(fit, hand_side))
     hand = _run(lambda: master_hand(master))
-    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, smoothing))
+    fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, smoothing, fit_options))
     header, rows = list(hand.joint_names), fitted.q
     if with_residuals:
         header += [f"residual_{r}_m" for r in fitted.roles]

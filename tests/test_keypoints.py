@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from hhm_cli.errors import InputDataError
-from hhm_cli.fitting.fit import KeypointFitter
+from hhm_cli.fitting.fit import FitOptions, KeypointFitter
 from hhm_cli.fitting.layouts import LAYOUTS, ROLES, detect_layout
 
 
@@ -423,8 +423,10 @@ def test_calibrate_measures_the_operator_and_the_fit_gives_the_joints_back(
     fitter = KeypointFitter(fitted, layout)
     q = np.array([fitter.fit(f).q for f in frames])
     assert np.abs(q - motion).max() < 1e-4
-    # the master's own file does not fit the operator that well: the calibration mattered
-    plain = KeypointFitter(master, layout)
+    # the master's own file does not fit the operator's positions that well: the calibration
+    # mattered (the default fit lays the model's own lengths along the operator's bones, so
+    # its residual would not show it)
+    plain = KeypointFitter(master, layout, options=FitOptions.exact())
     residual = max(max(plain.fit(f).residual_m.values()) for f in frames)
     assert residual > 1e-3
 
@@ -621,13 +623,14 @@ def test_a_30hz_stream_with_dropped_and_lost_frames_recovers(master, seed_mapper
 
 def test_keypoints_past_the_limits_are_counted_as_joint_input_is(master, seed_mapper):
     """The authors' motion bends thumb_2 and little_3 past the master's limits. Its keypoints,
-    fitted within the limits, are counted frame for frame and joint for joint as the joint
-    input beyond the limits is (compared against the joint path's own count); the motion
-    clipped into the limits gives no count at all (no false excursions at a limit)."""
+    fitted within the model's limits (the exact fit), are counted frame for frame and joint
+    for joint as the joint input beyond the limits is (compared against the joint path's own
+    count); the motion clipped into the limits gives no count at all (no false excursions at
+    a limit)."""
     import io
 
     from hhm_cli.evaluation.motion import tips_to_tips
-    from hhm_cli.io.batch import map_joints, map_keypoint_stream
+    from hhm_cli.io.batch import KeypointMapOptions, map_joints, map_keypoint_stream
 
     q = tips_to_tips(801).q
     layout = LAYOUTS["mediapipe"]
@@ -636,7 +639,10 @@ def test_keypoints_past_the_limits_are_counted_as_joint_input_is(master, seed_ma
         frames = [keypoints_of(master, x, layout) for x in motion_q]
         rows = [",".join(layout.columns())]
         rows += [",".join(f"{v:.12f}" for v in f.ravel()) for f in frames]
-        return map_keypoint_stream(seed_mapper, io.StringIO("\n".join(rows) + "\n"), io.StringIO())
+        exact = KeypointMapOptions(fit=FitOptions.exact())  # within the model's limits
+        return map_keypoint_stream(
+            seed_mapper, io.StringIO("\n".join(rows) + "\n"), io.StringIO(), options=exact
+        )
 
     joints = map_joints(seed_mapper, q, io.StringIO(), False, False, ())
     fitted = keypoint_report(q)

@@ -13,11 +13,14 @@ import pytest
 from test_keypoints import keypoints_of
 
 from hhm_cli.errors import InputDataError
-from hhm_cli.fitting.fit import KeypointFitter
+from hhm_cli.fitting.fit import FitOptions, KeypointFitter
 from hhm_cli.fitting.layouts import LAYOUTS
 from hhm_cli.fitting.tracking import Smoothing, smoothing_from
 
 LAYOUT = LAYOUTS["mediapipe"]
+EXACT = FitOptions.exact()
+"""The filter and the touch rule are tested on keypoints of the master itself: fitted as they
+are, within the model's limits."""
 
 
 @pytest.fixture(scope="module")
@@ -46,10 +49,10 @@ def test_a_steady_motion_is_followed_without_lag_when_the_stamps_say_the_time(ma
     q = start + speed * times[:, None]
     frames = [keypoints_of(master, x, LAYOUT) for x in q]
     smoothing = Smoothing(0.002, rate_hz=60.0)
-    stamped = KeypointFitter(master, LAYOUT, smoothing=smoothing)
+    stamped = KeypointFitter(master, LAYOUT, smoothing=smoothing, options=EXACT)
     got = np.array([stamped.fit(f, i, time_s=t).q for i, (f, t) in enumerate(zip(frames, times))])
     assert np.abs(got[-20:] - q[-20:]).max() < 1e-6
-    even = KeypointFitter(master, LAYOUT, smoothing=smoothing)
+    even = KeypointFitter(master, LAYOUT, smoothing=smoothing, options=EXACT)
     flat = np.array([even.fit(f, i).q for i, f in enumerate(frames)])
     assert np.abs(flat[-20:] - q[-20:]).max() > 1e-4
 
@@ -69,7 +72,7 @@ def test_the_filter_is_a_kalman_filter(master):
     phase = rng.uniform(0, 2 * np.pi, len(centre))
     truth = centre + 0.003 * np.sin(2 * np.pi * 1.5 * t[:, None] + phase)
     clean = np.array([keypoints_of(master, x, LAYOUT) for x in truth])
-    fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(noise, accel, 60.0))
+    fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(noise, accel, 60.0), options=EXACT)
     rows = fitter.finger_rows
     palm = set(fitter.palm_rows)
     moving = [r for r in range(clean.shape[1]) if r not in palm]
@@ -148,9 +151,9 @@ def test_smoothing_keeps_the_slave_steps_within_five_times_the_noise_free_ones(
     seed_mapper.reset()
     noise_free = np.abs(np.diff(seed_mapper.map_batch(q).q_slave, axis=0)).max()
     smooth = largest_slave_step(
-        KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0))
+        KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0), options=EXACT)
     )
-    plain = largest_slave_step(KeypointFitter(master, LAYOUT))
+    plain = largest_slave_step(KeypointFitter(master, LAYOUT, options=EXACT))
     assert smooth <= 5.0 * noise_free < plain, (smooth / noise_free, plain / noise_free)
 
 
@@ -171,21 +174,38 @@ def test_smoothing_options_are_checked_and_reach_the_fit(master, tmp_path):
     src.write_text("\n".join(lines) + "\n")
     out = tmp_path / "q.csv"
     runner = CliRunner()
-    res = runner.invoke(app, ["fit", str(src), "--smooth", "2", "--rate", "60", "-o", str(out)])
+    res = runner.invoke(
+        app, ["fit", str(src), "--fit", "exact", "--smooth", "2", "--rate", "60", "-o", str(out)]
+    )
     assert res.exit_code == 0, res.output
-    fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0))
+    fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0), options=EXACT)
     expected = np.array([fitter.fit(f, i).q for i, f in enumerate(frames)])
     # 1e-7: the file's rows are 1/60 s apart by their line numbers, and the fit's stopping
     # rule turns that last-digit difference in the time step into up to 1e-8 rad
     assert np.abs(np.loadtxt(out, delimiter=",", skiprows=1) - expected).max() < 1e-7
-    plain = KeypointFitter(master, LAYOUT)
+    plain = KeypointFitter(master, LAYOUT, options=EXACT)
     unsmoothed = np.array([plain.fit(f, i).q for i, f in enumerate(frames)])
     assert np.abs(expected - unsmoothed).max() > 1e-3
     res = runner.invoke(
-        app, ["fit", str(src), "--smooth", "2", "--rate", "60", "--no-touch", "-o", str(out)]
+        app,
+        [
+            "fit",
+            str(src),
+            "--fit",
+            "exact",
+            "--smooth",
+            "2",
+            "--rate",
+            "60",
+            "--no-touch",
+            "-o",
+            str(out),
+        ],
     )
     assert res.exit_code == 0, res.output
-    apart = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0, touch=False))
+    apart = KeypointFitter(
+        master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0, touch=False), options=EXACT
+    )
     expected = np.array([apart.fit(f, i).q for i, f in enumerate(frames)])
     assert np.abs(np.loadtxt(out, delimiter=",", skiprows=1) - expected).max() < 1e-7
     for args, needle in (
@@ -223,7 +243,9 @@ def test_a_smoothed_30hz_stream_with_dropped_and_lost_frames_has_no_jump(master,
     drop[:2] = lost[:2] = False
 
     def stream(skip_dropped):
-        fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=30.0))
+        fitter = KeypointFitter(
+            master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=30.0), options=EXACT
+        )
         seed_mapper.reset()
         out = {}
         for i, (f, t) in enumerate(zip(frames, stamps)):

@@ -10,12 +10,15 @@ import pytest
 from test_keypoints import keypoints_of
 
 from hhm_cli.evaluation.metrics import tip_distance_m
-from hhm_cli.fitting.fit import KeypointFitter
+from hhm_cli.fitting.fit import FitOptions, KeypointFitter
 from hhm_cli.fitting.layouts import LAYOUTS
 from hhm_cli.fitting.touch import touch_probability
 from hhm_cli.fitting.tracking import Smoothing
 
 LAYOUT = LAYOUTS["mediapipe"]
+EXACT = FitOptions.exact()
+"""The filter and the touch rule are tested on keypoints of the master itself: fitted as they
+are, within the model's limits."""
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +51,7 @@ def test_noisy_keypoints_of_the_authors_motion_meet_the_issue_bound(
 
     def slave(touch):
         fitter = KeypointFitter(
-            master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0, touch=touch)
+            master, LAYOUT, smoothing=Smoothing(0.002, rate_hz=60.0, touch=touch), options=EXACT
         )
         fitted = np.array([fitter.fit(f, i).q for i, f in enumerate(noisy)])
         assert (fitted >= master.lower_rad).all() and (fitted <= master.upper_rad).all()
@@ -77,7 +80,7 @@ def test_a_touch_the_limits_would_open_is_kept(master, authors):
 
     def last_gap(touch):
         fitter = KeypointFitter(
-            master, LAYOUT, smoothing=Smoothing(5e-4, rate_hz=60.0, touch=touch)
+            master, LAYOUT, smoothing=Smoothing(5e-4, rate_hz=60.0, touch=touch), options=EXACT
         )
         q = [fitter.fit(f, i).q for i, f in enumerate(frames)][-1]
         assert (q >= master.lower_rad).all() and (q <= master.upper_rad).all()
@@ -99,7 +102,9 @@ def test_tips_that_are_apart_are_left_as_fitted(master, authors):
     frames = [keypoints_of(master, x, LAYOUT) + rng.normal(0, 2e-4, (21, 3)) for x in q]
     answers = {}
     for touch in (False, True):
-        fitter = KeypointFitter(master, LAYOUT, smoothing=Smoothing(0.002, touch=touch))
+        fitter = KeypointFitter(
+            master, LAYOUT, smoothing=Smoothing(0.002, touch=touch), options=EXACT
+        )
         answers[touch] = np.array([fitter.fit(f, i).q for i, f in enumerate(frames)])
     assert np.array_equal(answers[False], answers[True])
 

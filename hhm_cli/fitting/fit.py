@@ -22,15 +22,18 @@ The operator's own segment lengths come from :mod:`hhm_cli.fitting.calibrate`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from hhm_cli.errors import InputDataError
+from hhm_cli.fitting.contact import ContactRule
 from hhm_cli.fitting.layouts import Layout
+from hhm_cli.fitting.side import SideCheck, chirality_score, palm_axes
 from hhm_cli.fitting.solver import fit_points
 from hhm_cli.fitting.touch import TouchKeeper
 from hhm_cli.fitting.tracking import ConstantVelocityTracker, Smoothing
+from hhm_cli.model.hand_file import LIMIT_TOL_RAD
 from hhm_cli.model.ik import chain_arrays
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 
@@ -38,13 +41,91 @@ COINCIDENT_M = 1e-9
 """Joint origins closer than this are one keypoint (an MCP's abduction and flexion)."""
 FLAT_PALM = 1e-3
 """The palm points' second singular value below this fraction of the first: collinear."""
+FARTHEST = 10.0
+"""A keypoint farther from the wrist than this many palm sizes is not of the hand (a finger
+tip is about 3 palm sizes out)."""
 SCALE_RANGE = (0.2, 5.0)
 """Operator palm size / model palm size outside this: wrong units, not a hand."""
 TIP_WEIGHT = 2.0
 """Weight of the tip against the other keypoints: a touch of two tips stays a touch."""
+MASTER_SIDE = "right"
+"""Every master model hhm fits is a right hand (docs/hands.md: z along the fingers, +y toward
+the thumb, +x the palm normal, a right-handed frame)."""
+MIRROR = np.array([-1.0, 1.0, 1.0])
+"""A left hand's keypoints mirrored onto a right hand's (any reflection: the palm's rigid fit
+takes up the rest)."""
+MEET_ROUNDS = 4
+"""Refits of the close fingers at most, per frame (:meth:`KeypointFitter._meet`)."""
+MEET_TOLERANCE_M = 1e-4
+"""The close fingers' tip vectors are left once within this of the one asked for."""
+MEET_TIP_WEIGHT = 30.0
+"""Near a contact the tip comes first: the mapping starts from the master's tips (eqs. 22-23)."""
+MEET_JOINT_PULL_M2 = 1e-2
+"""m^2/rad^2: what a meeting refit's joint change from the last frame's output costs, against
+its weighted tip residual: the least change between frames that meets the tips (without it
+the redundant joints are free, and a distal joint swung across its whole range between
+frames: 438 frames of the glove recording stepped over 0.5 rad, 119 with it). Chosen on the
+glove and Leap pinch-57fps recordings among 0, 1e-5, 1e-4, 1e-3 and 1e-2 (docs/keypoints.md)."""
 MAX_ITERATIONS = 100
 TOLERANCE_RAD = 1e-12
 """A finger's fit stops when its largest joint step is below this."""
+
+
+PROPORTIONS = ("model", "observed")
+LIMITS = ("person", "model")
+SIDES = ("right", "left")
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How a person's keypoints become master joints. The defaults are for a tracked person,
+    whose hand is not the master model; :meth:`exact` fits keypoints as they are (the
+    master's own FK, a calibrated operator)."""
+
+    proportions: str = "model"
+    """``model``: each finger's bones are laid along the person's bone directions with the
+    model's lengths, from the model's finger base, and the model is fitted to those points:
+    the hand's shape, whatever its size and proportions (a person's segments differ from the
+    model's by 20-40 %, and a fit of their positions pushed every frame of the shared
+    recordings to a limit). ``observed``: the keypoints' positions (exact where the keypoints
+    come from the model itself)."""
+    contact: ContactRule | None = field(default_factory=ContactRule)
+    """Near a thumb-finger contact the master's tip vector is the person's
+    (:mod:`hhm_cli.fitting.contact`); None: as fitted."""
+    side: str = "right"
+    """The hand the keypoints are of. A side other than the master's is mirrored onto it."""
+    limits: str = "person"
+    """``person``: a finger's ``person_limits`` where its hand file has them (a real hand's
+    range of motion; the master's are a model's: the paradigmatic thumb cannot oppose the
+    ring or little tip within them), joints beyond the model's counted as excursions;
+    ``model``: the model's limits."""
+
+    def __post_init__(self) -> None:
+        if self.limits not in LIMITS:
+            raise InputDataError(f"unknown limits '{self.limits}' (valid: {', '.join(LIMITS)})")
+        if self.proportions not in PROPORTIONS:
+            raise InputDataError(
+                f"unknown proportions '{self.proportions}' (valid: {', '.join(PROPORTIONS)})"
+            )
+        if self.side not in SIDES:
+            raise InputDataError(f"unknown hand side '{self.side}' (valid: {', '.join(SIDES)})")
+
+    @classmethod
+    def exact(cls) -> FitOptions:
+        """The keypoints' positions, no contact rule: the plain least-squares fit."""
+        return cls(proportions="observed", contact=None, limits="model")
+
+
+FITS = ("person", "exact")
+
+
+def fit_options_from(fit: str = "person", hand: str = "right") -> FitOptions:
+    """The command line's ``--fit`` and ``--hand``: ``person`` (the defaults, for a tracked
+    person) or ``exact`` (:meth:`FitOptions.exact`), of the hand given."""
+    if fit not in FITS:
+        raise InputDataError(f"unknown fit '{fit}' (valid: {', '.join(FITS)})")
+    base = FitOptions(side=hand) if fit == "person" else FitOptions.exact()
+    return replace(base, side=hand)
 
 
 @dataclass(frozen=True)
@@ -106,16 +187,21 @@ class KeypointFitter:
         layout: Layout,
         unit_m: float = 1.0,
         smoothing: Smoothing | None = None,
+        options: FitOptions = FitOptions(),
     ) -> None:
         self.master = master
         self.layout = layout
         self.unit_m = unit_m
+        self.options = options
+        self._mirror = options.side != MASTER_SIDE
         index = {name: i for i, name in enumerate(layout.names)}
         self._wrist = index[layout.wrist]
         self._fingers = []
         home = np.clip(np.zeros(len(master.lower_rad)), master.lower_rad, master.upper_rad)
         palm_model = [np.zeros(3)]
         self._palm_rows = [self._wrist]
+        self._bones: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        """Per finger, the model's base point and its segment lengths (m), base to tip."""
         for finger in master.hand.fingers:
             role, tracked = finger.role, finger.tracker_finger
             chain = master.finger(role)
@@ -131,15 +217,32 @@ class KeypointFitter:
             weights = np.ones(len(rows))
             weights[-1] = TIP_WEIGHT
             joints = point_joints(chain, home[cols])
-            self._fingers.append((role, chain_arrays(chain), joints, cols, rows, weights))
-            palm_model.append(model_points(chain, home[cols])[0])
+            arrays = chain_arrays(chain)
+            if options.limits == "person" and finger.person_limits_rad is not None:
+                person = np.array(finger.person_limits_rad)
+                arrays = (*arrays[:4], person[:, 0].copy(), person[:, 1].copy(), arrays[6])
+            self._fingers.append((role, arrays, joints, cols, rows, weights))
+            points = model_points(chain, home[cols])
+            self._bones[role] = (points[0], np.linalg.norm(np.diff(points, axis=0), axis=1))
+            palm_model.append(points[0])
             self._palm_rows.append(rows[0])
         self._palm_model = np.array(palm_model)
+        self._palm_axes_model = palm_axes(self._palm_model)
+        self._finger_tip_rows = [f[4][-1] for f in self._fingers if f[0] != "thumb"]
+        self._used_rows = np.concatenate([[self._wrist], *(f[4] for f in self._fingers)])
+        """The layout rows the fit reads: the wrist and every fitted finger's keypoints."""
+        self._side = SideCheck(options.side)
+        self._meet_prior = {
+            f[1][4].size: MEET_JOINT_PULL_M2 * np.eye(f[1][4].size) for f in self._fingers
+        }
+        """Per finger size, the pull of a meeting refit toward the plain fit's joints."""
         sizes = [master.lower_rad[cols].size for _r, _a, _j, cols, _x, _w in self._fingers]
         self._scratch = [(np.zeros((n, n)), np.empty((n, n))) for n in sizes]
         """Per finger: the zero prior of a plain fit, and the fit's J^T J out."""
         self._palm_size = np.linalg.norm(self._palm_model - self._palm_model.mean(axis=0))
         self._previous: np.ndarray | None = None
+        self._met: np.ndarray | None = None
+        """The last frame's output with the contact rule (the refits' anchor)."""
         self.smoothing = smoothing
         self._trackers = (
             [
@@ -161,6 +264,8 @@ class KeypointFitter:
     def reset(self) -> None:
         """Forget the stream: the next frame is fitted as a first one."""
         self._previous = None
+        self._met = None
+        self._side.reset()
         self._last_time_s = None
         for tracker in self._trackers:
             tracker.reset()
@@ -223,6 +328,8 @@ class KeypointFitter:
         ``time_s`` (its stamp, s) sets the smoothing's time step; without it, one period at
         the smoothing's rate."""
         pts = np.asarray(keypoints, dtype=float) * self.unit_m
+        if self._mirror:
+            pts = pts * MIRROR
         bad = ~np.isfinite(pts).all(axis=1)
         if bad.any():
             name = self.layout.names[int(np.flatnonzero(bad)[0])]
@@ -240,8 +347,24 @@ class KeypointFitter:
                 f"frame {frame}: the hand is {scale:.3g} times the master's size (keypoint "
                 f"'{self.layout.wrist}' to the finger bases): wrong units? (valid: m, mm)"
             )
-        rot, t = _kabsch(self._palm_model, palm)
+        reach = np.abs(pts[self._used_rows] - pts[self._wrist]).max(
+            axis=1
+        )  # no overflow, unlike a norm
+        far = reach > FARTHEST * self._palm_size * scale
+        if far.any():
+            k = int(np.flatnonzero(far)[0])
+            name = self.layout.names[self._used_rows[k]]
+            raise InputDataError(
+                f"frame {frame}: keypoint '{name}' is {reach[k]:.3g} m from the wrist along an "
+                f"axis, more than {FARTHEST:g} times the palm's size: not a hand"
+            )
+        axes = palm_axes(palm)
+        if axes is not None:
+            tips = pts[self._finger_tip_rows]
+            self._side.check(chirality_score(axes[:, 0], palm[2:], tips), frame)
+        rot, t = self._palm_transform(palm, axes)
         in_hand = (pts - t) @ rot  # rot.T @ (p - t), row-wise
+        targets = self._targets(in_hand)
         master = self.master
         q = (
             self._previous.copy()
@@ -252,7 +375,7 @@ class KeypointFitter:
         held = self._held
         smooth = bool(self._trackers)
         dt = self._step_s(time_s) if smooth else 0.0
-        for i, (role, arrays, joints, cols, rows, weights) in enumerate(self._fingers):
+        for i, (role, arrays, joints, cols, _rows, weights) in enumerate(self._fingers):
             x = q[cols]  # a view: the solver moves these joints of q in place
             info, normal = self._scratch[i]
             prior = x
@@ -265,7 +388,7 @@ class KeypointFitter:
                 fit_points(
                     arrays,
                     joints,
-                    in_hand[rows],
+                    targets[role],
                     weights,
                     x,
                     MAX_ITERATIONS,
@@ -280,19 +403,126 @@ class KeypointFitter:
                 (tracker.update if tracker.started else tracker.start)(x, normal)
             residual[role] = r
         self._previous = q.copy()
+        if self.options.contact is not None:
+            self._meet(q, targets, in_hand)
+            self._met = q.copy()
         touch = {}
         if self._touch is not None:
             q, touch = self._touched(q, in_hand, dt)
         transform = np.eye(4)
         transform[:3, :3], transform[:3, 3] = rot, t
         names = master.joint_names
-        excursions = tuple(names[j] for j in np.flatnonzero(held))
+        beyond = (q < master.lower_rad - LIMIT_TOL_RAD) | (q > master.upper_rad + LIMIT_TOL_RAD)
+        excursions = tuple(names[j] for j in np.flatnonzero((held != 0) | beyond))
         return FitResult(
             q=q,
             residual_m=residual,
             transform_hand_in_input=transform,
             excursions=excursions,
             touch=touch,
+        )
+
+    def _palm_transform(
+        self, palm: np.ndarray, axes: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """R, t with input = R @ hand + t. With the model's proportions, the palm's own frame
+        (:func:`palm_axes`: the wrist, the direction to the finger bases, the palm normal)
+        onto the model's: a person's finger bases and thumb sit elsewhere on the palm than
+        the model's, and a least-squares fit of those points tilted the palm by as much as
+        the difference, so that fingers held straight were fitted spread to a limit and
+        flipped between both. With the observed proportions, the least-squares fit (Kabsch):
+        exact for the model's own keypoints either way."""
+        if self.options.proportions == "model" and axes is not None:
+            rot = axes @ self._palm_axes_model.T
+            return rot, palm[0] - rot @ self._palm_model[0]
+        return _kabsch(self._palm_model, palm)
+
+    def _targets(self, in_hand: np.ndarray) -> dict[str, np.ndarray]:
+        """Per finger, the points its model is fitted to (hand frame, m): the keypoints
+        themselves, or (proportions ``model``) the person's bone directions laid from the
+        model's finger base with the model's segment lengths."""
+        out = {}
+        by_model = self.options.proportions == "model"
+        for role, _a, _j, _c, rows, _w in self._fingers:
+            seen = in_hand[rows]
+            if not by_model:
+                out[role] = seen
+                continue
+            base, lengths = self._bones[role]
+            bones = np.diff(seen, axis=0)
+            norms = np.linalg.norm(bones, axis=1)
+            if (norms <= COINCIDENT_M).any():
+                name = self.layout.names[int(rows[1 + int(np.argmax(norms <= COINCIDENT_M))])]
+                raise InputDataError(f"keypoint '{name}' coincides with the one before it")
+            laid = np.empty_like(seen)
+            laid[0] = base
+            laid[1:] = base + np.cumsum(bones * (lengths / norms)[:, None], axis=0)
+            out[role] = laid
+        return out
+
+    def _meet(self, q: np.ndarray, targets: dict[str, np.ndarray], in_hand: np.ndarray) -> None:
+        """Where the person's thumb and finger tips are close, refit those fingers so the
+        master's tip vector is the person's (in place; :mod:`hhm_cli.fitting.contact`).
+
+        Each round splits what is still missing between the thumb and the fingers from their
+        fitted tips (which the fingers can reach), and refits those fingers to the moved tip
+        targets with the tips weighed first; a finger held by a limit leaves its share to
+        the next round, where the others take it."""
+        by_role = {f[0]: f for f in self._fingers}
+        if "thumb" not in by_role or len(by_role) < 2:
+            return
+        observed = {role: in_hand[f[4][-1]] for role, f in by_role.items()}
+        weights = {
+            role: self.options.contact.weight(float(np.linalg.norm(observed["thumb"] - tip)))
+            for role, tip in observed.items()
+            if role != "thumb"
+        }
+        close = [role for role, w in weights.items() if w > 0.0]
+        if not close:
+            return
+        tips = {r: self._tip(r, q) for r in ["thumb", *close]}
+        wanted = {}
+        for r in close:  # the vector asked for, blended from the fitted one (eq. 22's input)
+            fitted = tips["thumb"] - tips[r]
+            wanted[r] = fitted + weights[r] * ((observed["thumb"] - observed[r]) - fitted)
+        # the refits are pulled toward the last frame's output where there is one, so that
+        # the output moves as little between frames as the tips allow
+        anchor = self._met if self._met is not None else q.copy()
+        for _ in range(MEET_ROUNDS):
+            miss = {r: wanted[r] - (tips["thumb"] - tips[r]) for r in close}
+            if max(float(np.linalg.norm(m)) for m in miss.values()) < MEET_TOLERANCE_M:
+                return
+            thumb_goal = tips["thumb"] + sum(miss.values()) / (1 + len(close))
+            goals = {"thumb": thumb_goal, **{r: thumb_goal - wanted[r] for r in close}}
+            for r, goal in goals.items():
+                target = targets[r].copy()
+                target[-1] = goal
+                self._refit(by_role[r], q, target, anchor)
+                tips[r] = self._tip(r, q)
+
+    def _tip(self, role: str, q: np.ndarray) -> np.ndarray:
+        return self.master.finger(role).tip_pose(q[self.master.slices[role]])[1]
+
+    def _refit(self, finger: tuple, q: np.ndarray, target: np.ndarray, anchor: np.ndarray) -> None:
+        """Fit one finger's joints of ``q`` (in place, from where they are) to ``target`` with
+        its tip weighed :data:`MEET_TIP_WEIGHT` times the other points."""
+        _role, arrays, joints, cols, _rows, weights = finger
+        n = cols.stop - cols.start
+        w = np.ones_like(weights)
+        w[-1] = MEET_TIP_WEIGHT
+        x = q[cols]
+        fit_points(
+            arrays,
+            joints,
+            target,
+            w,
+            x,
+            MAX_ITERATIONS,
+            TOLERANCE_RAD,
+            np.zeros(n, dtype=np.int64),
+            anchor[cols],
+            self._meet_prior[n],
+            np.empty((n, n)),
         )
 
     def _touched(

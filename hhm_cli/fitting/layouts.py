@@ -7,6 +7,8 @@ A keypoint CSV has the columns ``<name>_x, <name>_y, <name>_z`` for every name o
   IP, tip; the others: MCP, PIP, DIP, tip).
 - **OpenXR** ``XR_EXT_hand_tracking`` (26 joints): ``palm``, ``wrist`` and, per finger, the
   metacarpal, proximal, (intermediate,) distal and tip joints; the thumb has no intermediate.
+- **WebXR** ``XRHand`` (25 joints, a browser headset's): OpenXR's without the palm, under
+  WebXR's own names (``index-finger-phalanx-proximal`` as ``index_finger_phalanx_proximal``).
 """
 
 from __future__ import annotations
@@ -60,7 +62,26 @@ def _openxr() -> Layout:
     return Layout("openxr", "wrist", fingers, extra=("palm",))
 
 
-LAYOUTS: dict[str, Layout] = {lay.name: lay for lay in (_mediapipe(), _openxr())}
+def _webxr() -> Layout:
+    """WebXR's ``XRHand`` joints (25: OpenXR's without the palm), its names with ``_`` for
+    ``-``: ``thumb_phalanx_proximal``, ``index_finger_phalanx_distal``, ``pinky_finger_tip``."""
+    fingers = {
+        "thumb": tuple(
+            f"thumb_{p}" for p in ("metacarpal", "phalanx_proximal", "phalanx_distal", "tip")
+        )
+    }
+    parts = ("metacarpal", "phalanx_proximal", "phalanx_intermediate", "phalanx_distal", "tip")
+    for role, stem in (
+        ("index", "index_finger"),
+        ("middle", "middle_finger"),
+        ("ring", "ring_finger"),
+        ("little", "pinky_finger"),
+    ):
+        fingers[role] = tuple(f"{stem}_{p}" for p in parts)
+    return Layout("webxr", "wrist", fingers)
+
+
+LAYOUTS: dict[str, Layout] = {lay.name: lay for lay in (_mediapipe(), _openxr(), _webxr())}
 UNITS = {"m": 1.0, "mm": 1e-3}
 
 

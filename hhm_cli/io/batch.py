@@ -22,6 +22,7 @@ from hhm_cli.io.csvio import BadRow, JointCsvReader, format_row, read_joint_csv,
 from hhm_cli.mapping.mapper import BatchResult, HybridMapper, MappingCounters
 
 if TYPE_CHECKING:
+    from hhm_cli.fitting.fit import FitOptions
     from hhm_cli.fitting.tracking import Smoothing
 
 
@@ -150,6 +151,8 @@ class KeypointMapOptions:
     smoothing: Smoothing | None = None
     """The fit's smoothing of noisy keypoints (None: each frame on its own); rows are
     ``smoothing.rate_hz`` apart in time."""
+    fit: FitOptions | None = None
+    """How the keypoints become master joints (None: the defaults, for a tracked person)."""
 
 
 def map_keypoint_file(
@@ -190,14 +193,15 @@ def map_keypoint_stream(
     units, with_gains, actuated_only = options.units, options.with_gains, options.actuated_only
     skip_bad_rows, on_bad_row = options.skip_bad_rows, options.on_bad_row
     smoothing = options.smoothing
-    from hhm_cli.fitting.fit import KeypointFitter
+    from hhm_cli.fitting.fit import FitOptions, KeypointFitter
     from hhm_cli.fitting.layouts import UNITS
     from hhm_cli.io.keypoint_csv import KeypointCsvReader
 
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
     reader = KeypointCsvReader(stream, source)
-    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units], smoothing)
+    fit = options.fit if options.fit is not None else FitOptions()
+    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units], smoothing, fit)
     period = 1.0 / smoothing.rate_hz if smoothing is not None else 0.0
     header = output_header(mapper, with_gains, actuated_only)
     if with_gains:

@@ -49,6 +49,11 @@ class KeypointCsvReader:
         if header is None:
             raise InputDataError(f"{source}: empty (a keypoint CSV starts with a header)")
         self.header = [h.strip() for h in header]
+        seen: set[str] = set()
+        for name in self.header:
+            if name in seen:
+                raise InputDataError(f"{source}: column '{name}' appears twice in the header")
+            seen.add(name)
         self.layout = detect_layout(self.header, source)
         where = {name: i for i, name in enumerate(self.header)}
         self._cols = [where[c] for c in self.layout.columns()]
@@ -149,11 +154,19 @@ def master_hand(master_file: str | Path | None = None):
 
 
 def fit_keypoint_file(
-    path: str | Path, master, units: str = "m", smoothing: Smoothing | None = None
+    path: str | Path,
+    master,
+    units: str = "m",
+    smoothing: Smoothing | None = None,
+    options=None,
 ) -> FittedFrames:
     """Fit every frame of a keypoint CSV to ``master`` (its kinematics) as a stream, each frame
-    warm-started from the last (:class:`FittedFrames`)."""
-    return fit_keypoint_frames(read_keypoint_csv(path), master, units, str(path), smoothing)
+    warm-started from the last (:class:`FittedFrames`); ``options``: a
+    :class:`~hhm_cli.fitting.fit.FitOptions` (None: the defaults, for a tracked person)."""
+    frames = read_keypoint_csv(path)
+    if len(frames.points) == 0:
+        raise InputDataError(f"{path}: no data rows (a header only)")
+    return fit_keypoint_frames(frames, master, units, str(path), smoothing, options)
 
 
 @dataclass(frozen=True)
@@ -178,15 +191,17 @@ def fit_keypoint_frames(
     units: str = "m",
     source: str = "<keypoints>",
     smoothing: Smoothing | None = None,
+    options=None,
 ) -> FittedFrames:
     """Fit frames one after another, each warm-started from the last (``smoothing``: filtered,
     frames ``smoothing.rate_hz`` apart); a bad frame is one line naming ``source``, the frame
     and the keypoint."""
-    from hhm_cli.fitting.fit import KeypointFitter
+    from hhm_cli.fitting.fit import FitOptions, KeypointFitter
 
     if units not in UNITS:
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
-    fitter = KeypointFitter(master, frames.layout, UNITS[units], smoothing)
+    options = FitOptions() if options is None else options
+    fitter = KeypointFitter(master, frames.layout, UNITS[units], smoothing, options)
     period = 1.0 / smoothing.rate_hz if smoothing is not None else 0.0
     n = len(frames.points)
     q = np.empty((n, len(master.joint_names)))

@@ -58,12 +58,11 @@ from hhm_cli.mapping.blend import (
 )
 from hhm_cli.mapping.closure import close_pair
 from hhm_cli.mapping.closure import memory_size as closure_memory
+from hhm_cli.model.hand_file import LIMIT_TOL_RAD
 from hhm_cli.model.ik import IkWeights, _carve1, _carve2, _pose
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 from hhm_cli.model.threads import run_ranges
 
-LIMIT_TOL_RAD = 1e-6
-"""Master values within this of a limit are not reported as outside it."""
 SELECT_ITERATIONS = 12
 """Iterations of the multi-start phase, which only chooses the basin; the winner is then
 solved to the full tolerance."""

@@ -43,6 +43,11 @@ HANDS_DIR = Path(__file__).resolve().parents[2] / "hands"
 # --------------------------------------------------------------------------------------------
 
 
+LIMIT_TOL_RAD = 1e-6
+"""A joint value within this of a limit is not outside it (the mapping's count of master
+joints beyond the limits, and the keypoint fit's)."""
+
+
 @dataclass(frozen=True)
 class Joint:
     """One revolute joint of a finger, with its limits in radians."""
@@ -119,6 +124,11 @@ class Finger:
     tracked_as: str | None = None
     """Which hand-tracking finger (thumb, index, middle, ring, little) drives this finger when
     the hand is a master fitted to keypoints (:mod:`hhm_cli.fitting`); None: its own role."""
+
+    person_limits_rad: tuple[tuple[float, float], ...] | None = None
+    """Per joint, the range of motion of a real person's finger (lower, upper; radians), at
+    least the model's: what a fit of a tracked person's keypoints may use
+    (:mod:`hhm_cli.fitting`). None: the model's limits."""
 
     @property
     def tracker_finger(self) -> str:
@@ -226,6 +236,31 @@ class KeyContext:
         if value not in choices:
             raise self.fail(key, f"'{value}' is not one of: {', '.join(choices)}")
         return str(value)
+
+
+def _person_limits(ctx: KeyContext, value: Any, key: str) -> list[list[float]]:
+    """``[[lower, upper], ...]`` in the file's angle unit (checked against the joints later)."""
+    if not isinstance(value, list) or not value:
+        raise ctx.fail(key, f"expected a list of [lower, upper] per joint, got {_kind(value)}")
+    return [list(ctx.vector(row, f"{key}[{i}]", 2)) for i, row in enumerate(value)]
+
+
+def _check_person_limits(
+    ctx: KeyContext, rows: list[list[float]], joints: tuple[Joint, ...], key: str, ang: float
+) -> tuple[tuple[float, float], ...]:
+    if len(rows) != len(joints):
+        raise ctx.fail(key, f"{len(rows)} rows for {len(joints)} joints (one [lower, upper] each)")
+    out = []
+    for i, ((lo, hi), joint) in enumerate(zip(rows, joints)):
+        lo_rad, hi_rad = lo * ang, hi * ang
+        if not (lo_rad <= joint.lower_rad + 1e-12 and hi_rad >= joint.upper_rad - 1e-12):
+            raise ctx.fail(
+                f"{key}[{i}]",
+                f"[{lo:g}, {hi:g}] does not contain the model's range of {joint.name} (a "
+                "person's range of motion is at least the model's)",
+            )
+        out.append((lo_rad, hi_rad))
+    return tuple(out)
 
 
 def _unit_name(scale_m: float) -> str:
@@ -384,7 +419,10 @@ def load_hand(path: str | Path) -> Hand:
     for i, raw in enumerate(doc["fingers"]):
         key = f"fingers[{i}]"
         spec = ctx.mapping(
-            raw, key, required=("role",), optional=("dh", "model", "planes", "tracked_as")
+            raw,
+            key,
+            required=("role",),
+            optional=("dh", "model", "planes", "tracked_as", "person_limits"),
         )
         role = ctx.choice(spec["role"], join_key(key, "role"), ROLES)
         if any(f.role == role for f in fingers):
@@ -406,8 +444,23 @@ def load_hand(path: str | Path) -> Hand:
                 raise ctx.fail(
                     join_key(key, "tracked_as"), f"tracker finger '{tracked}' drives two fingers"
                 )
+        person = None
+        if "person_limits" in spec:
+            rows = _person_limits(ctx, spec["person_limits"], join_key(key, "person_limits"))
+            if not joints:
+                raise ctx.fail(
+                    join_key(key, "person_limits"), "only a DH finger (dh) can have them"
+                )
+            person = _check_person_limits(ctx, rows, joints, join_key(key, "person_limits"), ang)
         fingers.append(
-            Finger(role=role, chain=chain, joints=joints, planes=planes, tracked_as=tracked)
+            Finger(
+                role=role,
+                chain=chain,
+                joints=joints,
+                planes=planes,
+                tracked_as=tracked,
+                person_limits_rad=person,
+            )
         )
 
     if "thumb" not in {f.role for f in fingers}:

@@ -1,0 +1,225 @@
+"""Real people's hands (issue 30): a person's pinch is the master's and the slave's.
+
+The data are real recordings kept in the repository (tests/data/recordings, MIT and
+Apache-2.0): the handy.js poses of a Quest headset through WebXR, whose ASL 9 / 8 / 7 / 6 are
+the thumb on the index / middle / ring / little tip (contacts labelled by the poses' author).
+None of these recordings chose a parameter (docs/keypoints.md: the glove and the Leap
+pinch-57fps recordings did). The slave's gap is measured with a DH forward kinematics written
+here from the slave's hand file, not with hhm's kinematics.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from conftest import DATA, HANDS
+from typer.testing import CliRunner
+
+from hhm_cli.cli import app
+from hhm_cli.errors import HandFileError, InputDataError
+from hhm_cli.fitting.fit import FitOptions, KeypointFitter
+from hhm_cli.fitting.layouts import LAYOUTS
+from hhm_cli.model.hand_file import load_hand
+
+HANDY = DATA / "recordings" / "handy_js"
+WEBXR = LAYOUTS["webxr"]
+ASL = {"asl 9": "index", "asl 8": "middle", "asl 7": "ring", "asl 6": "little"}
+"""The handy.js poses in which the thumb tip touches a finger tip."""
+TIP = {"thumb": 4, "index": 9, "middle": 14, "ring": 19, "little": 24}
+"""WebXR's tip joints."""
+SLACK_MM = 5.0
+"""Issue 30's bound: the slave's gap at most the person's + 5 mm."""
+
+
+def handy(side: str) -> dict[str, np.ndarray]:
+    names = json.loads((HANDY / f"handy_poses_{side}_names.json").read_text())
+    points = np.load(HANDY / f"handy_poses_{side}_webxr25_m.npy")
+    return dict(zip(names, points))
+
+
+def person_gap_mm(points: np.ndarray, finger: str) -> float:
+    return float(np.linalg.norm(points[TIP["thumb"]] - points[TIP[finger]]) * 1e3)
+
+
+def _rpy(r, p, y):
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def dh_tips_m(hand_file, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Each finger's tip of a DH hand file at joints ``q`` (the file's finger order), by
+    T = root B prod Rz(q) Tz(d) Tx(a) Rx(alpha): written from the file's documented
+    convention, independently of hhm's kinematics."""
+    doc = yaml.safe_load(hand_file.read_text())
+    length = {"mm": 1e-3, "m": 1.0}[doc["length_unit"]]
+    angle = {"deg": np.pi / 180, "rad": 1.0}[doc.get("angle_unit", "rad")]
+    root = np.eye(4)
+    if "root" in doc:
+        root[:3, :3] = _rpy(*(np.array(doc["root"]["rpy"]) * angle))
+    tips, k = {}, 0
+    for finger in doc["fingers"]:
+        base = np.eye(4)
+        base[:3, :3] = np.array(finger["dh"]["base"]["rotation"])
+        base[:3, 3] = np.array(finger["dh"]["base"]["translation"]) * length
+        t = root @ base
+        for alpha, a, d, _lo, _hi in finger["dh"]["joints"]:
+            th, al = q[k], alpha * angle
+            step = np.array(
+                [
+                    [np.cos(th), -np.sin(th) * np.cos(al), np.sin(th) * np.sin(al), 0.0],
+                    [np.sin(th), np.cos(th) * np.cos(al), -np.cos(th) * np.sin(al), 0.0],
+                    [0.0, np.sin(al), np.cos(al), d * length],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]
+            )
+            step[:3, 3] += step[:3, 0] * a * length
+            t = t @ step
+            k += 1
+        tips[finger["role"]] = t[:3, 3]
+    return tips
+
+
+def test_the_dh_check_is_the_hand_file_s_own_convention(seed_mapper):
+    """The test's DH FK agrees with hhm's slave kinematics (both read the same file): checked
+    at random joints, so the gaps below are measured by a second implementation."""
+    rng = np.random.default_rng(3)
+    slave = seed_mapper.slave
+    for _ in range(5):
+        q = rng.uniform(slave.lower_rad, slave.upper_rad)
+        mine = dh_tips_m(HANDS / "ubhand.yaml", q)
+        for role in ("thumb", "index", "little"):
+            theirs = slave.finger(role).tip_pose(q[slave.slices[role]])[1]
+            assert np.abs(mine[role] - theirs).max() < 1e-12
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_the_asl_contacts_close_on_the_seed_slave(seed_mapper, side):
+    """ASL 9 / 8 / 7 (the thumb on the index, middle and ring tip) of both hands, fitted with
+    the defaults (the left hand said to be a left one) and mapped to the UB Hand: the slave's
+    thumb-finger gap is at most the person's + 5 mm. The fit of the keypoints' positions (the
+    old default) leaves the middle and ring open by over 5 mm on the slave. The little contact
+    is not claimed: the paradigmatic thumb cannot reach a person's little tip within the
+    range the builds sample (docs/keypoints.md)."""
+    poses = handy(side)
+    exact_misses = 0
+    for pose, finger in ASL.items():
+        if finger == "little":
+            continue
+        person = person_gap_mm(poses[pose], finger)
+        gaps = {}
+        for name, options in (("person", FitOptions(side=side)), ("exact", FitOptions.exact())):
+            if name == "exact" and side == "left":
+                continue
+            fitter = KeypointFitter(seed_mapper.master, WEBXR, options=options)
+            q = fitter.fit(poses[pose]).q
+            seed_mapper.reset()
+            tips = dh_tips_m(HANDS / "ubhand.yaml", seed_mapper.map(q).q_slave)
+            gaps[name] = float(np.linalg.norm(tips["thumb"] - tips[finger]) * 1e3)
+        assert gaps["person"] <= person + SLACK_MM, (pose, person, gaps)
+        exact_misses += "exact" in gaps and gaps["exact"] > person + SLACK_MM
+    if side == "right":
+        assert exact_misses >= 2
+
+
+def test_a_hand_of_the_other_side_is_named_not_fitted(seed_mapper):
+    """Every handy.js pose of the left hand is fitted when said to be a left hand; said to be
+    a right one (the master's side, the default), the stream stops at once with one line that
+    names the side and the option, and likewise for the right hand said to be a left one."""
+    master = seed_mapper.master
+    left = np.array(list(handy("left").values()))
+    fitter = KeypointFitter(master, WEBXR, options=FitOptions(side="left"))
+    for i, p in enumerate(left):
+        fitter.fit(p, i)
+    for side, points, other in (("right", left, "left"), ("left", handy("right"), "right")):
+        fitter = KeypointFitter(master, WEBXR, options=FitOptions(side=side))
+        frames = np.array(list(points.values())) if isinstance(points, dict) else points
+        with pytest.raises(InputDataError, match=f"of a {other} hand.*--hand {other}"):
+            for i, p in enumerate(frames):
+                fitter.fit(p, i)
+
+
+def _csv(path, layout, frames) -> None:
+    lines = [",".join(layout.columns())]
+    lines += [",".join(f"{v:.9g}" for v in f.ravel()) for f in frames]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_the_command_line_says_which_hand_and_refuses_the_other(tmp_path, seed_build):
+    """`hhm fit --hand left` of the left poses writes every frame; without it, exit 2 and
+    one line; a bad --hand or --fit is one line naming the valid choices, before any work."""
+    src = tmp_path / "left.csv"
+    _csv(src, WEBXR, np.array(list(handy("left").values())))
+    runner = CliRunner()
+    out = tmp_path / "q.csv"
+    res = runner.invoke(app, ["fit", str(src), "--hand", "left", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert len(out.read_text().splitlines()) == 1 + 55
+    res = runner.invoke(app, ["fit", str(src), "-o", str(tmp_path / "no.csv")])
+    assert res.exit_code == 2
+    assert "of a left hand" in res.output and "--hand left" in res.output
+    assert res.output.count("\n") == 1
+    assert not (tmp_path / "no.csv").exists()
+    for args, words in ((["--hand", "middle"], "right, left"), (["--fit", "loose"], "person")):
+        res = runner.invoke(
+            app,
+            ["map", str(src), "--input", "keypoints", "--artifact", str(seed_build.path), *args],
+        )
+        assert res.exit_code == 2 and words in res.output, res.output
+
+
+def test_bad_keypoint_files_are_one_line(tmp_path):
+    """A column given twice, a coordinate of 1e300 and a file with no frames: each one line,
+    exit 2, naming the column, the keypoint or the file."""
+    layout = LAYOUTS["mediapipe"]
+    runner = CliRunner()
+    frames = np.array(list(handy("right").values()))[
+        :, [0, 1, 2, 3, 4, 6, 7, 8, 9, 11, 12, 13, 14, 16, 17, 18, 19, 21, 22, 23, 24]
+    ]
+    twice = tmp_path / "twice.csv"
+    header = ",".join(layout.columns())
+    rows = [",".join(f"{v:.9g}" for v in f.ravel()) for f in frames[:3]]
+    twice.write_text(header + ",wrist_x\n" + "\n".join(r + ",0" for r in rows) + "\n")
+    huge = tmp_path / "huge.csv"
+    big = frames[:3].copy()
+    big[1, 8, 2] = 1e300
+    _csv(huge, layout, big)
+    empty = tmp_path / "empty.csv"
+    empty.write_text(header + "\n")
+    for path, words in (
+        (twice, "column 'wrist_x' appears twice"),
+        (huge, "keypoint 'index_finger_tip'"),
+        (empty, "no data rows"),
+    ):
+        res = runner.invoke(app, ["fit", str(path)])
+        assert res.exit_code == 2, (path.name, res.output)
+        assert words in res.output and res.output.count("\n") == 1, res.output
+
+
+def test_person_limits_are_checked_at_load(tmp_path, paradigmatic_doc, write_yaml):
+    """A hand file's person_limits: one [lower, upper] per joint containing the model's
+    range; anything else is one line naming the key."""
+    doc = paradigmatic_doc
+    cases = [
+        ([[-25, 25], [-15, 90], [-10, 110]], "3 rows for 4 joints"),
+        ([[-25, 25], [10, 90], [-10, 110], [-10, 85]], "does not contain the model's range"),
+        ("wide", "expected a list"),
+    ]
+    for value, words in cases:
+        doc["fingers"][1]["person_limits"] = value
+        path = write_yaml("bad.yaml", doc)
+        with pytest.raises(HandFileError, match=words) as info:
+            load_hand(path)
+        assert "fingers[1].person_limits" in str(info.value)
+    hand = load_hand(HANDS / "paradigmatic.yaml")
+    for finger in hand.fingers:
+        for (lo, hi), joint in zip(finger.person_limits_rad, finger.joints):
+            assert lo <= joint.lower_rad and hi >= joint.upper_rad
