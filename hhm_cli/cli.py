@@ -1114,6 +1114,59 @@ def compare_cmd(
         typer.echo(str(f))
 
 
+@app.command("track")
+def track_cmd(
+    video: Annotated[
+        str | None, typer.Argument(help="Video file (any format OpenCV reads).")
+    ] = None,
+    camera: Annotated[
+        int | None, typer.Option("--camera", help="Camera index instead of a video (0, 1, ...).")
+    ] = None,
+    output: CsvOutputOption = None,
+    hand: HandOption = "right",
+    mirrored: Annotated[
+        bool,
+        typer.Option(
+            "--mirrored", help="The frames are a mirrored selfie view (MediaPipe's convention)."
+        ),
+    ] = False,
+    frames: Annotated[
+        int | None, typer.Option("--frames", help="Stop after this many frames.")
+    ] = None,
+) -> None:
+    """Hand keypoints from a video or a camera (MediaPipe Hands world landmarks, metres) as a
+    keypoint CSV: `hhm track VIDEO | hhm map - --input keypoints`. Needs hhm[track]."""
+    from hhm_cli.atomic import atomic_text
+    from hhm_cli.errors import InputDataError
+    from hhm_cli.io.track import track
+
+    if (video is None) == (camera is None):
+        _fail(InputDataError("give a video file or --camera N (one of them)"))
+    source = video if video is not None else camera
+    import os
+
+    # the tracker's native runtime has its fd 2 redirected while it runs: the progress
+    # writes to the terminal's own copy
+    terminal = os.fdopen(os.dup(2), "w")
+    progress = _Progress(terminal)
+    update = progress.update
+
+    def run():
+        if output is None:
+            return track(source, sys.stdout, hand, mirrored, frames, step)
+        with atomic_text(output) as sink:
+            return track(source, sink, hand, mirrored, frames, step)
+
+    def step(done: int, total: int | None) -> None:
+        if total:
+            update("tracking frames", min(1.0, done / total))
+
+    with progress:
+        report = _run(run)
+    terminal.close()
+    typer.echo(report.summary(), err=True)
+
+
 @app.command("calibrate")
 def calibrate_cmd(
     file: Annotated[Path, typer.Argument(help="Keypoint CSV (MediaPipe or OpenXR columns).")],
