@@ -361,6 +361,7 @@ def build_cmd(
         ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Rebuild even if up to date.")] = False,
+    master: PairMasterOption = None,
 ) -> None:
     """Precompute the thumb-finger workspaces, hulls and frames into one HDF5 artifact."""
     from hhm_cli.build.builder import ensure_artifact
@@ -375,6 +376,7 @@ def build_cmd(
                 scale,
                 force,
                 update,
+                master,
             )
         )
     state = "up to date, reused" if result.reused else f"built in {result.seconds:.1f} s"
@@ -535,6 +537,7 @@ def map_cmd(
     touch: TouchOption = True,
     fit: FitOption = "person",
     hand: HandOption = "right",
+    master: PairMasterOption = None,
 ) -> None:
     """Map master joint trajectories to slave joints (stdin/stdout with -)."""
     from hhm_cli.atomic import check_writable
@@ -553,7 +556,7 @@ def map_cmd(
     fit_options = _run(lambda: fit_options_from(fit, hand))  # before any build
     progress, update = _progress()
     with progress:
-        mapper = _run(lambda: load_mapper(artifact, pair, update))
+        mapper = _run(lambda: load_mapper(artifact, pair, update, master))
 
     def on_bad(row) -> None:
         typer.echo(f"hhm: skipped {row.problem}", err=True)
@@ -634,6 +637,14 @@ def motion_tips(
 
 MasterHandOption = Annotated[
     Path | None, typer.Option("--master", help="Master hand file (default: the seed's).")
+]
+PairMasterOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--master",
+        help="A master hand file in place of the pair's (an operator's, from hhm calibrate): "
+        "its own artifact, the pair file unchanged.",
+    ),
 ]
 CsvOutputOption = Annotated[
     Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout).")
@@ -831,7 +842,8 @@ def fit_cmd(
         joints = ", ".join(f"{k}: {v}" for k, v in sorted(fitted.out_of_limits_by_joint.items()))
         text += (
             f"; {fitted.frames_out_of_limits} frames' keypoints asked for master joints beyond "
-            f"the model limits (fitted at the limits; {joints})"
+            f"the model limits (fitted past them within a person's range, or held at a "
+            f"limit; {joints})"
         )
     typer.echo(text, err=True)
 
@@ -903,6 +915,7 @@ def serve_cmd(
             "latency the service adds. Default: 2 ms, 0 with --realtime-priority.",
         ),
     ] = None,
+    master: PairMasterOption = None,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
@@ -915,7 +928,7 @@ def serve_cmd(
     smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     progress, update = _progress()
     with progress:
-        mapper = _run(lambda: load_mapper(artifact, pair, update))
+        mapper = _run(lambda: load_mapper(artifact, pair, update, master))
     artifact_name = str(artifact) if artifact else mapper.artifact.pair_name
     service = _run(
         lambda: MappingService(

@@ -206,7 +206,11 @@ def main() -> None:
     args = parser.parse_args()
     recs = load_recordings()
     names = args.recording or list(recs)
-    pairs = args.pair or ["paradigmatic_ubhand", "paradigmatic_allegro", "paradigmatic_ability"]
+    pairs = args.pair or [
+        "paradigmatic_ubhand",
+        "paradigmatic_allegro",
+        "paradigmatic_ability_fitted",
+    ]
     results = {}
     for name in names:
         for pair in pairs:

@@ -649,7 +649,7 @@ def test_keypoints_past_the_limits_are_counted_as_joint_input_is(master, seed_ma
     assert joints.frames_out_of_limits == 32
     assert fitted.frames_out_of_limits == joints.frames_out_of_limits
     assert fitted.out_of_limits_by_joint == joints.out_of_limits_by_joint
-    assert "fitted at the limits" in fitted.summary()
+    assert "held at a limit" in fitted.summary()
     clipped = keypoint_report(np.clip(q, master.lower_rad, master.upper_rad))
     assert clipped.frames_out_of_limits == 0
 

@@ -223,3 +223,83 @@ def test_person_limits_are_checked_at_load(tmp_path, paradigmatic_doc, write_yam
     for finger in hand.fingers:
         for (lo, hi), joint in zip(finger.person_limits_rad, finger.joints):
             assert lo <= joint.lower_rad and hi >= joint.upper_rad
+
+
+SHIPPED_PAIRS = (
+    "paradigmatic_ubhand",
+    "paradigmatic_allegro",
+    "paradigmatic_ability_fitted",
+    "paradigmatic_g1_dex3",
+    "paradigmatic_shadow",
+)
+
+
+def test_an_operator_from_a_real_recording_drives_every_shipped_pair(tmp_path):
+    """`hhm calibrate` of a real person's poses (handy.js, right) writes an operator master
+    that every shipped pair accepts as it is (`load_pair(..., master=)`, what `--master`
+    does): the pair's by-order joint entries are checked against the operator's longer
+    distal segments at a quarter of the ranges too, where a finger curled past its knuckle at
+    mid-range no longer reads as an abduction the other way round. `hhm build --master` makes
+    the operator's own artifact, and `hhm map --artifact` of it maps with the operator's
+    master, recorded in the artifact."""
+    from hhm_cli.mapping.mapper import HybridMapper
+    from hhm_cli.model.pair_file import load_pair
+
+    src = tmp_path / "poses.csv"
+    _csv(src, WEBXR, np.array(list(handy("right").values())))
+    operator = tmp_path / "operator.yaml"
+    runner = CliRunner()
+    res = runner.invoke(app, ["calibrate", str(src), "-o", str(operator)])
+    assert res.exit_code == 0, res.output
+    for name in SHIPPED_PAIRS:
+        pair = load_pair(HANDS / f"{name}.yaml", master=operator)
+        assert pair.master.path == operator.resolve()
+    artifact = tmp_path / "op.h5"
+    res = runner.invoke(
+        app,
+        [
+            "build",
+            str(HANDS / "paradigmatic_ubhand.yaml"),
+            "--master",
+            str(operator),
+            "--granularity-mm",
+            "3",
+            "-o",
+            str(artifact),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    mapper = HybridMapper.from_files(artifact)
+    assert mapper.pair.master.path == operator.resolve()
+    out = tmp_path / "slave.csv"
+    res = runner.invoke(
+        app, ["map", str(src), "--input", "keypoints", "--artifact", str(artifact), "-o", str(out)]
+    )
+    assert res.exit_code == 0, res.output
+    assert len(out.read_text().splitlines()) == 1 + 55
+
+
+def test_an_operator_with_long_distal_segments_is_accepted_by_every_shipped_pair(
+    tmp_path, paradigmatic_doc
+):
+    """The operator `hhm calibrate` measured on the shared webcam recording has an index of
+    29 / 21 / 30 mm (the model's 37 / 30 / 15: MediaPipe's tip is the finger's end): at
+    mid-range that finger curls its tip back past the knuckle, and its abduction then moves
+    the tip the other way round from the slave's. Every shipped pair accepts such an operator
+    as its master; only at mid-range, the seed pair refused it ("move their tips
+    differently")."""
+    from hhm_cli.model import pair_file
+    from hhm_cli.model.pair_file import load_pair
+
+    doc = paradigmatic_doc
+    index = next(f for f in doc["fingers"] if f["role"] == "index")
+    for row, length in zip(index["dh"]["joints"][1:], (29.0, 20.6, 29.6)):
+        row[1] = length
+    operator = tmp_path / "operator.yaml"
+    operator.write_text(yaml.safe_dump(doc))
+    for name in SHIPPED_PAIRS:
+        load_pair(HANDS / f"{name}.yaml", master=operator)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pair_file, "BY_ORDER_POSTURES", (0.5,))
+        with pytest.raises(HandFileError, match="move their tips differently"):
+            load_pair(HANDS / "paradigmatic_ubhand.yaml", master=operator)

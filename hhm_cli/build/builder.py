@@ -326,6 +326,7 @@ def ensure_artifact(
     scale: float | None = None,
     force: bool = False,
     progress: ProgressFn | None = None,
+    master: str | Path | None = None,
 ) -> BuildResult:
     """Build the artifact of a pair, or reuse an up-to-date one.
 
@@ -336,10 +337,11 @@ def ensure_artifact(
         scale: Override of the pair file's s, for every pair (``scale_by_finger`` too).
         force: Rebuild even if an up-to-date artifact exists.
         progress: Stage progress callback.
+        master: A master hand file in place of the pair's (an operator's): its own artifact.
     """
     from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, overridden_build_params
 
-    pair = load_pair(pair_file or DEFAULT_PAIR_FILE)
+    pair = load_pair(pair_file or DEFAULT_PAIR_FILE, master=master)
     params = pair.build
     if granularity_m is not None or scale is not None:
         params = overridden_build_params(params, granularity_m, scale)

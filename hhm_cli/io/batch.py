@@ -47,7 +47,8 @@ class MapReport:
             if self.input_kind == "keypoints":
                 text += (
                     f"; {self.frames_out_of_limits} frames' keypoints asked for master joints "
-                    f"beyond the model limits (fitted at the limits; {joints})"
+                    f"beyond the model limits (fitted past them within a person's range, or "
+                    f"held at a limit; {joints})"
                 )
             else:
                 text += (
@@ -67,33 +68,35 @@ def load_mapper(
     artifact: str | Path | None = None,
     pair_file: str | Path | None = None,
     progress: Callable[[str, float], None] | None = None,
+    master_file: str | Path | None = None,
 ) -> HybridMapper:
     """A mapper from an artifact, or from the (built or reused) default artifact of a pair.
 
     On a machine that has not compiled the mapping kernels yet, they compile in a second
     process while the artifact builds (:mod:`hhm_cli.io.warmup`), or here, with a progress
-    line, when there is nothing to build."""
+    line, when there is nothing to build. ``master_file``: a master hand file in place of the
+    pair's (an operator's, from ``hhm calibrate``)."""
     from hhm_cli.io.warmup import COMPILE_STAGE, with_compile_overlapped
     from hhm_cli.mapping.pipeline import kernels_cached
 
     if artifact is not None:
         if progress is not None and not kernels_cached():
             progress(COMPILE_STAGE, 0.0)
-        return HybridMapper.from_files(artifact, pair_file)
+        return HybridMapper.from_files(artifact, pair_file, master_file)
     from hhm_cli.build.builder import ensure_artifact
 
     result = with_compile_overlapped(
-        lambda: ensure_artifact(pair_file, progress=progress), progress
+        lambda: ensure_artifact(pair_file, progress=progress, master=master_file), progress
     )
     if progress is not None and not kernels_cached():
         progress(COMPILE_STAGE, 0.0)
-    return HybridMapper(result.artifact, _pair(pair_file))
+    return HybridMapper(result.artifact, _pair(pair_file, master_file))
 
 
-def _pair(pair_file):
+def _pair(pair_file, master_file=None):
     from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
-    return load_pair(pair_file or DEFAULT_PAIR_FILE)
+    return load_pair(pair_file or DEFAULT_PAIR_FILE, master=master_file)
 
 
 def output_header(mapper: HybridMapper, with_gains: bool, actuated_only: bool = False) -> list[str]:
@@ -226,8 +229,8 @@ def map_keypoint_stream(
                 raise InputDataError(problem) from None
             skip(BadRow(row.line, problem))
             continue
-        mapper.counters.record(fitted.excursions)  # the fitted joints are within the limits
-        frame = mapper.map(fitted.q)
+        frame = mapper.map(fitted.q)  # counts the joints past the model limits
+        mapper.counters.record_fitted(fitted.excursions, frame.master_out_of_limits)
         line_out = format_row(mapper.output_joints(frame.q_slave, actuated_only))
         if with_gains:
             k = ",".join(f"{frame.k[p]:.12g}" for p in mapper.pair_fingers)

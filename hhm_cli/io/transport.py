@@ -613,12 +613,16 @@ class MappingService:
                 except InputDataError as exc:  # a lost keypoint, a flat palm: this frame only
                     self._reject("bad-keypoints", f"seq {message.seq}: {exc}")
                     continue
-                self.mapper.counters.record(fitted.excursions)
                 q_master = fitted.q
             else:
+                fitted = None
                 q_master = message.position
             try:
-                frame = self.mapper.map(q_master)
+                frame = self.mapper.map(q_master)  # counts the joints past the model limits
+                if fitted is not None:
+                    self.mapper.counters.record_fitted(
+                        fitted.excursions, frame.master_out_of_limits
+                    )
                 q_out = self.mapper.output_joints(frame.q_slave, self.actuated_only)
                 out = JointMessage(message.seq, message.stamp_ns, q_out, names)
                 self._publisher.put(encode(out, self.output_encoding))

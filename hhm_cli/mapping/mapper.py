@@ -124,6 +124,19 @@ class MappingCounters:
             for n in out_of_limits:
                 self.by_joint[n] = self.by_joint.get(n, 0) + 1
 
+    def record_fitted(self, excursions: tuple[str, ...], counted: tuple[str, ...]) -> None:
+        """For keypoint input: a frame's fit ``excursions`` (joints held at a limit the
+        keypoints push past, or fitted past a model limit within a person's range), of which
+        mapping the frame ``counted`` some already (its joints beyond the limits): each frame
+        and joint is counted once."""
+        extra = tuple(n for n in excursions if n not in counted)
+        if not extra:
+            return
+        if not counted:
+            self.frames_out_of_limits += 1
+        for n in extra:
+            self.by_joint[n] = self.by_joint.get(n, 0) + 1
+
     def since(self, earlier: MappingCounters) -> MappingCounters:
         """The counts added after ``earlier`` (a copy taken with :func:`copy.deepcopy`)."""
         return MappingCounters(
@@ -235,17 +248,24 @@ class HybridMapper:
 
     @classmethod
     def from_files(
-        cls, artifact_path: str | Path, pair_file: str | Path | None = None
+        cls,
+        artifact_path: str | Path,
+        pair_file: str | Path | None = None,
+        master_file: str | Path | None = None,
     ) -> HybridMapper:
-        """Load an artifact and its pair file (default: the pair file it was built from),
-        refusing a stale artifact."""
+        """Load an artifact and its pair file (default: the pair file it was built from) with
+        its master (default: the master hand file it was built from, which is the pair's own
+        unless the build was given another), refusing a stale artifact."""
         artifact = read_artifact(artifact_path)
         if pair_file is None:
             recorded = [i.path for i in artifact.inputs if i.role == "pair"]
             if not recorded:
                 raise ArtifactError(f"{artifact_path}: records no pair file; pass --pair")
             pair_file = recorded[0]
-        pair = load_pair(pair_file)
+        if master_file is None:
+            masters = [i.path for i in artifact.inputs if i.role == "master"]
+            master_file = masters[0] if masters and Path(masters[0]).is_file() else None
+        pair = load_pair(pair_file, master=master_file)
         from hhm_cli.build.artifact import check_fresh
 
         check_fresh(artifact, pair, str(artifact_path))

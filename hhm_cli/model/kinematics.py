@@ -850,12 +850,13 @@ def home_frame_axes(chain: FingerChain, planes=None) -> np.ndarray:
     return np.column_stack([x, y, z])
 
 
-def joint_tip_directions(chain: FingerChain, planes=None) -> np.ndarray:
-    """(n, 3) unit direction in which each joint moves the tip, at the middle of every range,
-    in the finger's {G} frame (x toward the palm, y along the flexion axis, z along the
-    finger): what tells a flexion from an abduction across hands, whatever the joint order,
-    names or axis signs. Mid-range rather than home: at home a straight finger may hide a
-    joint (Allegro's abduction then turns the finger about its own length)."""
-    mid = 0.5 * (chain.lower_rad + chain.upper_rad)
+def joint_tip_directions(chain: FingerChain, planes=None, fraction: float = 0.5) -> np.ndarray:
+    """(n, 3) unit direction in which each joint moves the tip, at ``fraction`` of every range
+    (the middle by default), in the finger's {G} frame (x toward the palm, y along the flexion
+    axis, z along the finger): what tells a flexion from an abduction across hands, whatever
+    the joint order, names or axis signs. Mid-range rather than home: at home a straight
+    finger may hide a joint (Allegro's abduction then turns the finger about its own
+    length)."""
+    mid = chain.lower_rad + fraction * (chain.upper_rad - chain.lower_rad)
     v = home_frame_axes(chain, planes).T @ chain.tip_jacobian(mid)[:3]
     return (v / np.maximum(np.linalg.norm(v, axis=0), 1e-12)).T

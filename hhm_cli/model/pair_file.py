@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hhm_cli.errors import BuildError
 from hhm_cli.model.hand_file import (
     ANGLE_UNITS,
@@ -168,7 +170,9 @@ class PairSpec:
 # --------------------------------------------------------------------------------------------
 
 
-def load_pair(path: str | Path, resolve_joints: bool = True) -> PairSpec:
+def load_pair(
+    path: str | Path, resolve_joints: bool = True, master: str | Path | None = None
+) -> PairSpec:
     """Load and validate a master-slave pair file and both hands it names.
 
     Args:
@@ -176,6 +180,8 @@ def load_pair(path: str | Path, resolve_joints: bool = True) -> PairSpec:
         resolve_joints: Build the model fingers' joint lists (needs Pinocchio) so the joint map
             can be checked against real joint names. Leave True except in tooling that only
             lists files.
+        master: A master hand file in place of the one the pair file names (an operator's,
+            from ``hhm calibrate``): the pair is checked against it as if it named it.
 
     Returns:
         The validated pair; the joint map has exactly one entry per slave joint.
@@ -193,7 +199,8 @@ def load_pair(path: str | Path, resolve_joints: bool = True) -> PairSpec:
     )
     name = ctx.string(doc["name"], "name")
     ang = ANGLE_UNITS[ctx.choice(doc.get("angle_unit", "rad"), "angle_unit", tuple(ANGLE_UNITS))]
-    master = load_hand(path.parent / ctx.string(doc["master"], "master"))
+    master_path = path.parent / ctx.string(doc["master"], "master")
+    master = load_hand(Path(master) if master is not None else master_path)
     slave = load_hand(path.parent / ctx.string(doc["slave"], "slave"))
     if resolve_joints:  # the model fingers' joints, so the joint map is checked by name
         master = resolve_hand_joints(master)
@@ -295,6 +302,11 @@ def _joint_map(
     return tuple(entries)
 
 
+BY_ORDER_POSTURES = (0.5, 0.25)
+"""Fractions of the joint ranges at which a by-order entry's two joints are compared (the
+first is the one a refusal shows)."""
+
+
 def _check_by_order(
     ctx: KeyContext, explicit: Mapping, master: Hand, slave: Hand, finger_map: Mapping[str, str]
 ) -> None:
@@ -305,11 +317,23 @@ def _check_by_order(
     m_kin, s_kin = build_hand(master), build_hand(slave)
     for s_finger in by_order:
         m_role = finger_map[s_finger.role]
-        s_dir = joint_tip_directions(s_kin.finger(s_finger.role), s_finger.planes)
-        m_dir = joint_tip_directions(m_kin.finger(m_role), master.finger(m_role).planes)
         m_names = m_kin.finger(m_role).joint_names
+        # at a quarter of the ranges too: a finger whose distal segments are long (an
+        # operator's, measured by `hhm calibrate`) curls its tip back past the knuckle at
+        # mid-range, where an abduction then moves it the other way round
+        best = None
+        for fraction in BY_ORDER_POSTURES:
+            s_dir = joint_tip_directions(s_kin.finger(s_finger.role), s_finger.planes, fraction)
+            m_dir = joint_tip_directions(
+                m_kin.finger(m_role), master.finger(m_role).planes, fraction
+            )
+            cosines = np.einsum("ij,ij->i", s_dir, m_dir)
+            best = cosines if best is None else np.maximum(best, cosines)
+            if fraction == BY_ORDER_POSTURES[0]:
+                shown = (s_dir, m_dir)
+        s_dir, m_dir = shown
         for i, joint in enumerate(s_finger.joints):
-            cos = float(s_dir[i] @ m_dir[i])
+            cos = float(best[i])
             if joint.name in explicit or cos >= BY_ORDER_MIN_COSINE:
                 continue
             raise ctx.fail(
