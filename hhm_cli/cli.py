@@ -1084,7 +1084,7 @@ def echo_cmd(
             sys.stdout.write(format_row(message.position) + "\n")
             sys.stdout.flush()
 
-        received = echo_rows(session, keys, names, emit, count, stop, encoding)
+        received = _run(lambda: echo_rows(session, keys, names, emit, count, stop, encoding))
     finally:
         session.close()
     typer.echo(f"hhm echo: {received} frames from {keys.slave}", err=True)

@@ -842,3 +842,32 @@ def test_default_lag_allowance_is_two_input_periods_or_2_ms(seed_mapper, seed_bu
     assert drops(fixed, 0.010, 0.0021) == 1  # given explicitly: 2 ms whatever the rate
     strict = MappingService(seed_mapper, str(seed_build.path), max_lag_s=0.0)
     assert drops(strict, 0.010, 0.0) == 1
+
+
+def test_echo_of_frames_this_install_cannot_decode_says_so_and_ends(monkeypatch):
+    """`hhm echo` against a service that sends jointstate frames, on an install without
+    rosbags, used to print nothing, forever: the frames were dropped as undecodable. It now
+    ends at the first such frame with one line saying what is missing."""
+    import threading
+    import types
+
+    from hhm_cli.io import codecs, transport
+
+    def no_rosbags():
+        raise TransportError("the jointstate encoding needs rosbags: pip install 'hhm[ros]'")
+
+    monkeypatch.setattr(codecs, "_ros_types", no_rosbags)
+
+    class Session:  # delivers one jointstate sample to the subscriber, as Zenoh would
+        def declare_subscriber(self, key, callback):
+            sample = types.SimpleNamespace(
+                encoding="application/cdr", payload=types.SimpleNamespace(to_bytes=lambda: b"")
+            )
+            threading.Timer(0.05, callback, (sample,)).start()
+            return types.SimpleNamespace(undeclare=lambda: None)
+
+    keys = transport.ServiceKeys.for_name("hand")
+    stop = threading.Event()
+    threading.Timer(5.0, stop.set).start()  # the old echo waited for good frames forever
+    with pytest.raises(TransportError, match=r"sends jointstate frames.*pip install"):
+        transport.echo_rows(Session(), keys, ("a", "b"), lambda m: None, None, stop)

@@ -839,12 +839,13 @@ def echo_rows(
     ``only_encoding``, frames in other encodings are ignored."""
     received = 0
     done = threading.Event()
-    unavailable: set[str] = set()  # forms that cannot decode here (jointstate without rosbags)
+    unavailable: dict[str, str] = {}  # forms that cannot decode here, and why
+    problem: list[str] = []
     for form in (only_encoding,) if only_encoding else ENCODINGS:  # first use builds codecs
         try:
             decode(encode(JointMessage(0, 0, np.zeros(len(slave_names)), slave_names), form), form)
-        except TransportError:
-            unavailable.add(form)
+        except TransportError as exc:
+            unavailable[form] = str(exc)
 
     def on_sample(sample: zenoh.Sample) -> None:
         nonlocal received
@@ -852,7 +853,11 @@ def echo_rows(
             return
         try:
             form = encoding_of(str(sample.encoding))
-            if (only_encoding is not None and form != only_encoding) or form in unavailable:
+            if only_encoding is not None and form != only_encoding:
+                return
+            if form in unavailable:  # it will not change: said once, and the echo ends
+                problem.append(f"the service sends {form} frames: {unavailable[form]}")
+                done.set()
                 return
             message = decode(bytes(sample.payload.to_bytes()), form)
             position = arrange(message, slave_names)
@@ -867,4 +872,6 @@ def echo_rows(
     while not done.is_set() and not stop.is_set():
         done.wait(0.1)
     subscriber.undeclare()
+    if problem:
+        raise TransportError(problem[0])
     return received
