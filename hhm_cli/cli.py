@@ -121,7 +121,8 @@ def hands_cmd() -> None:
     from hhm_cli.model.describe import list_shipped
 
     for item in list_shipped():
-        typer.echo(f"{item.kind:5s}  {item.path}")
+        problem = f"  ({item.problem})" if item.problem else ""
+        typer.echo(f"{item.kind:7s}  {item.path}{problem}")
 
 
 @hand_app.command("show")

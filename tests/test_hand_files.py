@@ -170,3 +170,22 @@ def test_bad_mapping_section_values(tmp_path):
         bad = {**doc, "mapping": {**doc["mapping"], key: value}}
         path.write_text(yaml.safe_dump(bad))
         _show_fails(path, fragment, command="pair")
+
+
+def test_hands_names_a_damaged_file_as_damaged(tmp_path, monkeypatch):
+    """`hhm hands` lists each file by its keys; a file that is no YAML, or neither a hand
+    nor a pair file, is listed as damaged with the reason (it was listed as a hand)."""
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+    from hhm_cli.model import hand_file
+
+    (tmp_path / "a_hand.yaml").write_text("name: h\nfingers: []\n")
+    (tmp_path / "b_pair.yaml").write_text("name: p\nmaster: a.yaml\nslave: b.yaml\n")
+    (tmp_path / "c_broken.yaml").write_text("name: [unclosed\n")
+    (tmp_path / "d_other.yaml").write_text("just: a mapping\n")
+    monkeypatch.setattr(hand_file, "HANDS_DIR", tmp_path)
+    lines = CliRunner().invoke(app, ["hands"]).output.splitlines()
+    kinds = [line.split()[0] for line in lines]
+    assert kinds == ["hand", "pair", "damaged", "damaged"]
+    assert "not YAML" in lines[2] and "neither a hand file" in lines[3]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hhm_cli.model.hand_file import is_pair_file, load_hand, shipped_files
+from hhm_cli.model.hand_file import file_kind, load_hand, shipped_files
 
 
 @dataclass(frozen=True)
@@ -96,12 +96,14 @@ def _couplings(chain) -> tuple[CouplingSummary, ...]:
 class ShippedFile:
     path: str
     kind: str
-    """'hand' or 'pair'."""
+    """'hand', 'pair' or 'damaged'."""
+    problem: str = ""
+    """Why a damaged file is."""
 
 
 def list_shipped() -> list[ShippedFile]:
     """The hand and pair files in ``hands/``."""
-    return [ShippedFile(str(p), "pair" if is_pair_file(p) else "hand") for p in shipped_files()]
+    return [ShippedFile(str(p), *file_kind(p)) for p in shipped_files()]
 
 
 @dataclass(frozen=True)

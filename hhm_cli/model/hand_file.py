@@ -626,13 +626,21 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def is_pair_file(path: Path) -> bool:
-    """True if the YAML document has the keys of a pair file (``master`` and ``slave``)."""
+def file_kind(path: Path) -> tuple[str, str]:
+    """``("pair" | "hand" | "damaged", why damaged)`` of a YAML file by its keys: a pair file
+    has ``master`` and ``slave``, a hand file ``fingers``. A file that does not read as YAML,
+    or has neither, is damaged, with the reason (it used to be listed as a hand)."""
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
-        return False
-    return isinstance(doc, dict) and "master" in doc and "slave" in doc
+    except (OSError, UnicodeDecodeError) as exc:
+        return "damaged", f"cannot be read ({exc})"
+    except yaml.YAMLError as exc:
+        return "damaged", "not YAML (" + " ".join(str(exc).split()) + ")"
+    if isinstance(doc, dict) and "master" in doc and "slave" in doc:
+        return "pair", ""
+    if isinstance(doc, dict) and "fingers" in doc:
+        return "hand", ""
+    return "damaged", "neither a hand file (fingers) nor a pair file (master, slave)"
 
 
 def shipped_files() -> list[Path]:
