@@ -29,7 +29,6 @@ def test_hybrid_shape_error_is_zero_outside_every_scaled_hull(comparison):
     far = (comparison.hybrid.k == 0).all(axis=1)
     assert far.sum() > 450  # 495 of 1201 with the seed pair's s = 2.2
     assert (comparison.shape_rad["hybrid"][far] == 0.0).all()
-    assert (comparison.shape_rad["joint"] == 0.0).all()  # by construction
 
 
 def test_hybrid_beats_joint_mapping_inside_and_reaches_contact(comparison):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import HANDS
 from scipy.spatial.transform import Rotation
 
 from hhm_cli.errors import InputDataError
@@ -18,7 +19,7 @@ def master():
     from hhm_cli.model.hand_file import load_hand
     from hhm_cli.model.kinematics import build_hand
 
-    return build_hand(load_hand("hands/paradigmatic.yaml"))
+    return build_hand(load_hand(HANDS / "paradigmatic.yaml"))
 
 
 def _origins(chain, q):
@@ -368,7 +369,6 @@ def test_calibrate_measures_the_operator_and_the_fit_gives_the_joints_back(
     a random rigid motion. (A palm scaled unevenly has no one right orientation: the palm
     frame is then the convention's best fit to the master's palm, as in the fit itself.)"""
     import copy
-    from pathlib import Path
 
     import yaml
     from typer.testing import CliRunner
@@ -378,7 +378,7 @@ def test_calibrate_measures_the_operator_and_the_fit_gives_the_joints_back(
     from hhm_cli.model.kinematics import build_hand
 
     rng = np.random.default_rng(int(scale * 100))
-    doc = yaml.safe_load(Path("hands/paradigmatic.yaml").read_text())
+    doc = yaml.safe_load((HANDS / "paradigmatic.yaml").read_text())
     operator = copy.deepcopy(doc)
     for finger in operator["fingers"]:
         base = finger["dh"]["base"]
@@ -403,7 +403,7 @@ def test_calibrate_measures_the_operator_and_the_fit_gives_the_joints_back(
             "calibrate",
             str(src),
             "--master",
-            "hands/paradigmatic.yaml",
+            str(HANDS / "paradigmatic.yaml"),
             "--units",
             "mm",
             "-o",
@@ -444,7 +444,7 @@ def test_calibrate_refuses_a_model_file_master(tmp_path, master, motion):
             "calibrate",
             str(src),
             "--master",
-            "hands/allegro_right.yaml",
+            str(HANDS / "allegro_right.yaml"),
             "-o",
             str(tmp_path / "o.yaml"),
         ],
@@ -538,7 +538,6 @@ def test_a_master_says_which_tracked_finger_drives_each_of_its_fingers(tmp_path,
     own middle keypoints, thrown far away, are not read. A bad or doubled `tracked_as` is one
     line naming the key and the valid choices."""
     import copy
-    from pathlib import Path
 
     import yaml
 
@@ -546,14 +545,14 @@ def test_a_master_says_which_tracked_finger_drives_each_of_its_fingers(tmp_path,
     from hhm_cli.model.hand_file import load_hand
     from hhm_cli.model.kinematics import build_hand
 
-    doc = yaml.safe_load(Path("hands/paradigmatic.yaml").read_text())
+    doc = yaml.safe_load((HANDS / "paradigmatic.yaml").read_text())
     doc["fingers"] = [f for f in doc["fingers"] if f["role"] in ("thumb", "index", "middle")]
     doc["fingers"][2]["tracked_as"] = "ring"
     path = tmp_path / "three.yaml"
     path.write_text(yaml.safe_dump(doc))
     hand = build_hand(load_hand(path))
     layout = LAYOUTS["mediapipe"]
-    full = build_hand(load_hand("hands/paradigmatic.yaml"))
+    full = build_hand(load_hand(HANDS / "paradigmatic.yaml"))
     cols = [full.joint_names.index(n) for n in hand.joint_names]
     q = motion[:, cols]
     frames = []

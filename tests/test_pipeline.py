@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import HANDS, ROOT
 
 
 def test_gauge_lookup_equals_the_full_pass_bit_for_bit(seed_mapper):
@@ -90,7 +91,7 @@ def _model_and_gradient(chain, target, q):
     return _HARNESS[0](chain_arrays(chain), np.ascontiguousarray(target), np.ascontiguousarray(q))
 
 
-@pytest.mark.parametrize("hand", ["hands/ubhand.yaml", "tests/hands/coupled_hand.yaml"])
+@pytest.mark.parametrize("hand", [HANDS / "ubhand.yaml", ROOT / "tests/hands/coupled_hand.yaml"])
 def test_newton_matrix_is_the_hessian(hand):
     """The weighted solver's matrix (Gauss-Newton plus the position curvature of
     ``_position_curvature``) equals central differences of its gradient, couplings included,

@@ -10,6 +10,7 @@ import itertools
 
 import numpy as np
 import pytest
+from conftest import HANDS
 from test_keypoints import keypoints_of
 
 from hhm_cli.errors import InputDataError
@@ -28,7 +29,7 @@ def master():
     from hhm_cli.model.hand_file import load_hand
     from hhm_cli.model.kinematics import build_hand
 
-    return build_hand(load_hand("hands/paradigmatic.yaml"))
+    return build_hand(load_hand(HANDS / "paradigmatic.yaml"))
 
 
 def _interior_pose(master) -> np.ndarray:
@@ -282,7 +283,9 @@ def test_warm_up_compiles_every_step_a_stream_takes(tmp_path):
     import subprocess
     import sys
 
-    code = """
+    code = (
+        f"HAND_FILE = {str(HANDS / 'paradigmatic.yaml')!r}\n"
+        + """
 from hhm_cli.fitting import tracking
 from hhm_cli.fitting.fit import KeypointFitter
 from hhm_cli.fitting.layouts import LAYOUTS
@@ -290,7 +293,7 @@ from hhm_cli.model.hand_file import load_hand
 from hhm_cli.model.kinematics import build_hand
 
 fitter = KeypointFitter(
-    build_hand(load_hand("hands/paradigmatic.yaml")), LAYOUTS["mediapipe"],
+    build_hand(load_hand(HAND_FILE)), LAYOUTS["mediapipe"],
     smoothing=tracking.Smoothing(0.002),
 )
 fitter.warm_up()
@@ -299,5 +302,6 @@ assert all(step.signatures for step in steps), [bool(s.signatures) for s in step
 assert not any(t.started for t in fitter._trackers)
 print("ok")
 """
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import HANDS
 from test_keypoints import keypoints_of
 
 from hhm_cli.evaluation.metrics import tip_distance_m
@@ -26,7 +27,7 @@ def master():
     from hhm_cli.model.hand_file import load_hand
     from hhm_cli.model.kinematics import build_hand
 
-    return build_hand(load_hand("hands/paradigmatic.yaml"))
+    return build_hand(load_hand(HANDS / "paradigmatic.yaml"))
 
 
 @pytest.fixture(scope="module")

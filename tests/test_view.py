@@ -511,8 +511,9 @@ def test_a_model_without_its_mesh_files_is_drawn_with_capsules():
     from hhm_cli.view.meshes import hand_meshes
 
     found = hand_meshes(build_hand(load_hand(SHADOW_HAND)))
-    assert found.meshes == () or all(m.vertices_m.size for m in found.meshes)
+    assert found.meshes == ()  # the repository keeps the Shadow's URDF, not its mesh files
     assert found.note is not None and "shadow_hand_right.urdf" in found.note
+    assert "could not be found" in found.note
 
 
 def test_controls_seek_pause_and_pose(seed_build, seed_mapper):
