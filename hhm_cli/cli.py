@@ -917,16 +917,20 @@ def serve_cmd(
         ),
     ] = None,
     master: PairMasterOption = None,
+    fit: FitOption = "person",
+    hand: HandOption = "right",
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
     import threading
 
+    from hhm_cli.fitting.fit import fit_options_from
     from hhm_cli.fitting.tracking import smoothing_from
     from hhm_cli.io.batch import load_mapper
     from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService
 
     smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
+    fit_options = _run(lambda: fit_options_from(fit, hand))
     progress, update = _progress()
     with progress:
         mapper = _run(lambda: load_mapper(artifact, pair, update, master))
@@ -947,6 +951,7 @@ def serve_cmd(
             input_kind=input_kind,
             keypoint_units=units,
             smoothing=smoothing,
+            fit_options=fit_options,
             busy_wait_s=None if busy_wait_ms is None else busy_wait_ms * 1e-3,
         )
     )

@@ -212,13 +212,17 @@ def _kp_csv(path, layout, frames):
     return path
 
 
-@pytest.mark.parametrize("smooth", [False, True])
-def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build, tmp_path, smooth):
+@pytest.mark.parametrize(("smooth", "side"), [(False, "right"), (True, "right"), (False, "left")])
+def test_serve_maps_keypoints_and_rejects_a_bad_frame(
+    master, motion, seed_build, tmp_path, smooth, side
+):
     """`hhm serve --input keypoints`: keypoints (millimetres, moved rigidly) sent with `hhm
     send` come out as the stream fit-then-map of the same frames; a frame with a lost keypoint
     is rejected and counted, and the frames after it are mapped; a wrong-length message and a
     joint message are rejected by kind. With smoothing, the service's time steps are the
-    messages' stamps (the reference fit here is given the stamps the outputs carry back)."""
+    messages' stamps (the reference fit here is given the stamps the outputs carry back). A
+    service told its operator's hand is a left one (`--hand left`) maps the mirror image of
+    the motion's keypoints as the right hand's own."""
     import json
     import socket
     import threading
@@ -238,6 +242,9 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
     rot = Rotation.random(random_state=21).as_matrix()
     clean = np.array([keypoints_of(master, q, layout) for q in motion]) @ rot.T + [0.1, 0.2, 0.3]
     frames = clean * 1e3
+    if side == "left":
+        frames[..., 0] *= -1.0  # the mirror image: a left hand's keypoints
+    fit_options = FitOptions(side=side)
     bad_row = 10
     frames[bad_row, 7] = np.nan  # the tracker lost one keypoint in this frame
     src = _kp_csv(tmp_path / "kp.csv", layout, frames)
@@ -255,6 +262,7 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
         keypoint_units="mm",
         max_lag_s=1.0,  # what is checked is the mapping; a busy CI machine may stall a frame
         smoothing=Smoothing(0.002) if smooth else None,
+        fit_options=fit_options,
     )
     svc.start()
     client = open_session(zenoh_config(connect=[endpoint]))
@@ -306,7 +314,7 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(master, motion, seed_build
     assert status["rejected"].get("unknown-encoding") == 1
     assert [m.seq for m in got] == [i for i in range(len(frames)) if i != bad_row]
     # the same frames fitted and mapped as a stream, here
-    fitter = KeypointFitter(master, layout, 1e-3, Smoothing(0.002) if smooth else None)
+    fitter = KeypointFitter(master, layout, 1e-3, Smoothing(0.002) if smooth else None, fit_options)
     ref = HybridMapper.from_files(seed_build.path)
     expected = []
     from hhm_cli.io.keypoint_csv import read_keypoint_csv

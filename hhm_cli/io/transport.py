@@ -240,6 +240,7 @@ class MappingService:
         input_kind: str = "joints",
         keypoint_units: str = "m",
         smoothing: Smoothing | None = None,
+        fit_options=None,
         busy_wait_s: float | None = None,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
@@ -286,10 +287,11 @@ class MappingService:
         self.keypoint_units = keypoint_units
         self._fitters: dict = {}
         if input_kind == "keypoints":
-            from hhm_cli.fitting.fit import KeypointFitter
+            from hhm_cli.fitting.fit import FitOptions, KeypointFitter
 
+            fit = fit_options if fit_options is not None else FitOptions()
             self._fitters = {
-                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units], smoothing)
+                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units], smoothing, fit)
                 for name, layout in LAYOUTS.items()
             }
         self._lag_periods = LAG_PERIODS if max_lag_s is None else 0.0
