@@ -321,27 +321,28 @@ def _check_by_order(
         # at a quarter of the ranges too: a finger whose distal segments are long (an
         # operator's, measured by `hhm calibrate`) curls its tip back past the knuckle at
         # mid-range, where an abduction then moves it the other way round
-        best = None
+        cosines, shown = [], None
         for fraction in BY_ORDER_POSTURES:
             s_dir = joint_tip_directions(s_kin.finger(s_finger.role), s_finger.planes, fraction)
             m_dir = joint_tip_directions(
                 m_kin.finger(m_role), master.finger(m_role).planes, fraction
             )
-            cosines = np.einsum("ij,ij->i", s_dir, m_dir)
-            best = cosines if best is None else np.maximum(best, cosines)
-            if fraction == BY_ORDER_POSTURES[0]:
-                shown = (s_dir, m_dir)
+            cosines.append(np.einsum("ij,ij->i", s_dir, m_dir))
+            shown = shown or (s_dir, m_dir)
         s_dir, m_dir = shown
         for i, joint in enumerate(s_finger.joints):
-            cos = float(best[i])
-            if joint.name in explicit or cos >= BY_ORDER_MIN_COSINE:
+            if joint.name in explicit or max(c[i] for c in cosines) >= BY_ORDER_MIN_COSINE:
                 continue
             raise ctx.fail(
                 f"joint_map.{joint.name}",
                 f"missing key: by joint order it would follow '{m_names[i]}', but the two move "
                 f"their tips differently (slave ({', '.join(f'{v:+.2f}' for v in s_dir[i])}), "
                 f"master ({', '.join(f'{v:+.2f}' for v in m_dir[i])}) in {{G}} x, y, z; cosine "
-                f"{cos:+.2f} < {BY_ORDER_MIN_COSINE}); give an entry (hhm pair init fits one)",
+                + ", ".join(
+                    f"{c[i]:+.2f} at {f:g} of the ranges"
+                    for c, f in zip(cosines, BY_ORDER_POSTURES)
+                )
+                + f" < {BY_ORDER_MIN_COSINE}); give an entry (hhm pair init fits one)",
             )
 
 
