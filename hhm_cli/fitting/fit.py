@@ -30,7 +30,7 @@ from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.contact import ContactRule
 from hhm_cli.fitting.layouts import Layout
 from hhm_cli.fitting.side import SideCheck, chirality_score, palm_axes
-from hhm_cli.fitting.solver import fit_points
+from hhm_cli.fitting.solver import finger_tip, fit_points
 from hhm_cli.fitting.touch import TouchKeeper
 from hhm_cli.fitting.tracking import ConstantVelocityTracker, Smoothing
 from hhm_cli.model.hand_file import LIMIT_TOL_RAD
@@ -227,8 +227,23 @@ class KeypointFitter:
             palm_model.append(points[0])
             self._palm_rows.append(rows[0])
         self._palm_model = np.array(palm_model)
+        groups: dict[int, list] = {}
+        for role, _a, _j, _c, rows, _w in self._fingers:
+            groups.setdefault(len(rows), []).append((role, rows, *self._bones[role]))
+        self._bone_groups = [
+            (
+                tuple(g[0] for g in group),
+                np.array([g[1] for g in group]),
+                np.array([g[2] for g in group]),
+                np.array([g[3] for g in group]),
+            )
+            for group in groups.values()
+        ]
+        """Fingers by their number of points: roles, (F, k) rows, (F, 3) model bases and
+        (F, k - 1) model segment lengths."""
         self._palm_axes_model = palm_axes(self._palm_model)
         self._finger_tip_rows = [f[4][-1] for f in self._fingers if f[0] != "thumb"]
+        self._by_role = {f[0]: f for f in self._fingers}
         self._used_rows = np.concatenate([[self._wrist], *(f[4] for f in self._fingers)])
         """The layout rows the fit reads: the wrist and every fitted finger's keypoints."""
         self._side = SideCheck(options.side)
@@ -440,24 +455,25 @@ class KeypointFitter:
     def _targets(self, in_hand: np.ndarray) -> dict[str, np.ndarray]:
         """Per finger, the points its model is fitted to (hand frame, m): the keypoints
         themselves, or (proportions ``model``) the person's bone directions laid from the
-        model's finger base with the model's segment lengths."""
+        model's finger base with the model's segment lengths. The fingers with as many
+        points are laid at once (one group on the shipped masters): this runs every frame,
+        and per finger it cost more than the five compiled fits."""
+        if self.options.proportions != "model":
+            return {f[0]: in_hand[f[4]] for f in self._fingers}
         out = {}
-        by_model = self.options.proportions == "model"
-        for role, _a, _j, _c, rows, _w in self._fingers:
-            seen = in_hand[rows]
-            if not by_model:
-                out[role] = seen
-                continue
-            base, lengths = self._bones[role]
-            bones = np.diff(seen, axis=0)
-            norms = np.linalg.norm(bones, axis=1)
-            if (norms <= COINCIDENT_M).any():
-                name = self.layout.names[int(rows[1 + int(np.argmax(norms <= COINCIDENT_M))])]
+        for roles, rows, base, lengths in self._bone_groups:
+            seen = in_hand[rows]  # (F, k, 3)
+            bones = seen[:, 1:] - seen[:, :-1]
+            norms = np.sqrt((bones * bones).sum(axis=2))
+            short = norms <= COINCIDENT_M
+            if short.any():
+                f, b = np.argwhere(short)[0]
+                name = self.layout.names[int(rows[f, b + 1])]
                 raise InputDataError(f"keypoint '{name}' coincides with the one before it")
             laid = np.empty_like(seen)
-            laid[0] = base
-            laid[1:] = base + np.cumsum(bones * (lengths / norms)[:, None], axis=0)
-            out[role] = laid
+            laid[:, 0] = base
+            laid[:, 1:] = base[:, None] + np.cumsum(bones * (lengths / norms)[..., None], axis=1)
+            out.update(zip(roles, laid))
         return out
 
     def _meet(self, q: np.ndarray, targets: dict[str, np.ndarray], in_hand: np.ndarray) -> None:
@@ -468,7 +484,7 @@ class KeypointFitter:
         fitted tips (which the fingers can reach), and refits those fingers to the moved tip
         targets with the tips weighed first; a finger held by a limit leaves its share to
         the next round, where the others take it."""
-        by_role = {f[0]: f for f in self._fingers}
+        by_role = self._by_role
         if "thumb" not in by_role or len(by_role) < 2:
             return
         observed = {role: in_hand[f[4][-1]] for role, f in by_role.items()}
@@ -501,7 +517,8 @@ class KeypointFitter:
                 tips[r] = self._tip(r, q)
 
     def _tip(self, role: str, q: np.ndarray) -> np.ndarray:
-        return self.master.finger(role).tip_pose(q[self.master.slices[role]])[1]
+        finger = self._by_role[role]
+        return finger_tip(finger[1], q[finger[3]])
 
     def _refit(self, finger: tuple, q: np.ndarray, target: np.ndarray, anchor: np.ndarray) -> None:
         """Fit one finger's joints of ``q`` (in place, from where they are) to ``target`` with

@@ -46,11 +46,19 @@ def palm_axes(palm: np.ndarray) -> np.ndarray | None:
     if len(bases) < 2:
         return None
     z = bases.mean(axis=0) - wrist
-    z /= np.linalg.norm(z)
-    n = np.cross(bases[0] - wrist, bases[-1] - wrist)
+    z /= np.sqrt(z @ z)
+    n = _cross(bases[0] - wrist, bases[-1] - wrist)
     x = n - (n @ z) * z
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    x /= np.sqrt(x @ x)
+    return np.column_stack([x, _cross(z, x), z])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product of two 3-vectors (numpy's general one costs 60 us a call, and this
+    runs every frame)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def chirality_score(normal: np.ndarray, bases: np.ndarray, tips: np.ndarray) -> float:

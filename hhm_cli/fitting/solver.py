@@ -56,6 +56,19 @@ def _evaluate(chain, point_joints, target, weights, q, work, pts, jac, res):
     return cost
 
 
+@numba.njit(cache=True, nogil=True)
+def finger_tip(chain, q):
+    """(3,) the tip of a finger (the solver's ``chain`` tuple) at its driver joints ``q``,
+    hand frame: the contact rule asks for it several times a frame, and Pinocchio's through
+    Python cost 20 us a call."""
+    steps, couple, tip_local, tip_rot = chain[0], chain[1], chain[2], chain[3]
+    n_model = steps.shape[0]
+    rot, pos = np.empty((3, 3)), np.empty(3)
+    scratch = np.empty((2 * n_model + 7, 3))
+    _pose(steps, couple, tip_local, tip_rot, q, rot, pos, scratch)
+    return pos
+
+
 EXCURSION_GRADIENT = 1e-9
 """m^2/rad: a held joint's cost gradient above this is an excursion (about 20 um of residual
 through a 5 cm lever); clean keypoints at a limit give ~1e-16."""
