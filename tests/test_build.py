@@ -441,3 +441,23 @@ def test_rbf_meets_its_conditions_on_the_whole_surfaces(seed_build):
         vertices_only = RbfTransition.fit(pair.master.hull, pair.master.scaled, 0, 0)
         assert np.abs(vertices_only.rbf(outer)).max() > 0.2
     assert unrefined_worst > 0.02
+
+
+def test_an_artifact_whose_checkout_is_gone_maps_with_the_shipped_files(tmp_path):
+    """An artifact is keyed on its inputs' content, not their paths (a copied checkout, a
+    cache shared between clones): built from a copy of hands/ that is then removed, it loads
+    with the shipped pair and master of the same content; were the content other, it would
+    be refused as stale."""
+    import shutil
+
+    from hhm_cli.build.builder import ensure_artifact
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    copy = tmp_path / "hands"
+    shutil.copytree(HANDS, copy, ignore=shutil.ignore_patterns("models"))
+    out = tmp_path / "seed.h5"
+    ensure_artifact(copy / "paradigmatic_ubhand.yaml", out, granularity_m=3e-3)
+    shutil.rmtree(copy)
+    mapper = HybridMapper.from_files(out)
+    assert mapper.pair.path == (HANDS / "paradigmatic_ubhand.yaml").resolve()
+    assert mapper.pair.master.path == (HANDS / "paradigmatic.yaml").resolve()

@@ -258,13 +258,14 @@ class HybridMapper:
         unless the build was given another), refusing a stale artifact."""
         artifact = read_artifact(artifact_path)
         if pair_file is None:
-            recorded = [i.path for i in artifact.inputs if i.role == "pair"]
-            if not recorded:
-                raise ArtifactError(f"{artifact_path}: records no pair file; pass --pair")
-            pair_file = recorded[0]
+            pair_file = _recorded_file(artifact, "pair")
+            if pair_file is None:
+                raise ArtifactError(
+                    f"{artifact_path}: the pair file it was built from is not where it was, nor "
+                    "shipped in hands/; pass --pair"
+                )
         if master_file is None:
-            masters = [i.path for i in artifact.inputs if i.role == "master"]
-            master_file = masters[0] if masters and Path(masters[0]).is_file() else None
+            master_file = _recorded_file(artifact, "master")
         pair = load_pair(pair_file, master=master_file)
         from hhm_cli.build.artifact import check_fresh
 
@@ -403,6 +404,26 @@ class HybridMapper:
             c.by_joint[name] = c.by_joint.get(name, 0) + int(
                 result.master_out_of_limits[:, j].sum()
             )
+
+
+def _recorded_file(artifact: Artifact, role: str) -> Path | None:
+    """The input file of ``role`` an artifact was built from: where it was, or, where that
+    checkout has moved or gone, the shipped file of that name with the same content (an
+    artifact is keyed on its inputs' content, not their paths, so a copied checkout, or a
+    cache shared between clones, keeps its artifacts). None where neither is there."""
+    from hhm_cli.model.hand_file import HANDS_DIR, file_sha256
+
+    for item in artifact.inputs:
+        if item.role != role:
+            continue
+        path = Path(item.path)
+        if path.is_file():
+            return path
+        shipped = HANDS_DIR / path.name
+        if shipped.is_file() and file_sha256(shipped) == item.sha256:
+            return shipped
+        return None
+    return None
 
 
 @dataclass(frozen=True)
