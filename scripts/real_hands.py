@@ -13,7 +13,9 @@ Per recording and pair, with the defaults a new user gets (``KeypointFitter`` as
 - the fit: frames with a joint held at a master limit, the median worst residual.
 
 The recordings are read from ``../shared`` (some are CC BY-NC: never copied into the
-repository); this is a development script, not a test.
+repository); the webcam video is tracked once with ``hhm track`` into ``cache/``. This is a
+development script, not a test: the glove and Leap pinch-57fps recordings chose the fit's
+numbers (docs/keypoints.md), the others judge them. ``--fit exact`` measures the fit before.
 """
 
 from __future__ import annotations
@@ -74,6 +76,16 @@ def load_recordings() -> dict[str, Recording]:
             pts = np.load(f)[:, WEBXR_TO_MP]
             out[f"handy_{side}"] = Recording(f"handy_{side}", pts, 1.0, side)
     cam = ROOT / "cache" / "webcam_keypoints.npy"
+    video = SHARED / "webcam_video" / "human_hand_video.mp4"
+    if not cam.exists() and video.exists():  # hhm track, once (about 50 s)
+        import io
+
+        from hhm_cli.io.track import track
+
+        sink = io.StringIO()
+        track(str(video), sink)
+        rows = [line.split(",")[1:] for line in sink.getvalue().splitlines()[1:]]
+        np.save(cam, np.array(rows, dtype=float).reshape(-1, 21, 3))
     if cam.exists():
         out["webcam"] = Recording("webcam", np.load(cam), 30.0, "right")
     return out
