@@ -120,3 +120,31 @@ def reference_motion():
 @pytest.fixture(scope="session")
 def seed_batch(seed_mapper, reference_motion):
     return seed_mapper.map_batch(reference_motion)
+
+
+SLOW_FIXTURES = {"shared_build", "seed_build", "seed_mapper", "seed_batch"}
+"""A test that needs a shipped pair's artifact is slow on a fresh machine (a build, 20-60 s,
+and the mapping kernels' compile)."""
+SLOW_MODULES = {
+    "test_view",  # a real headless browser
+    "test_serve",  # live Zenoh services
+    "test_track",  # MediaPipe on a video
+    "test_coupling",  # builds a coupled hand's artifact
+    "test_pair_init",  # pair init fits and builds
+    "test_shipped_slaves",
+    "test_pinch_rounds",
+    "test_step_floor",
+    "test_compare",
+    "test_closure",
+}
+"""Modules whose tests build, serve, browse or track."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark as ``slow`` every test that builds, serves, browses or tracks, so that
+    ``pytest -m "not slow"`` is the quick loop of a change (the README's test command runs
+    all of them)."""
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1]
+        if module in SLOW_MODULES or SLOW_FIXTURES & set(item.fixturenames):
+            item.add_marker(pytest.mark.slow)

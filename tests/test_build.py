@@ -331,6 +331,7 @@ def test_failed_write_leaves_no_file(seed_build, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_pair_whose_tips_cannot_meet_is_left_out(tmp_path):
     """A little finger moved 0.5 m away cannot touch the thumb: reported and left out."""
     doc = yaml.safe_load((HANDS / "paradigmatic.yaml").read_text())
@@ -443,6 +444,7 @@ def test_rbf_meets_its_conditions_on_the_whole_surfaces(seed_build):
     assert unrefined_worst > 0.02
 
 
+@pytest.mark.slow
 def test_an_artifact_whose_checkout_is_gone_maps_with_the_shipped_files(tmp_path):
     """An artifact is keyed on its inputs' content, not their paths (a copied checkout, a
     cache shared between clones): built from a copy of hands/ that is then removed, it loads

@@ -86,6 +86,7 @@ def test_hand_loader_on_random_documents(hand_dir, doc):
     assert "\n" not in str(info.value) and str(path) in str(info.value)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(
     finger=st.integers(0, 4),

@@ -26,6 +26,7 @@ def _tip(hand, role, q_row):
     return hand.finger(role).tip_pose(q_row[hand.slices[role]])[1]  # Pinocchio
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [11, 12, 13, 14, 15, 16])
 def test_pinch_motions_touch_at_the_contact_row(master, seed):
     motion = pinch_motion(master, np.random.default_rng(seed))
@@ -64,6 +65,7 @@ def test_random_motion_is_smooth_and_within_limits(master):
     assert (spread[master.upper_rad > master.lower_rad] > 0).all()
 
 
+@pytest.mark.slow
 def test_motion_cli_pinches_and_bad_input(tmp_path):
     out = tmp_path / "p.csv"
     result = runner.invoke(
@@ -110,6 +112,7 @@ def test_evaluate_pinches_measures_the_contact_gap_independently(seed_mapper):
     assert 0.0 < outcome.max_gain_step <= 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("kind", "seed"), [("tripod", 21), ("tripod", 22), ("two", 23), ("two", 24)]
 )

@@ -347,6 +347,7 @@ def test_out_of_limit_count_is_the_mappers_own(seed_mapper, tmp_path):
     assert batch.out_of_limits_by_joint == stream.out_of_limits_by_joint
 
 
+@pytest.mark.slow
 def test_contact_refinement_cut_short_is_said(seed_pair, monkeypatch):
     """A refinement stopped by its round limit reports itself incomplete, and the build says
     so in the artifact's notes; one run to the end reports complete and contains every voxel

@@ -234,6 +234,7 @@ SHIPPED_PAIRS = (
 )
 
 
+@pytest.mark.slow
 def test_an_operator_from_a_real_recording_drives_every_shipped_pair(tmp_path):
     """`hhm calibrate` of a real person's poses (handy.js, right) writes an operator master
     that every shipped pair accepts as it is (`load_pair(..., master=)`, what `--master`
