@@ -1227,7 +1227,14 @@ def view_cmd(
     ] = None,
     name: Annotated[str, typer.Option("--name", help="Service name (with --connect).")] = "hand",
     host: Annotated[str, typer.Option("--host", help="Address to serve on.")] = "127.0.0.1",
-    port: Annotated[int, typer.Option("--port", help="Port (0: any free port).")] = 8080,
+    port: Annotated[
+        int | None,
+        typer.Option(
+            "--port",
+            help="Port (0: any free port; default 8080, and any free port with --screenshot, "
+            "which needs no fixed one).",
+        ),
+    ] = None,
     units: Annotated[str, typer.Option("--units", help="Keypoint CSV unit: m or mm.")] = "m",
     fps: Annotated[float, typer.Option("--fps", help="Display frames per second.")] = 60.0,
     rate: Annotated[float, typer.Option("--rate", help="Recording rows per second.")] = 60.0,
@@ -1254,7 +1261,7 @@ def view_cmd(
     import signal
     import threading
 
-    from hhm_cli.view.launch import ViewOptions, parse_size, view
+    from hhm_cli.view.launch import DEFAULT_PORT, ViewOptions, parse_size, view
 
     options = ViewOptions(
         file=file,
@@ -1263,7 +1270,7 @@ def view_cmd(
         connect=tuple(connect or ()),
         name=name,
         host=host,
-        port=port,
+        port=port if port is not None else (0 if screenshot is not None else DEFAULT_PORT),
         units=units,
         fps=fps,
         rate_hz=rate,

@@ -287,8 +287,9 @@ def test_viewer_in_a_real_browser(seed_build, tmp_path):
 
 
 def test_screenshot_draws_the_master_left_and_the_slave_right(seed_build, tmp_path):
-    """`--screenshot` renders through the browser without a window. With only the hands
-    drawn, skin-coloured pixels are on the left and metal-coloured ones on the right."""
+    """`--screenshot` renders through the browser without a window, on any free port (here
+    with the default port taken). With only the hands drawn, skin-coloured pixels are on the
+    left and metal-coloured ones on the right."""
     import imageio.v3 as iio
 
     _browser()
@@ -296,13 +297,19 @@ def test_screenshot_draws_the_master_left_and_the_slave_right(seed_build, tmp_pa
     hide = [
         a for layer in ("hulls", "scaled", "frames", "tips", "trails") for a in ("--hide", layer)
     ]
+    import socket
+
+    taken = socket.socket()  # the default port in use: a screenshot needs no fixed port
+    try:
+        taken.bind(("127.0.0.1", 8080))
+        taken.listen()
+    except OSError:
+        pass  # something else holds it already, which is the case under test as well
     res = _hhm(
         "view",
         str(REFERENCE_MOTION),
         "--artifact",
         str(seed_build.path),
-        "--port",
-        "0",
         "--screenshot",
         str(out),
         "--frame",
@@ -311,6 +318,7 @@ def test_screenshot_draws_the_master_left_and_the_slave_right(seed_build, tmp_pa
         "960x540",
         *hide,
     )
+    taken.close()
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == str(out)  # stdout carries the path only
     image = iio.imread(out)

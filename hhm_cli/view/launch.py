@@ -17,6 +17,10 @@ from hhm_cli.errors import InputDataError, ViewerError
 DEFAULT_SIZE = (1280, 720)
 
 
+DEFAULT_PORT = 8080
+"""The viewer's port for a person's browser; a screenshot run takes any free one."""
+
+
 @dataclass(frozen=True)
 class ViewOptions:
     """``hhm view``'s settings (validated in :func:`view`)."""
@@ -27,7 +31,7 @@ class ViewOptions:
     connect: tuple[str, ...] = ()
     name: str = "hand"
     host: str = "127.0.0.1"
-    port: int = 8080
+    port: int = DEFAULT_PORT
     units: str = "m"
     fps: float = 60.0
     rate_hz: float = 60.0
