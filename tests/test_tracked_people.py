@@ -304,3 +304,25 @@ def test_an_operator_with_long_distal_segments_is_accepted_by_every_shipped_pair
         patch.setattr(pair_file, "BY_ORDER_POSTURES", (0.5,))
         with pytest.raises(HandFileError, match="move their tips differently"):
             load_pair(HANDS / "paradigmatic_ubhand.yaml", master=operator)
+
+
+def test_the_contact_weight_and_the_fit_options_are_checked():
+    """The contact weight is 1 up to full_m, 0 from free_m, and the smoothstep between (one
+    half midway, hand-computed); bad rules and options are one line naming the valid ones."""
+    from hhm_cli.fitting.contact import ContactRule
+
+    rule = ContactRule(0.03, 0.06)
+    assert rule.weight(0.0) == rule.weight(0.03) == 1.0
+    assert rule.weight(0.06) == rule.weight(1.0) == 0.0
+    assert rule.weight(0.045) == pytest.approx(0.5, abs=1e-12)
+    assert rule.weight(0.0525) == pytest.approx(0.25**2 * (3 - 2 * 0.25), abs=1e-12)
+    for bad in ((0.06, 0.03), (-0.01, 0.03), (float("nan"), 0.03)):
+        with pytest.raises(InputDataError, match="contact"):
+            ContactRule(*bad)
+    for field, value, words in (
+        ("proportions", "actual", "valid: model, observed"),
+        ("limits", "wide", "valid: person, model"),
+        ("side", "both", "valid: right, left"),
+    ):
+        with pytest.raises(InputDataError, match=words):
+            FitOptions(**{field: value})
