@@ -66,7 +66,8 @@ def test_a_gap_inside_the_hull_is_the_masters_with_kept_and_b_times_it_with_scal
     """Frames of generated pinches where the pinching pair's k = 1 and the master's gap is
     2-20 mm: with 'kept' the slave gap (its FK) is the master's (median within 0.05 mm); with
     'scaled' (eq. 23) it is b times the master's (the seed pair's b: 0.96 to 1.28); the two
-    rules' gaps differ on these frames by six times the bound (checked too)."""
+    rules' gaps differ on these frames by at least four times the bound (checked too; about
+    six times measured: 0.3 mm)."""
     scaled, kept = mappers
     off_kept, off_scaled, apart = [], [], []
     for seed in SEEDS:

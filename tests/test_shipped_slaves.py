@@ -60,11 +60,10 @@ def test_generated_pinches_close_within_a_millimetre_within_the_step_bound(shipp
         moving = master_step > 1e-9
         ratio = (slave_step[moving] / master_step[moving]).max()
         assert ratio <= STEP_BOUND, (seed, ratio)
-        if seed == SEEDS[0]:
-            shipped.reset()
-            stream = np.array([shipped.map(q).q_slave for q in motion.q])
-            shipped.reset()
-            np.testing.assert_allclose(stream, batch.q_slave, rtol=0, atol=1e-6)
+        shipped.reset()  # the stream path gives the batch's answer on every motion
+        stream = np.array([shipped.map(q).q_slave for q in motion.q])
+        shipped.reset()
+        np.testing.assert_allclose(stream, batch.q_slave, rtol=0, atol=1e-6, err_msg=str(seed))
 
 
 def test_the_tips_to_tips_contacts_close_where_the_pair_exists(shipped):
@@ -72,6 +71,7 @@ def test_the_tips_to_tips_contacts_close_where_the_pair_exists(shipped):
     master's own tips there are within 0.5 mm, but for the little finger's 2.75 mm); a pair
     left out is one the build's exact test found the tips cannot make."""
     q = shipped.map_batch(tips_to_tips(801).q).q_slave
+    checked = []
     for s_role, m_role in shipped.pair.finger_map.items():
         if s_role == "thumb" or m_role not in CONTACTS:
             continue
@@ -80,6 +80,8 @@ def test_the_tips_to_tips_contacts_close_where_the_pair_exists(shipped):
         gap = _gap_m(shipped, q[CONTACTS[m_role]], s_role)
         allowed = GAP_M + (2.75e-3 if m_role == "little" else 0.0)
         assert gap < allowed, (s_role, gap)
+        checked.append(s_role)
+    assert len(checked) >= 2, checked  # every shipped slave has at least two built pairs
 
 
 def test_the_urdf_mimic_relations_hold_in_the_output(shipped):
