@@ -246,6 +246,7 @@ def test_waiting_frames_are_dropped_only_past_the_lag_allowance(
                     assert gated.entered.wait(timeout=5)  # the worker now holds frame 0
                 time.sleep(spacing_s)
             assert _wait(lambda: len(arrived) == n_frames)
+            time.sleep(0.2)  # and in the worker's own channel, before the gate opens
             assert svc.counters.received == 1  # the others wait in Zenoh, untaken
             gated.gate.set()
             assert _wait(lambda: len(received) == len(mapped_seqs))
