@@ -15,7 +15,7 @@ import json
 import numpy as np
 import pytest
 import yaml
-from conftest import DATA, HANDS
+from conftest import DATA, HANDS, ROOT
 from typer.testing import CliRunner
 
 from hhm_cli.cli import app
@@ -219,6 +219,12 @@ def test_person_limits_are_checked_at_load(tmp_path, paradigmatic_doc, write_yam
         with pytest.raises(HandFileError, match=words) as info:
             load_hand(path)
         assert "fingers[1].person_limits" in str(info.value)
+    model_doc = yaml.safe_load((ROOT / "tests/hands/two_finger_mjcf.yaml").read_text())
+    model_doc["fingers"][1]["person_limits"] = [[-1, 1]]
+    model_doc["fingers"][0]["model"]["file"] = str(ROOT / "tests/hands/two_finger.xml")
+    model_doc["fingers"][1]["model"]["file"] = str(ROOT / "tests/hands/two_finger.xml")
+    with pytest.raises(HandFileError, match="only a DH finger"):
+        load_hand(write_yaml("model.yaml", model_doc))
     hand = load_hand(HANDS / "paradigmatic.yaml")
     for finger in hand.fingers:
         for (lo, hi), joint in zip(finger.person_limits_rad, finger.joints):

@@ -133,7 +133,8 @@ class FitResult:
     """One fitted frame."""
 
     q: np.ndarray
-    """(n,) master joints, within the master limits, in the master joint order."""
+    """(n,) master joints in the master joint order, within the fit's limits (a person's
+    ranges with ``FitOptions.limits == "person"``, else the model's)."""
     residual_m: dict[str, float]
     """Per finger, the RMS distance of its keypoints to the fitted model's."""
     transform_hand_in_input: np.ndarray
