@@ -44,6 +44,9 @@ REJECT_KINDS: tuple[str, ...] = (
     "non-finite",
     "out-of-order",
     "bad-keypoints",
+    "wrong-type",
+    "no-attachment",
+    "bad-attachment",
 )
 
 
@@ -143,7 +146,7 @@ def decode(payload: bytes, form: str) -> JointMessage:
     if form == "binary":
         seq, stamp, count = binary_header(payload, BINARY_MAGIC, BINARY_VERSION, "joints", 8)
         position = np.frombuffer(payload, dtype="<f8", offset=_HEADER.size, count=count)
-        return _checked(JointMessage(seq, stamp, position.astype(float)))
+        return checked(JointMessage(seq, stamp, position.astype(float)))
     if form == "json":
         try:
             doc = json.loads(payload)
@@ -162,7 +165,7 @@ def decode(payload: bytes, form: str) -> JointMessage:
         ):
             raise DecodeError("undecodable", "'names' must be a list of strings")
         names = tuple(names) if names else None
-        return _checked(JointMessage(seq, stamp, position, names))
+        return checked(JointMessage(seq, stamp, position, names))
     if form == "jointstate":
         store = _ros_types()[0]
         try:
@@ -176,7 +179,7 @@ def decode(payload: bytes, form: str) -> JointMessage:
         if frame_id.startswith("seq=") and digits.isascii() and digits.isdigit():
             seq = _integer(int(digits), "header.frame_id seq", 0, SEQ_MAX)
         names = tuple(str(n) for n in msg.name) or None
-        return _checked(JointMessage(seq, stamp, np.asarray(msg.position, dtype=float), names))
+        return checked(JointMessage(seq, stamp, np.asarray(msg.position, dtype=float), names))
     raise DecodeError("unknown-encoding", f"'{form}' (valid: {', '.join(ENCODINGS)})")
 
 
@@ -190,7 +193,8 @@ def _integer(value: object, field: str, lo: int, hi: int) -> int:
     return value
 
 
-def _checked(message: JointMessage) -> JointMessage:
+def checked(message: JointMessage) -> JointMessage:
+    """``message`` if its positions are finite and its names as many; DecodeError if not."""
     if not np.isfinite(message.position).all():
         bad = int(np.flatnonzero(~np.isfinite(message.position))[0])
         raise DecodeError("non-finite", f"position[{bad}] is {message.position[bad]}")
@@ -217,23 +221,27 @@ def arrange(message: JointMessage, joint_names: tuple[str, ...]) -> np.ndarray:
     return message.position[[index[n] for n in joint_names]]
 
 
-def _ros_types():
-    try:
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise TransportError(
-            "the jointstate encoding needs rosbags: pip install 'hhm[ros]'"
-        ) from None
+def ros_typestore():
+    """The rosbags type store of ROS 2 messages (built once, about 0.1 s); TransportError
+    naming the extra when rosbags is not installed."""
     global _STORE
     if _STORE is None:
-        store = get_typestore(Stores.ROS2_HUMBLE)
-        _STORE = (
-            store,
-            store.types["sensor_msgs/msg/JointState"],
-            store.types["std_msgs/msg/Header"],
-            store.types["builtin_interfaces/msg/Time"],
-        )
+        try:
+            from rosbags.typesys import Stores, get_typestore
+        except ImportError:
+            raise TransportError("ROS 2 messages need rosbags: pip install 'hhm[ros]'") from None
+        _STORE = get_typestore(Stores.ROS2_HUMBLE)
     return _STORE
+
+
+def _ros_types():
+    store = ros_typestore()
+    return (
+        store,
+        store.types["sensor_msgs/msg/JointState"],
+        store.types["std_msgs/msg/Header"],
+        store.types["builtin_interfaces/msg/Time"],
+    )
 
 
 _STORE = None

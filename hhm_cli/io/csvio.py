@@ -135,15 +135,19 @@ class JointCsvReader:
     as text.
     """
 
-    def __init__(self, stream: Iterable[bytes | str], source: str, expected: Sequence[str]) -> None:
+    def __init__(
+        self, stream: Iterable[bytes | str], source: str, expected: Sequence[str] | None
+    ) -> None:
+        """``expected`` None takes the header's names, in its order (a file sent on to a
+        ROS 2 topic as it is)."""
         self.source = source
-        self.expected = tuple(expected)
         self._records = CsvRecords(stream, source)
         header = self._records.next()
         if header is None:
             raise InputDataError(f"{source}: empty file (expected a header of joint names)")
         header = [h.strip() for h in header]
         self.header = header
+        self.expected = tuple(header if expected is None else expected)
         missing = [n for n in self.expected if n not in header]
         unknown = [h for h in header if h not in self.expected]
         if missing:
@@ -196,9 +200,17 @@ class JointCsvReader:
 
 
 def read_joint_csv(
-    path: str | Path, expected: Sequence[str], bad: list[BadRow] | None = None
+    path: str | Path, expected: Sequence[str] | None, bad: list[BadRow] | None = None
 ) -> np.ndarray:
-    """(N, n) joints of a CSV file in the order of ``expected``."""
+    """(N, n) joints of a CSV file in the order of ``expected`` (None: the header's)."""
+    return read_named_joint_csv(path, expected, bad)[1]
+
+
+def read_named_joint_csv(
+    path: str | Path, expected: Sequence[str] | None = None, bad: list[BadRow] | None = None
+) -> tuple[tuple[str, ...], np.ndarray]:
+    """``(names, (N, n) joints)`` of a CSV file, in the order of ``expected`` (None: the
+    header's names and order)."""
     path = Path(path)
     if not path.is_file():
         raise InputDataError(f"{path}: file not found")
@@ -211,7 +223,7 @@ def read_joint_csv(
         rows = [r.values for r in reader.rows(bad)]
     if not rows:
         raise InputDataError(f"{path}: no data rows")
-    return np.vstack(rows)
+    return reader.expected, np.vstack(rows)
 
 
 def format_row(values: Iterable[float]) -> str:

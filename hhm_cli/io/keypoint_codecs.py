@@ -56,7 +56,7 @@ class KeypointMessage:
     """(P, 3); NaN where the tracker lost a keypoint."""
 
 
-def _layout_of_count(count: int) -> Layout:
+def layout_of_count(count: int) -> Layout:
     if count not in _BY_COUNT:
         known = ", ".join(f"{n} ({lay.name})" for n, lay in _BY_COUNT.items())
         raise DecodeError("wrong-length", f"{count} keypoints, not a known layout ({known})")
@@ -86,7 +86,7 @@ def decode_keypoints(payload: bytes, form: str) -> KeypointMessage:
         seq, stamp, count = binary_header(
             payload, KEYPOINT_MAGIC, KEYPOINT_VERSION, "keypoints", 24
         )
-        layout = _layout_of_count(count)
+        layout = layout_of_count(count)
         pts = np.frombuffer(payload, dtype="<f8", offset=BINARY_HEADER.size, count=3 * count)
         return KeypointMessage(seq, stamp, layout, pts.reshape(count, 3).astype(float))
     if form == "json":
@@ -123,5 +123,5 @@ def decode_keypoints(payload: bytes, form: str) -> KeypointMessage:
                     "wrong-length", f"{len(pts)} keypoints; {layout.name} has {len(layout.names)}"
                 )
             return KeypointMessage(seq, stamp, layout, pts)
-        return KeypointMessage(seq, stamp, _layout_of_count(len(pts)), pts)
+        return KeypointMessage(seq, stamp, layout_of_count(len(pts)), pts)
     raise DecodeError("unknown-encoding", f"'{form}' (valid: {', '.join(KEYPOINT_FORMS)})")
