@@ -84,6 +84,10 @@ HandOption = Annotated[
         "the right one).",
     ),
 ]
+RosDomainOption = Annotated[
+    int | None,
+    typer.Option("--ros-domain-id", help="ROS 2 domain (0-232; default: ROS_DOMAIN_ID, else 0)."),
+]
 
 
 def _run(fn: Callable[[], T]) -> T:
@@ -919,6 +923,44 @@ def serve_cmd(
     master: PairMasterOption = None,
     fit: FitOption = "person",
     hand: HandOption = "right",
+    ros2_output: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-output",
+            help="Also publish each frame as sensor_msgs/msg/JointState on this ROS 2 topic, "
+            "as an rmw_zenoh node does (a ROS 2 driver takes it with no bridge).",
+        ),
+    ] = None,
+    ros2_input: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-input",
+            help="Take the master input from this ROS 2 topic instead of hhm's key: "
+            "sensor_msgs/msg/JointState (joints) or geometry_msgs/msg/PoseArray (--input "
+            "keypoints, metres, one pose per keypoint in a layout's order).",
+        ),
+    ] = None,
+    ros_domain_id: RosDomainOption = None,
+    ros2_frame_id: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-frame-id", help="The output's header.frame_id (default: the slave's name)."
+        ),
+    ] = None,
+    ros2_names: Annotated[
+        Path | None,
+        typer.Option(
+            "--ros2-names",
+            help="YAML renaming and ordering the output joints for a driver (docs/serve.md).",
+        ),
+    ] = None,
+    ros2_input_names: Annotated[
+        Path | None,
+        typer.Option(
+            "--ros2-input-names",
+            help="YAML giving the input publisher's names for the master joints.",
+        ),
+    ] = None,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
@@ -927,8 +969,31 @@ def serve_cmd(
     from hhm_cli.fitting.fit import fit_options_from
     from hhm_cli.fitting.tracking import smoothing_from
     from hhm_cli.io.batch import load_mapper
+    from hhm_cli.io.ros2 import ROUTER_ENDPOINT, SESSION_LISTEN, Ros2Options, domain_id_from
     from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService
 
+    ros2 = None
+    ros2_given = (
+        ros2_output,
+        ros2_input,
+        ros_domain_id,
+        ros2_frame_id,
+        ros2_names,
+        ros2_input_names,
+    )
+    if any(v is not None for v in ros2_given):
+        ros2 = _run(
+            lambda: Ros2Options(
+                output_topic=ros2_output,
+                input_topic=ros2_input,
+                domain_id=domain_id_from(ros_domain_id),
+                frame_id=ros2_frame_id,
+                output_names=ros2_names,
+                input_names=ros2_input_names,
+            )
+        )
+        if not listen and not connect:  # what an rmw_zenoh node does: via the router
+            listen, connect = [SESSION_LISTEN], [ROUTER_ENDPOINT]
     smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     fit_options = _run(lambda: fit_options_from(fit, hand))
     progress, update = _progress()
@@ -953,6 +1018,7 @@ def serve_cmd(
             smoothing=smoothing,
             fit_options=fit_options,
             busy_wait_s=None if busy_wait_ms is None else busy_wait_ms * 1e-3,
+            ros2=ros2,
         )
     )
     stop = threading.Event()
@@ -960,12 +1026,24 @@ def serve_cmd(
         signal.signal(sig, lambda *_: stop.set())
     _run(service.start)
     k = service.keys
+    ros = ""
+    if service.ros2 is not None:
+        r = service.ros2.describe()
+        ros = f", ROS 2 node {r['node']} (domain {r['domain_id']})"
+        ros += f" publishing {r['output']['topic']}" if "output" in r else ""
+        ros += f" subscribed {r['input']['topic']}" if "input" in r else ""
     typer.echo(
-        f"hhm serve: ready: subscribed {k.keypoints if input_kind == 'keypoints' else k.master}, "
+        f"hhm serve: ready: subscribed {service.input_key}, "
         f"publishing {k.slave} ({encoding}), "
-        f"info {k.info}, status {k.status}, alive {k.alive}"
+        f"info {k.info}, status {k.status}, alive {k.alive}{ros}"
     )
     sys.stdout.flush()
+    if service.ros2 is not None and connect == [ROUTER_ENDPOINT] and not service.routers():
+        typer.echo(
+            f"hhm serve: no Zenoh router on {ROUTER_ENDPOINT} yet: ROS 2 nodes find hhm once "
+            "one runs (ros2 run rmw_zenoh_cpp rmw_zenohd); hhm keeps trying",
+            err=True,
+        )
     try:
         while not stop.wait(0.2) and service.working():
             pass
@@ -998,12 +1076,25 @@ def send_cmd(
         list[str] | None, typer.Option("--connect", help="Service endpoint (repeatable).")
     ] = None,
     units: Annotated[str, typer.Option("--units", help="A keypoint CSV's unit: m or mm.")] = "m",
+    ros2: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2",
+            help="Publish to this ROS 2 topic as an rmw_zenoh node does instead: a joint CSV "
+            "as sensor_msgs/msg/JointState (its header's names), a keypoint CSV as "
+            "geometry_msgs/msg/PoseArray (metres).",
+        ),
+    ] = None,
+    ros_domain_id: RosDomainOption = None,
 ) -> None:
     """Publish a master joint CSV, or a keypoint CSV, as a stream to a running `hhm serve`."""
     from hhm_cli.io.codecs import ENCODINGS
     from hhm_cli.io.csvio import JointCsvReader, open_stdin, read_joint_csv
     from hhm_cli.io.transport import fetch_info, send_rows
 
+    if ros2 is not None:
+        _send_ros2(file, ros2, ros_domain_id, rate, connect, units)
+        return
     if encoding not in ENCODINGS:
         _run(
             lambda: (_ for _ in ()).throw(
@@ -1026,6 +1117,29 @@ def send_cmd(
     finally:
         session.close()
     typer.echo(f"hhm send: {sent} frames to {keys.master}", err=True)
+
+
+def _send_ros2(file, topic, domain, rate, connect, units) -> None:
+    from hhm_cli.io.csvio import read_named_joint_csv
+    from hhm_cli.io.keypoint_csv import convert_units, read_keypoint_csv
+    from hhm_cli.io.ros2 import domain_id_from, qualified_topic
+    from hhm_cli.io.transport import send_ros2
+
+    domain_id = _run(lambda: domain_id_from(domain))
+    topic = _run(lambda: qualified_topic(topic))
+    if file == "-":
+        _fail(HhmError("hhm send --ros2 reads a file, not standard input"))
+    if _run(lambda: _is_keypoint_csv(file)):
+        frames = _run(lambda: read_keypoint_csv(file))
+        items, names = _run(lambda: convert_units(frames.points, units, "m")), None
+    else:
+        names, items = _run(lambda: read_named_joint_csv(file))
+    session, _ = _client("hand", connect)
+    try:
+        sent = _run(lambda: send_ros2(session, topic, domain_id, items, rate, names))
+    finally:
+        session.close()
+    typer.echo(f"hhm send: {sent} frames to ROS 2 topic {topic} (domain {domain_id})", err=True)
 
 
 def _is_keypoint_csv(file: str) -> bool:
@@ -1068,6 +1182,15 @@ def echo_cmd(
     connect: Annotated[
         list[str] | None, typer.Option("--connect", help="Service endpoint (repeatable).")
     ] = None,
+    ros2: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2",
+            help="Print sensor_msgs/msg/JointState from this ROS 2 topic instead (rmw_zenoh "
+            "framing; header from the first message's names).",
+        ),
+    ] = None,
+    ros_domain_id: RosDomainOption = None,
 ) -> None:
     """Print the slave stream of a running `hhm serve` as CSV on stdout."""
     import signal
@@ -1076,10 +1199,13 @@ def echo_cmd(
     from hhm_cli.io.csvio import format_row
     from hhm_cli.io.transport import echo_rows, fetch_info
 
-    session, keys = _client(name, connect)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    if ros2 is not None:
+        _echo_ros2(ros2, ros_domain_id, count, connect, stop)
+        return
+    session, keys = _client(name, connect)
     try:
         info = _run(lambda: fetch_info(session, keys))
         names = tuple(info["slave_joint_names"])
@@ -1094,6 +1220,31 @@ def echo_cmd(
     finally:
         session.close()
     typer.echo(f"hhm echo: {received} frames from {keys.slave}", err=True)
+
+
+def _echo_ros2(topic, domain, count, connect, stop) -> None:
+    from hhm_cli.io.csvio import format_row
+    from hhm_cli.io.ros2 import domain_id_from, qualified_topic
+    from hhm_cli.io.transport import echo_ros2
+
+    domain_id = _run(lambda: domain_id_from(domain))
+    topic = _run(lambda: qualified_topic(topic))
+    header: list[tuple[str, ...]] = []
+
+    def emit(names, message) -> None:
+        if not header:
+            header.append(names)
+            sys.stdout.write(",".join(names) + "\n")
+        sys.stdout.write(format_row(message.position) + "\n")
+        sys.stdout.flush()
+
+    session, _ = _client("hand", connect)
+    try:
+        received, refused = _run(lambda: echo_ros2(session, topic, domain_id, emit, count, stop))
+    finally:
+        session.close()
+    said = "".join(f", refused {n} {kind}" for kind, n in sorted(refused.items()))
+    typer.echo(f"hhm echo: {received} frames from ROS 2 topic {topic}{said}", err=True)
 
 
 @app.command("compare")

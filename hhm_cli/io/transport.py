@@ -51,6 +51,7 @@ from hhm_cli.io.codecs import (
     DecodeError,
     JointMessage,
     arrange,
+    checked,
     decode,
     encode,
     encoding_of,
@@ -242,6 +243,7 @@ class MappingService:
         smoothing: Smoothing | None = None,
         fit_options=None,
         busy_wait_s: float | None = None,
+        ros2=None,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
 
@@ -272,6 +274,9 @@ class MappingService:
                 :data:`DEFAULT_BUSY_WAIT_S`, or 0 under ``realtime_priority``, where a
                 polling thread keeps from its core every thread it should yield to (a 60 s
                 run at 1 kHz dropped 125 frames).
+            ros2: A :class:`~hhm_cli.io.ros2.Ros2Options`: also publish each frame as an
+                rmw_zenoh node would (``--ros2-output``), and/or take the master input from a
+                ROS 2 topic instead of ``hhm/<name>/master/*`` (``--ros2-input``).
         """
         if output_encoding not in ENCODINGS:
             raise TransportError(
@@ -317,6 +322,23 @@ class MappingService:
         self.artifact_path = artifact_path
         self.keys = ServiceKeys.for_name(name)
         self.output_encoding = output_encoding
+        self.ros2 = None
+        if ros2 is not None:
+            from hhm_cli.io.ros2 import Ros2Endpoint, node_name_for
+
+            if ros2.input_topic is not None and keypoint_units != "m":
+                raise TransportError(
+                    "ROS 2 messages are in metres (REP 103): --units applies to hhm's own "
+                    "keypoint key, not to --ros2-input"
+                )
+            self.ros2 = Ros2Endpoint(
+                ros2,
+                node_name_for(name),
+                input_kind,
+                self.output_names,
+                mapper.master_joint_names,
+                mapper.slave.hand.name,
+            )
         self._conf = zenoh_config(listen, connect, config_file, multicast)
         # Zenoh then stamps each frame with this session's clock as it arrives, before it
         # waits in the channel: how long a frame has waited is known without a callback.
@@ -378,10 +400,12 @@ class MappingService:
             self._status_pub = session.declare_publisher(
                 self.keys.status, encoding=zenoh.Encoding.APPLICATION_JSON
             )
-            key = self.keys.keypoints if self.input_kind == "keypoints" else self.keys.master
-            self._subscriber = session.declare_subscriber(
-                key, zenoh.handlers.RingChannel(CHANNEL_CAPACITY)
-            )
+            channel = zenoh.handlers.RingChannel(CHANNEL_CAPACITY)
+            ros2_input = self.ros2 is not None and self.ros2.input is not None
+            if self.ros2 is not None:
+                self._subscriber = self.ros2.open(session, channel if ros2_input else None)
+            if not ros2_input:
+                self._subscriber = session.declare_subscriber(self.input_key, channel)
             self._handler = self._subscriber.handler
             self._zid = str(session.info.zid())
             self._queryable = session.declare_queryable(self.keys.info, self._on_query)
@@ -415,6 +439,19 @@ class MappingService:
             thread.join(timeout=2.0)
         if self._session is not None and not self._session.is_closed():
             self._session.close()
+
+    def routers(self) -> list[str]:
+        """The Zenoh routers the session is connected to (rmw_zenohd, for ROS 2)."""
+        if self._session is None:
+            return []
+        return [str(z) for z in self._session.info.routers_zid()]
+
+    @property
+    def input_key(self) -> str:
+        """The key expression the service takes its master input from."""
+        if self.ros2 is not None and self.ros2.input is not None:
+            return self.ros2.input.any_type_key
+        return self.keys.keypoints if self.input_kind == "keypoints" else self.keys.master
 
     def working(self) -> bool:
         """Whether the worker still takes frames (False once stopped, or if Zenoh closed the
@@ -461,8 +498,17 @@ class MappingService:
     def _accept(self, sample: zenoh.Sample, now: float) -> None:
         self.counters.received += 1
         try:
-            form = encoding_of(str(sample.encoding))
-            if self.input_kind == "keypoints":
+            if self.ros2 is not None and self.ros2.subscription is not None:
+                message, gid = self.ros2.read(sample)
+                if isinstance(message, KeypointMessage):
+                    position = message
+                else:
+                    position = arrange(message, self.mapper.master_joint_names)
+                if self.ros2.new_publisher(gid):  # another node: its own sequence numbers
+                    self._restart("a new ROS 2 publisher")
+                    self._last_seq = self._last_stamp = None
+            elif self.input_kind == "keypoints":
+                form = encoding_of(str(sample.encoding))
                 if form not in KEYPOINT_FORMS:
                     raise DecodeError(
                         "unknown-encoding",
@@ -472,6 +518,7 @@ class MappingService:
                 message = decode_keypoints(bytes(sample.payload.to_bytes()), form)
                 position = message
             else:
+                form = encoding_of(str(sample.encoding))
                 message = decode(bytes(sample.payload.to_bytes()), form)
                 position = arrange(message, self.mapper.master_joint_names)
         except DecodeError as exc:
@@ -628,6 +675,8 @@ class MappingService:
                 q_out = self.mapper.output_joints(frame.q_slave, self.actuated_only)
                 out = JointMessage(message.seq, message.stamp_ns, q_out, names)
                 self._publisher.put(encode(out, self.output_encoding))
+                if self.ros2 is not None and self.ros2.publisher is not None:
+                    self.ros2.publish(q_out, message.stamp_ns)
             except Exception as exc:  # never fall over mid-stream: counted as what it is
                 self.counters.mapping_failed += 1
                 self._last_mapping_failed = True
@@ -722,6 +771,7 @@ class MappingService:
             ),
             "output_encoding": ZENOH_ENCODING[self.output_encoding],
             "keys": self.keys.__dict__,
+            "ros2": None if self.ros2 is None else self.ros2.describe(),
             "counters": self.counters.as_dict(),
             "latency_since_start": self.run_latency(),
             "ik_not_converged": self.mapper.counters.ik_not_converged,
@@ -809,10 +859,21 @@ def send_keypoints(
 
 
 def _publish_paced(session, key: str, encoding: str, frame, items, rate_hz: float) -> int:
-    """The one paced publisher: item ``seq`` goes out at ``start + seq / rate_hz``."""
+    """Publish ``frame(seq, item)`` of each item on ``key``, paced (:func:`_pace`)."""
     publisher = session.declare_publisher(key, encoding=zenoh.Encoding(encoding))
+    try:
+        return _pace(
+            publisher.put, lambda: publisher.matching_status.matching, frame, items, rate_hz
+        )
+    finally:
+        publisher.undeclare()
+
+
+def _pace(put, matched, frame, items, rate_hz: float) -> int:
+    """The one pacing loop: item ``seq`` goes out at ``start + seq / rate_hz``, once
+    ``matched()`` (a subscriber is there) or after 3 s."""
     deadline = time.monotonic() + 3.0  # let the route to the service's subscriber settle
-    while not publisher.matching_status.matching and time.monotonic() < deadline:
+    while not matched() and time.monotonic() < deadline:
         time.sleep(0.02)
     period = 1.0 / rate_hz if rate_hz > 0 else 0.0
     start = time.perf_counter()
@@ -822,10 +883,106 @@ def _publish_paced(session, key: str, encoding: str, frame, items, rate_hz: floa
             delay = start + seq * period - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-        publisher.put(frame(seq, item))
+        put(frame(seq, item))
         sent += 1
-    publisher.undeclare()
     return sent
+
+
+def send_ros2(
+    session: zenoh.Session,
+    topic: str,
+    domain_id: int,
+    items,
+    rate_hz: float,
+    names: tuple[str, ...] | None = None,
+) -> int:
+    """Publish to a ROS 2 topic as an rmw_zenoh node (``hhm_send``) would: joint rows as
+    ``sensor_msgs/msg/JointState`` with ``names``, or, with ``names`` None, keypoint frames
+    ((P, 3) in metres) as ``geometry_msgs/msg/PoseArray``; stamps are the send time."""
+    from hhm_cli.io.ros2 import (
+        INPUT_TYPES,
+        Ros2Publisher,
+        Ros2Topic,
+        declare_node,
+        encode_joint_state,
+        encode_pose_array,
+    )
+
+    kind = "joints" if names is not None else "keypoints"
+    ros_topic = Ros2Topic.of(topic, INPUT_TYPES[kind], domain_id)
+
+    def frame(seq: int, item) -> bytes:
+        if names is not None:
+            return encode_joint_state(names, np.asarray(item, dtype=float), time.time_ns(), "")
+        return encode_pose_array(item, time.time_ns(), "")
+
+    frame(0, np.zeros(len(names)) if names is not None else np.zeros((1, 3)))  # build types
+    node, token = declare_node(session, "hhm_send", domain_id)
+    publisher = Ros2Publisher(session, node, ros_topic, 1)
+    try:
+        return _pace(publisher.put, lambda: publisher.matched, frame, items, rate_hz)
+    finally:
+        publisher.undeclare()
+        token.undeclare()
+
+
+def echo_ros2(
+    session: zenoh.Session,
+    topic: str,
+    domain_id: int,
+    emit: Callable[[tuple[str, ...], JointMessage], None],
+    count: int | None,
+    stop: threading.Event,
+) -> tuple[int, dict[str, int]]:
+    """Receive ``sensor_msgs/msg/JointState`` from a ROS 2 topic as an rmw_zenoh
+    subscription (node ``hhm_echo``) does, handing each to ``emit(names, message)`` in the
+    first message's joint order, until ``count`` or ``stop``. Returns the count and the
+    samples refused, by kind (another type, no attachment, bad CDR, other names)."""
+    from hhm_cli.io.ros2 import (
+        JOINT_STATE,
+        Ros2Subscription,
+        Ros2Topic,
+        declare_node,
+        decode_joint_state,
+        encode_joint_state,
+    )
+
+    ros_topic = Ros2Topic.of(topic, JOINT_STATE, domain_id)
+    decode_joint_state(encode_joint_state(("a",), np.zeros(1), 0, ""))  # build the types
+    received = 0
+    refused: dict[str, int] = {}
+    names: tuple[str, ...] | None = None
+    done = threading.Event()
+    subscription: list = []
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        nonlocal received, names
+        if done.is_set() or not subscription:
+            return
+        try:
+            attachment = subscription[0].check(sample)
+            got_names, position, stamp = decode_joint_state(bytes(sample.payload.to_bytes()))
+            message = checked(JointMessage(attachment.seq, stamp, position, got_names or None))
+            if names is None:
+                names = got_names or tuple(f"joint_{i}" for i in range(len(position)))
+            position = arrange(message, names)
+        except DecodeError as exc:
+            refused[exc.kind] = refused.get(exc.kind, 0) + 1
+            return
+        emit(names, JointMessage(message.seq, message.stamp_ns, position, names))
+        received += 1
+        if count is not None and received >= count:
+            done.set()
+
+    node, token = declare_node(session, "hhm_echo", domain_id)
+    subscription.append(Ros2Subscription(session, node, ros_topic, 1, on_sample))
+    try:
+        while not done.is_set() and not stop.is_set():
+            done.wait(0.1)
+    finally:
+        subscription[0].undeclare()
+        token.undeclare()
+    return received, refused
 
 
 def echo_rows(
