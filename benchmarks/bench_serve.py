@@ -1,11 +1,15 @@
 """A 1 kHz master stream through a running ``hhm serve``: latency, drops, memory growth.
 
 Run: ``python benchmarks/bench_serve.py [--seconds 60] [--rate 1000] [--realtime-priority N]
-[--max-lag-ms MS]``.
+[--max-lag-ms MS] [--ros2-output]``.
 The service runs as a subprocess on a free loopback port; this process publishes the 801-frame
 motion in a loop (stamps = send time) and subscribes to the slave stream. Latency is receive
 time minus the source stamp. Targets (issue 6): p50 < 1 ms, p99 < 3 ms, zero drops, RSS
 growth < 20 MB.
+
+With ``--ros2-output`` the service also publishes every frame on a ROS 2 topic as an rmw_zenoh
+node does (``hhm serve --ros2-output /bench_cmd``), and this process subscribes that topic too:
+the latency the service adds then includes the second publication.
 
 With ``--realtime-priority N`` the service runs ``hhm serve --realtime-priority N`` and this
 process (the stand-in for a glove's driver) runs under ``SCHED_FIFO`` at N - 1.
@@ -73,6 +77,11 @@ def main() -> None:
         help="with --input keypoints: add Gaussian noise of MM per coordinate to the keypoints "
         "and serve with `--smooth MM`",
     )
+    parser.add_argument(
+        "--ros2-output",
+        action="store_true",
+        help="serve with --ros2-output /bench_cmd and receive that topic too",
+    )
     args = parser.parse_args()
     mapper = load_mapper()  # build or reuse the default artifact before timing anything
     serve_options = []
@@ -87,6 +96,8 @@ def main() -> None:
         serve_options += ["--max-lag-ms", str(args.max_lag_ms)]
     if args.busy_wait_ms is not None:
         serve_options += ["--busy-wait-ms", str(args.busy_wait_ms)]
+    if args.ros2_output:
+        serve_options += ["--ros2-output", "/bench_cmd"]
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -112,6 +123,22 @@ def main() -> None:
                 seen.append(msg.seq)
 
         session.declare_subscriber("hhm/hand/slave/joints", on_sample)
+        ros_latencies: list[float] = []
+        if args.ros2_output:
+            import struct
+
+            from hhm_cli.io.ros2 import JOINT_STATE, Ros2Topic
+
+            def on_ros2(sample) -> None:
+                now = time.time_ns()
+                # header.stamp right after CDR's 4-byte encapsulation: int32 s, uint32 ns
+                # (read here by hand: a full decode per frame would load this 2-core machine)
+                sec, nanosec = struct.unpack_from("<iI", bytes(sample.payload.to_bytes()), 4)
+                stamp = sec * 10**9 + nanosec
+                with lock:
+                    ros_latencies.append((now - stamp) / 1e6)
+
+            session.declare_subscriber(Ros2Topic.of("/bench_cmd", JOINT_STATE, 0).key, on_ros2)
         windows: list[tuple[float, float]] = []  # the service's own p50, p99 per status
 
         def on_status(sample) -> None:
@@ -211,6 +238,12 @@ def main() -> None:
         print(
             f"send-to-receive latency of delivered frames: p50 {np.percentile(lat, 50):.2f} ms, "
             f"p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms"
+        )
+    if args.ros2_output:
+        ros = np.array(ros_latencies)
+        print(
+            f"ROS 2 topic /bench_cmd: received {ros.size} frames; send-to-receive latency p50 "
+            f"{np.percentile(ros, 50):.2f} ms, p99 {np.percentile(ros, 99):.2f} ms"
         )
     if windows:
         w = np.array(windows)

@@ -365,6 +365,7 @@ def test_a_ros2_publisher_from_design_md_drives_the_service_and_bad_samples_are_
 
     domain, in_topic, out_topic = 5, "/glove/joint_states", "/robot/cmd"
     endpoint = f"tcp/127.0.0.1:{free_port()}"
+    seed_mapper.reset()  # a fresh start, as a new service's mapper has: no earlier warm start
     svc = MappingService(
         seed_mapper,
         str(seed_build.path),
@@ -488,6 +489,7 @@ def test_through_a_router_as_rmw_zenohd_runs_it(seed_build, seed_mapper, referen
     conf = zenoh_config(listen=[router_endpoint])
     conf.insert_json5("mode", '"router"')
     router = open_session(conf)
+    seed_mapper.reset()  # a fresh start, as a new service's mapper has: no earlier warm start
     svc = MappingService(
         seed_mapper,
         str(seed_build.path),
@@ -518,3 +520,123 @@ def test_through_a_router_as_rmw_zenohd_runs_it(seed_build, seed_mapper, referen
         peer.close()
         svc.stop()
         router.close()
+
+
+def pose_array_cdr(points_m, stamp_ns: int) -> bytes:
+    t = STORE.types
+    poses = [
+        t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z)),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        )
+        for x, y, z in points_m
+    ]
+    msg = t["geometry_msgs/msg/PoseArray"](
+        header=t["std_msgs/msg/Header"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
+            frame_id="tracker",
+        ),
+        poses=poses,
+    )
+    return bytes(STORE.serialize_cdr(msg, "geometry_msgs/msg/PoseArray"))
+
+
+def test_a_tracker_s_pose_array_drives_keypoint_input(seed_build, seed_mapper):
+    """`--input keypoints --ros2-input`: a real hand's poses (handy.js, right, WebXR's 25
+    joints, metres) as PoseArray from a publisher written from docs/design.md map to the
+    library's stream fit then map of the same frames; a PoseArray of 5 poses is refused as
+    wrong-length and the next frame maps."""
+    from conftest import DATA
+
+    from hhm_cli.fitting.fit import FitOptions, KeypointFitter
+    from hhm_cli.fitting.layouts import LAYOUTS
+    from hhm_cli.io.codecs import decode
+    from hhm_cli.io.ros2 import Ros2Options
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    frames = np.load(DATA / "recordings" / "handy_js" / "handy_poses_right_webxr25_m.npy")
+    frames = frames[:30]
+    domain, topic = 3, "/hand_tracker/keypoints"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    seed_mapper.reset()  # a fresh start, as a new service's mapper has: no earlier warm start
+    svc = MappingService(
+        seed_mapper,
+        str(seed_build.path),
+        listen=[endpoint],
+        log=lambda _: None,
+        input_kind="keypoints",
+        max_lag_s=1.0,
+        ros2=Ros2Options(input_topic=topic, domain_id=domain),
+    )
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    got = []
+    try:
+        client.declare_subscriber(
+            svc.keys.slave, lambda s: got.append(decode(bytes(s.payload.to_bytes()), "binary"))
+        )
+        key = design_key(domain, topic, "geometry_msgs/msg/PoseArray")
+        pub = client.declare_publisher(key)
+        assert _wait(lambda: pub.matching_status.matching)
+        time.sleep(0.3)
+        for i, f in enumerate(frames):
+            attach = DESIGN_ATTACHMENT.pack(i + 1, time.time_ns(), 16, b"T" * 16)
+            pub.put(pose_array_cdr(f, 10**18 + i * 10**7), attachment=attach)
+            if i == 10:
+                pub.put(pose_array_cdr(f[:5], 1), attachment=attach)
+            time.sleep(0.01)
+        assert _wait(lambda: len(got) == len(frames)), f"{len(got)} of {len(frames)}"
+        status = svc.status()
+    finally:
+        client.close()
+        svc.stop()
+    assert status["rejected"]["wrong-length"] == 1
+    fitter = KeypointFitter(seed_mapper.master, LAYOUTS["webxr"], 1.0, None, FitOptions())
+    ref = HybridMapper.from_files(seed_build.path)
+    expected = np.array([ref.map(fitter.fit(f).q).q_slave for f in frames])
+    assert np.abs(np.array([m.position for m in got]) - expected).max() < 1e-9
+
+
+def test_the_shipped_allegro_driver_order_loads_and_orders_0_to_15():
+    from hhm_cli.io.ros2 import JointNames
+    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.kinematics import build_hand
+
+    allegro = build_hand(load_hand(HANDS / "allegro_right.yaml")).model_joint_names
+    names = JointNames.load(HANDS / "ros2" / "allegro_driver.yaml", allegro)
+    assert names.ros == tuple(f"joint_{i}.0" for i in range(16))
+    values = np.array([float(n[6:-2]) for n in allegro])  # each joint's number, hhm's order
+    assert list(values[names.order_of(allegro)]) == list(range(16))
+
+
+def test_joint_state_encoder_writes_rosbags_own_bytes():
+    """The template encoder against rosbags' serialiser (Jazzy's store here), for names and
+    frame ids of every length modulo the CDR alignments, and stamps either side of 0."""
+    from hhm_cli.io.ros2 import JointStateEncoder
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 7, 16, 22):
+        for frame_len in (0, 1, 2, 3, 4, 5):
+            names = ["j" * int(rng.integers(1, 9)) + str(i) for i in range(n)]
+            frame_id = "f" * frame_len
+            encoder = JointStateEncoder(names, frame_id)
+            for stamp in (0, 1, 10**18 + 123, -(10**9) - 5, int(rng.integers(0, 2**31 * 10**9))):
+                q = rng.normal(size=n)
+                expected = joint_state_cdr(names, q, stamp) if frame_len == 0 else None
+                if expected is None:
+                    t = STORE.types
+                    sec, ns = divmod(stamp, 10**9)
+                    msg = t[JOINT_STATE](
+                        header=t["std_msgs/msg/Header"](
+                            stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=ns),
+                            frame_id=frame_id,
+                        ),
+                        name=names,
+                        position=q,
+                        velocity=np.zeros(0),
+                        effort=np.zeros(0),
+                    )
+                    expected = bytes(STORE.serialize_cdr(msg, JOINT_STATE))
+                assert encoder.encode(q, stamp) == expected, (n, frame_len, stamp)
+    with pytest.raises(TransportError, match="3 positions for 2 joint names"):
+        JointStateEncoder(["a", "b"], "").encode(np.zeros(3), 0)

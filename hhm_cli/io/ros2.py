@@ -288,25 +288,58 @@ def _split_stamp(stamp_ns: int) -> tuple[int, int]:
     return sec, nanosec
 
 
-def encode_joint_state(
-    names: Sequence[str], position: np.ndarray, stamp_ns: int, frame_id: str
-) -> bytes:
-    """``sensor_msgs/msg/JointState`` CDR: ``header.stamp`` = ``stamp_ns``, velocity and
-    effort empty (a position command)."""
-    store = ros_typestore()
-    types = store.types
-    sec, nanosec = _split_stamp(stamp_ns)
-    msg = types[JOINT_STATE](
-        header=types["std_msgs/msg/Header"](
-            stamp=types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
-            frame_id=frame_id,
-        ),
-        name=list(names),
-        position=np.ascontiguousarray(position, dtype=np.float64),
-        velocity=np.zeros(0, dtype=np.float64),
-        effort=np.zeros(0, dtype=np.float64),
-    )
-    return bytes(store.serialize_cdr(msg, JOINT_STATE))
+class JointStateEncoder:
+    """``sensor_msgs/msg/JointState`` CDR for one publisher's joint names and frame id.
+
+    Why not rosbags per frame: its serialise takes 28 µs a frame here, a tenth of what the
+    service adds at 1 kHz. With the names and frame id fixed, every field but the stamp and
+    the positions has the same bytes in every message, so rosbags serialises the message
+    once and each frame only writes the stamp and positions into a copy, at the offsets found
+    in that serialisation (2 µs). The result is rosbags' bytes exactly (tested against it).
+    Velocity and effort are empty: a position command."""
+
+    def __init__(self, names: Sequence[str], frame_id: str) -> None:
+        self.names = tuple(names)
+        n = len(self.names)
+        if n == 0:
+            raise TransportError("a JointState needs at least one joint")
+        marker = np.arange(1, n + 1, dtype="<f8") * np.pi * 1e5  # bytes no name holds
+        stamp = (1_234_567_890, 987_654_321)
+        template = self._rosbags(marker, stamp, frame_id)
+        self._positions_at = template.find(marker.tobytes())
+        if (
+            self._positions_at < 0
+            or template.find(marker.tobytes(), self._positions_at + 1) >= 0
+            or template[4:12] != struct.pack("<iI", *stamp)
+        ):  # a layout other than CDR's for this message: refuse rather than guess
+            raise TransportError("JointState CDR layout not as expected (rosbags changed?)")
+        self._template = bytes(template)
+        self._n = n
+
+    def _rosbags(self, position: np.ndarray, stamp: tuple[int, int], frame_id: str) -> bytes:
+        types = ros_typestore().types
+        msg = types[JOINT_STATE](
+            header=types["std_msgs/msg/Header"](
+                stamp=types["builtin_interfaces/msg/Time"](sec=stamp[0], nanosec=stamp[1]),
+                frame_id=frame_id,
+            ),
+            name=list(self.names),
+            position=np.ascontiguousarray(position, dtype=np.float64),
+            velocity=np.zeros(0, dtype=np.float64),
+            effort=np.zeros(0, dtype=np.float64),
+        )
+        return bytes(ros_typestore().serialize_cdr(msg, JOINT_STATE))
+
+    def encode(self, position: np.ndarray, stamp_ns: int) -> bytes:
+        """One message: ``header.stamp`` = ``stamp_ns``, ``position`` in the names' order."""
+        values = np.ascontiguousarray(position, dtype="<f8")
+        if values.shape != (self._n,):
+            raise TransportError(f"{values.size} positions for {self._n} joint names")
+        buf = bytearray(self._template)
+        struct.pack_into("<iI", buf, 4, *_split_stamp(stamp_ns))
+        at = self._positions_at
+        buf[at : at + 8 * self._n] = values.tobytes()
+        return bytes(buf)
 
 
 def decode_joint_state(payload: bytes) -> tuple[tuple[str, ...], np.ndarray, int]:
@@ -538,7 +571,8 @@ class Ros2Endpoint:
         self.publisher: Ros2Publisher | None = None
         self.subscription: Ros2Subscription | None = None
         # the first use of the type store builds it (about 0.1 s): not on the first frame
-        encode_joint_state(("a",), np.zeros(1), 0, "")
+        if self.output is not None:
+            self._encoder = JointStateEncoder(self.output_names.ros, self.frame_id)
         decode_pose_array(encode_pose_array(np.zeros((1, 3)), 0, ""))
 
     def open(self, session, handler=None):
@@ -555,10 +589,7 @@ class Ros2Endpoint:
     def publish(self, q_out: np.ndarray, stamp_ns: int) -> None:
         """One mapped frame as JointState, in the driver's names and order; ``stamp_ns`` (the
         master frame's stamp) as ``header.stamp``."""
-        payload = encode_joint_state(
-            self.output_names.ros, q_out[self._out_order], stamp_ns, self.frame_id
-        )
-        self.publisher.put(payload)
+        self.publisher.put(self._encoder.encode(q_out[self._out_order], stamp_ns))
 
     def read(self, sample):
         """``(message, gid)`` of one input sample: a JointMessage (names as hhm's) or a

@@ -55,6 +55,7 @@ from hhm_cli.io.codecs import (
     decode,
     encode,
     encoding_of,
+    ros_typestore,
 )
 from hhm_cli.io.keypoint_codecs import (
     KEYPOINT_FORMS,
@@ -901,19 +902,20 @@ def send_ros2(
     ((P, 3) in metres) as ``geometry_msgs/msg/PoseArray``; stamps are the send time."""
     from hhm_cli.io.ros2 import (
         INPUT_TYPES,
+        JointStateEncoder,
         Ros2Publisher,
         Ros2Topic,
         declare_node,
-        encode_joint_state,
         encode_pose_array,
     )
 
     kind = "joints" if names is not None else "keypoints"
     ros_topic = Ros2Topic.of(topic, INPUT_TYPES[kind], domain_id)
+    encoder = JointStateEncoder(names, "") if names is not None else None
 
     def frame(seq: int, item) -> bytes:
-        if names is not None:
-            return encode_joint_state(names, np.asarray(item, dtype=float), time.time_ns(), "")
+        if encoder is not None:
+            return encoder.encode(np.asarray(item, dtype=float), time.time_ns())
         return encode_pose_array(item, time.time_ns(), "")
 
     frame(0, np.zeros(len(names)) if names is not None else np.zeros((1, 3)))  # build types
@@ -944,11 +946,10 @@ def echo_ros2(
         Ros2Topic,
         declare_node,
         decode_joint_state,
-        encode_joint_state,
     )
 
     ros_topic = Ros2Topic.of(topic, JOINT_STATE, domain_id)
-    decode_joint_state(encode_joint_state(("a",), np.zeros(1), 0, ""))  # build the types
+    ros_typestore()  # build the types before the first sample
     received = 0
     refused: dict[str, int] = {}
     names: tuple[str, ...] | None = None
