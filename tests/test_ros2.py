@@ -640,3 +640,84 @@ def test_joint_state_encoder_writes_rosbags_own_bytes():
                 assert encoder.encode(q, stamp) == expected, (n, frame_len, stamp)
     with pytest.raises(TransportError, match="3 positions for 2 joint names"):
         JointStateEncoder(["a", "b"], "").encode(np.zeros(3), 0)
+
+
+def test_input_names_file_takes_a_glove_node_s_own_names(
+    seed_build, seed_mapper, seed_batch, reference_motion, tmp_path
+):
+    """`--ros2-input-names`: a glove node publishing the master's joints under its own names
+    (glove_0..) maps as the master's; a name the file does not give is `wrong-names`."""
+    from hhm_cli.io.ros2 import Ros2Options
+
+    master = seed_mapper.master_joint_names
+    names_file = tmp_path / "glove.yaml"
+    names_file.write_text(
+        "joints:\n" + "".join(f"  {n}: glove_{i}\n" for i, n in enumerate(master))
+    )
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    seed_mapper.reset()
+    svc = MappingService(
+        seed_mapper,
+        str(seed_build.path),
+        listen=[endpoint],
+        log=lambda _: None,
+        ros2=Ros2Options(input_topic="/glove", output_topic="/cmd", input_names=names_file),
+    )
+    svc.start()
+    client = open_session(zenoh_config(connect=[endpoint]))
+    try:
+        sub = DesignSubscriber(client, 0, "/cmd")
+        sub.want = 40
+        pub = DesignPublisher(client, 0, "/glove")
+        assert _wait(lambda: pub.matched)
+        glove = [f"glove_{i}" for i in range(len(master))]
+        for i, row in enumerate(reference_motion[:40]):
+            pub.put(glove, row, i + 1)
+            time.sleep(0.005)
+        pub.put([*glove[:-1], "glove_x"], row, 99)
+        assert sub.done.wait(timeout=10), f"{len(sub.samples)} of 40"
+        assert _wait(lambda: svc.status()["rejected"]["wrong-names"] == 1)
+    finally:
+        client.close()
+        svc.stop()
+    out = np.array([m.position for *_, m in sub.samples])
+    assert np.abs(out - seed_mapper.output_joints(seed_batch.q_slave[:40])).max() <= 1e-9
+
+
+def test_with_no_endpoint_given_serve_joins_the_ros2_router_and_says_when_there_is_none(
+    seed_build,
+):
+    """With `--ros2-*` and no `--listen`/`--connect` the session is an rmw_zenoh node's:
+    connect to tcp/localhost:7447, listen on a free port. No router there: one line, and the
+    service runs on (it keeps trying)."""
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", 7447))
+        except OSError:
+            pytest.skip("something listens on 7447 here (a router?): not the case to test")
+    serve = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "hhm_cli",
+            "serve",
+            "--artifact",
+            str(seed_build.path),
+            "--pair",
+            PAIR,
+            "--ros2-output",
+            "cmd",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert "ready" in serve.stdout.readline()
+        time.sleep(0.5)
+        assert serve.poll() is None  # running
+    finally:
+        serve.send_signal(signal.SIGTERM)
+        _, err = serve.communicate(timeout=10)
+    assert serve.returncode == 0
+    assert "no Zenoh router on tcp/localhost:7447 yet" in err and "rmw_zenohd" in err
