@@ -84,6 +84,17 @@ HandOption = Annotated[
         "the right one).",
     ),
 ]
+TlsCaOption = Annotated[
+    Path | None,
+    typer.Option("--tls-ca", help="Trust the service's certificate from this CA (PEM)."),
+]
+TlsCertificateOption = Annotated[
+    Path | None,
+    typer.Option("--tls-certificate", help="This side's TLS certificate (PEM; with --tls-key)."),
+]
+TlsKeyOption = Annotated[
+    Path | None, typer.Option("--tls-key", help="The private key of --tls-certificate (PEM).")
+]
 RosDomainOption = Annotated[
     int | None,
     typer.Option("--ros-domain-id", help="ROS 2 domain (0-232; default: ROS_DOMAIN_ID, else 0)."),
@@ -731,6 +742,62 @@ def motion_random(
     _run(lambda: _write_motion(motion, output))
 
 
+tls_app = typer.Typer(help="Certificates for serving over mutual TLS.", no_args_is_help=True)
+app.add_typer(tls_app, name="tls")
+
+
+@tls_app.command("init")
+def tls_init(
+    folder: Annotated[Path, typer.Argument(help="Folder to write the certificates into.")],
+    host: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--host",
+            help="A name or address clients reach the service by (repeatable; localhost and "
+            "127.0.0.1 always).",
+        ),
+    ] = None,
+    operator: Annotated[
+        str, typer.Option("--operator", help="The operator certificate's common name.")
+    ] = "operator",
+    days: Annotated[int, typer.Option("--days", help="Validity in days (1-3650).")] = 365,
+) -> None:
+    """A CA, a service certificate and an operator certificate for a lab (docs/serve.md)."""
+    from hhm_cli.io.certificates import init_lab
+
+    made = _run(lambda: init_lab(folder, tuple(host or ()), operator, days))
+    for path in (
+        made.ca_certificate,
+        made.ca_key,
+        made.service_certificate,
+        made.service_key,
+        made.operator_certificate,
+        made.operator_key,
+    ):
+        typer.echo(str(path))
+    d = made.folder
+    typer.echo(
+        f"hhm tls init: service for {', '.join(made.hosts)}; serve with --listen "
+        f"tls/HOST:PORT --tls-certificate {d}/service.pem --tls-key {d}/service.key "
+        f"--tls-client-ca {d}/ca.pem --allow-publisher {made.operator}; keep {d}/ca.key "
+        "offline",
+        err=True,
+    )
+
+
+@tls_app.command("add")
+def tls_add(
+    folder: Annotated[Path, typer.Argument(help="A folder hhm tls init wrote.")],
+    name: Annotated[str, typer.Argument(help="The new identity's common name.")],
+    days: Annotated[int, typer.Option("--days", help="Validity in days (1-3650).")] = 365,
+) -> None:
+    """Another client certificate (an operator, a viewer) signed by the folder's CA."""
+    from hhm_cli.io.certificates import add_identity
+
+    for path in _run(lambda: add_identity(folder, name, days)):
+        typer.echo(str(path))
+
+
 evaluate_app = typer.Typer(help="Measure the mapping on generated motions.", no_args_is_help=True)
 app.add_typer(evaluate_app, name="evaluate")
 
@@ -961,6 +1028,36 @@ def serve_cmd(
             help="YAML giving the input publisher's names for the master joints.",
         ),
     ] = None,
+    tls_certificate: Annotated[
+        Path | None,
+        typer.Option(
+            "--tls-certificate",
+            help="The service's TLS certificate (PEM) for tls/ endpoints (hhm tls init).",
+        ),
+    ] = None,
+    tls_key: TlsKeyOption = None,
+    tls_client_ca: Annotated[
+        Path | None,
+        typer.Option(
+            "--tls-client-ca",
+            help="Mutual TLS: only peers with a certificate signed by this CA connect.",
+        ),
+    ] = None,
+    allow_publisher: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--allow-publisher",
+            help="Only this certificate common name may publish the master input (repeatable; "
+            "needs --tls-client-ca). Others connect, watch, and are refused.",
+        ),
+    ] = None,
+    insecure: Annotated[
+        bool,
+        typer.Option(
+            "--insecure",
+            help="Allow a plain tcp/udp listen beyond loopback (anyone there drives the hand).",
+        ),
+    ] = False,
 ) -> None:
     """Serve the mapping live over Zenoh: master joints (or keypoints) in, slave joints out."""
     import signal
@@ -970,8 +1067,18 @@ def serve_cmd(
     from hhm_cli.fitting.tracking import smoothing_from
     from hhm_cli.io.batch import load_mapper
     from hhm_cli.io.ros2 import ROUTER_ENDPOINT, SESSION_LISTEN, Ros2Options, domain_id_from
-    from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService
+    from hhm_cli.io.security import check_service
+    from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService, zenoh_config
 
+    tls = None
+    if tls_certificate is not None or tls_key is not None or tls_client_ca is not None:
+        from hhm_cli.io.security import TlsOptions
+
+        tls = _run(
+            lambda: TlsOptions(
+                tls_certificate, tls_key, tls_client_ca, mutual=tls_client_ca is not None
+            )
+        )
     ros2 = None
     ros2_given = (
         ros2_output,
@@ -994,6 +1101,15 @@ def serve_cmd(
         )
         if not listen and not connect:  # what an rmw_zenoh node does: via the router
             listen, connect = [SESSION_LISTEN], [ROUTER_ENDPOINT]
+    listen = listen or ([] if connect else [DEFAULT_ENDPOINT])
+    _run(  # before any build: an open listen, TLS without a TLS endpoint
+        lambda: check_service(
+            zenoh_config(listen, connect or [], config, multicast, tls),
+            tls,
+            tuple(allow_publisher or ()),
+            insecure,
+        )
+    )
     smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     fit_options = _run(lambda: fit_options_from(fit, hand))
     progress, update = _progress()
@@ -1005,7 +1121,7 @@ def serve_cmd(
             mapper,
             artifact_name,
             name=name,
-            listen=listen or ([] if connect else [DEFAULT_ENDPOINT]),
+            listen=listen,
             connect=connect or [],
             config_file=config,
             output_encoding=encoding,
@@ -1019,6 +1135,9 @@ def serve_cmd(
             fit_options=fit_options,
             busy_wait_s=None if busy_wait_ms is None else busy_wait_ms * 1e-3,
             ros2=ros2,
+            tls=tls,
+            allow_publishers=tuple(allow_publisher or ()),
+            insecure=insecure,
         )
     )
     stop = threading.Event()
@@ -1055,11 +1174,23 @@ def serve_cmd(
         raise typer.Exit(1)
 
 
-def _client(name: str, connect: list[str] | None):
+def _client(name: str, connect: list[str] | None, tls=None):
+    from hhm_cli.io.security import check_tls_endpoints
     from hhm_cli.io.transport import DEFAULT_ENDPOINT, ServiceKeys, open_session, zenoh_config
 
-    session = _run(lambda: open_session(zenoh_config(connect=connect or [DEFAULT_ENDPOINT])))
+    endpoints = connect or [DEFAULT_ENDPOINT]
+    _run(lambda: check_tls_endpoints(endpoints, tls, "--connect"))
+    session = _run(lambda: open_session(zenoh_config(connect=endpoints, tls=tls)))
     return session, ServiceKeys.for_name(name)
+
+
+def _client_tls(ca: Path | None, certificate: Path | None, key: Path | None):
+    """A client's TLS options from its flags (None when none is given)."""
+    if ca is None and certificate is None and key is None:
+        return None
+    from hhm_cli.io.security import TlsOptions
+
+    return _run(lambda: TlsOptions(certificate=certificate, key=key, ca=ca))
 
 
 @app.command("send")
@@ -1086,14 +1217,18 @@ def send_cmd(
         ),
     ] = None,
     ros_domain_id: RosDomainOption = None,
+    tls_ca: TlsCaOption = None,
+    tls_certificate: TlsCertificateOption = None,
+    tls_key: TlsKeyOption = None,
 ) -> None:
     """Publish a master joint CSV, or a keypoint CSV, as a stream to a running `hhm serve`."""
     from hhm_cli.io.codecs import ENCODINGS
     from hhm_cli.io.csvio import JointCsvReader, open_stdin, read_joint_csv
     from hhm_cli.io.transport import fetch_info, send_rows
 
+    tls = _client_tls(tls_ca, tls_certificate, tls_key)
     if ros2 is not None:
-        _send_ros2(file, ros2, ros_domain_id, rate, connect, units)
+        _send_ros2(file, ros2, ros_domain_id, rate, connect, units, tls)
         return
     if encoding not in ENCODINGS:
         _run(
@@ -1102,9 +1237,9 @@ def send_cmd(
             )
         )
     if file != "-" and _run(lambda: _is_keypoint_csv(file)):
-        _send_keypoints(file, rate, encoding, name, connect, units)
+        _send_keypoints(file, rate, encoding, name, connect, units, tls)
         return
-    session, keys = _client(name, connect)
+    session, keys = _client(name, connect, tls)
     try:
         info = _run(lambda: fetch_info(session, keys))
         names = tuple(info["master_joint_names"])
@@ -1119,7 +1254,7 @@ def send_cmd(
     typer.echo(f"hhm send: {sent} frames to {keys.master}", err=True)
 
 
-def _send_ros2(file, topic, domain, rate, connect, units) -> None:
+def _send_ros2(file, topic, domain, rate, connect, units, tls) -> None:
     from hhm_cli.io.csvio import read_named_joint_csv
     from hhm_cli.io.keypoint_csv import convert_units, read_keypoint_csv
     from hhm_cli.io.ros2 import domain_id_from, qualified_topic
@@ -1134,7 +1269,7 @@ def _send_ros2(file, topic, domain, rate, connect, units) -> None:
         items, names = _run(lambda: convert_units(frames.points, units, "m")), None
     else:
         names, items = _run(lambda: read_named_joint_csv(file))
-    session, _ = _client("hand", connect)
+    session, _ = _client("hand", connect, tls)
     try:
         sent = _run(lambda: send_ros2(session, topic, domain_id, items, rate, names))
     finally:
@@ -1148,12 +1283,12 @@ def _is_keypoint_csv(file: str) -> bool:
     return is_keypoint_csv(file)
 
 
-def _send_keypoints(file, rate, encoding, name, connect, units) -> None:
+def _send_keypoints(file, rate, encoding, name, connect, units, tls) -> None:
     from hhm_cli.io.keypoint_csv import convert_units, read_keypoint_csv
     from hhm_cli.io.transport import fetch_info, send_keypoints
 
     frames = _run(lambda: read_keypoint_csv(file))
-    session, keys = _client(name, connect)
+    session, keys = _client(name, connect, tls)
     try:
         info = _run(lambda: fetch_info(session, keys))
         if info.get("input") != "keypoints":
@@ -1191,6 +1326,9 @@ def echo_cmd(
         ),
     ] = None,
     ros_domain_id: RosDomainOption = None,
+    tls_ca: TlsCaOption = None,
+    tls_certificate: TlsCertificateOption = None,
+    tls_key: TlsKeyOption = None,
 ) -> None:
     """Print the slave stream of a running `hhm serve` as CSV on stdout."""
     import signal
@@ -1202,10 +1340,11 @@ def echo_cmd(
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    tls = _client_tls(tls_ca, tls_certificate, tls_key)
     if ros2 is not None:
-        _echo_ros2(ros2, ros_domain_id, count, connect, stop)
+        _echo_ros2(ros2, ros_domain_id, count, connect, stop, tls)
         return
-    session, keys = _client(name, connect)
+    session, keys = _client(name, connect, tls)
     try:
         info = _run(lambda: fetch_info(session, keys))
         names = tuple(info["slave_joint_names"])
@@ -1222,7 +1361,7 @@ def echo_cmd(
     typer.echo(f"hhm echo: {received} frames from {keys.slave}", err=True)
 
 
-def _echo_ros2(topic, domain, count, connect, stop) -> None:
+def _echo_ros2(topic, domain, count, connect, stop, tls) -> None:
     from hhm_cli.io.csvio import format_row
     from hhm_cli.io.ros2 import domain_id_from, qualified_topic
     from hhm_cli.io.transport import echo_ros2
@@ -1238,7 +1377,7 @@ def _echo_ros2(topic, domain, count, connect, stop) -> None:
         sys.stdout.write(format_row(message.position) + "\n")
         sys.stdout.flush()
 
-    session, _ = _client("hand", connect)
+    session, _ = _client("hand", connect, tls)
     try:
         received, refused = _run(lambda: echo_ros2(session, topic, domain_id, emit, count, stop))
     finally:
@@ -1407,6 +1546,9 @@ def view_cmd(
             "frames, tips, trails.",
         ),
     ] = None,
+    tls_ca: TlsCaOption = None,
+    tls_certificate: TlsCertificateOption = None,
+    tls_key: TlsKeyOption = None,
 ) -> None:
     """A live 3-D view of both hands, the hulls and k in the browser (viser)."""
     import signal
@@ -1431,6 +1573,7 @@ def view_cmd(
         frame=frame,
         size=_run(lambda: parse_size(size)),
         hide=tuple(hide or ()),
+        tls=_client_tls(tls_ca, tls_certificate, tls_key),
     )
     stop = threading.Event()
     if screenshot is None:  # a session ends cleanly on Ctrl-C or SIGTERM; a screenshot unwinds

@@ -285,6 +285,8 @@ def test_a_ros2_subscriber_from_design_md_gets_every_frame_equal_to_hhm_map(
             topic.lstrip("/"),
             "--ros-domain-id",
             str(domain),
+            "--max-lag-ms",  # what is checked is the framing: a stalled CI machine keeps
+            "1000",  # every frame instead of dropping the stale ones
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -371,6 +373,7 @@ def test_a_ros2_publisher_from_design_md_drives_the_service_and_bad_samples_are_
         str(seed_build.path),
         listen=[endpoint],
         log=lambda _: None,
+        max_lag_s=1.0,
         ros2=Ros2Options(output_topic=out_topic, input_topic=in_topic, domain_id=domain),
     )
     svc.start()
@@ -453,6 +456,8 @@ def test_send_serve_echo_over_ros2_in_one_pipeline_with_a_driver_s_names(
         PAIR,
         "--listen",
         endpoint,
+        "--max-lag-ms",
+        "1000",
         "--ros2-input",
         "glove",
         "--ros2-output",
@@ -496,6 +501,7 @@ def test_through_a_router_as_rmw_zenohd_runs_it(seed_build, seed_mapper, referen
         listen=["tcp/127.0.0.1:0"],
         connect=[router_endpoint],
         log=lambda _: None,
+        max_lag_s=1.0,
         ros2=Ros2Options(output_topic="cmd", domain_id=0),
     )
     svc.start()
@@ -661,6 +667,7 @@ def test_input_names_file_takes_a_glove_node_s_own_names(
         str(seed_build.path),
         listen=[endpoint],
         log=lambda _: None,
+        max_lag_s=1.0,
         ros2=Ros2Options(input_topic="/glove", output_topic="/cmd", input_names=names_file),
     )
     svc.start()

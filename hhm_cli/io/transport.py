@@ -136,8 +136,10 @@ def zenoh_config(
     connect: Sequence[str] = (),
     config_file: str | Path | None = None,
     multicast: bool = False,
+    tls=None,
 ) -> zenoh.Config:
-    """A peer-mode config: explicit endpoints, multicast scouting off unless asked."""
+    """A peer-mode config: explicit endpoints, multicast scouting off unless asked, and with
+    ``tls`` (:class:`~hhm_cli.io.security.TlsOptions`) its certificates."""
     try:
         conf = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
         conf.insert_json5("mode", '"peer"')
@@ -146,6 +148,10 @@ def zenoh_config(
             conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
         if connect:
             conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        if tls is not None:
+            from hhm_cli.io.security import apply_tls
+
+            apply_tls(conf, tls)
     except zenoh.ZError as exc:
         where = f"{config_file}: " if config_file else ""
         raise TransportError(f"{where}bad Zenoh configuration: {_first_line(exc)}") from None
@@ -245,6 +251,9 @@ class MappingService:
         fit_options=None,
         busy_wait_s: float | None = None,
         ros2=None,
+        tls=None,
+        allow_publishers: Sequence[str] = (),
+        insecure: bool = False,
     ) -> None:
         """Configure the service; nothing opens until :meth:`start`.
 
@@ -275,6 +284,11 @@ class MappingService:
                 :data:`DEFAULT_BUSY_WAIT_S`, or 0 under ``realtime_priority``, where a
                 polling thread keeps from its core every thread it should yield to (a 60 s
                 run at 1 kHz dropped 125 frames).
+            tls: :class:`~hhm_cli.io.security.TlsOptions` for ``tls/`` endpoints; with its
+                ``ca`` (the client CA), mutual TLS.
+            allow_publishers: Certificate common names that may publish the master input
+                (Zenoh's access control; needs mutual TLS). Empty: any connected peer.
+            insecure: Allow a plain (unencrypted, unauthenticated) listen beyond loopback.
             ros2: A :class:`~hhm_cli.io.ros2.Ros2Options`: also publish each frame as an
                 rmw_zenoh node would (``--ros2-output``), and/or take the master input from a
                 ROS 2 topic instead of ``hhm/<name>/master/*`` (``--ros2-input``).
@@ -340,7 +354,10 @@ class MappingService:
                 mapper.master_joint_names,
                 mapper.slave.hand.name,
             )
-        self._conf = zenoh_config(listen, connect, config_file, multicast)
+        self._conf = zenoh_config(listen, connect, config_file, multicast, tls)
+        self.tls = tls
+        self.allowed_publishers = tuple(allow_publishers)
+        self._secure(insecure)
         # Zenoh then stamps each frame with this session's clock as it arrives, before it
         # waits in the channel: how long a frame has waited is known without a callback.
         self._conf.insert_json5("timestamping/enabled", "true")
@@ -369,6 +386,33 @@ class MappingService:
         self._last_mapping_failed = False
         self._session: zenoh.Session | None = None
         self._threads: list[threading.Thread] = []
+
+    def _secure(self, insecure: bool) -> None:
+        """Refuse an open plain listen, and set Zenoh's access control for
+        ``allowed_publishers`` (hhm_cli.io.security says why and how)."""
+        from hhm_cli.io.security import access_control, check_service, enable_admin_space
+
+        check_service(self._conf, self.tls, self.allowed_publishers, insecure)
+        if not self.allowed_publishers:
+            return
+        drive = [self.keys.master, self.keys.keypoints]
+        observe = [f"{self.keys.info.rsplit('/', 1)[0]}/**", "@ros2_lv/**"]
+        if self.ros2 is not None and self.ros2.input is not None:
+            drive.append(self.ros2.input.any_type_key)
+        if self.ros2 is not None and self.ros2.output is not None:
+            observe.append(self.ros2.output.key)
+        rules = access_control(drive, observe, self.allowed_publishers)
+        self._conf.insert_json5("access_control", json.dumps(rules))
+        enable_admin_space(self._conf)
+
+    def peers(self) -> list[dict] | None:
+        """Connected peers with their certificate names and whether they may drive (None
+        without access control)."""
+        if not self.allowed_publishers or self._session is None:
+            return None
+        from hhm_cli.io.security import peer_identities
+
+        return peer_identities(self._session, self.allowed_publishers)
 
     # ----------------------------------------------------------------- lifecycle
 
@@ -711,7 +755,15 @@ class MappingService:
             state = "OK"
         lat = self._latency_ring_s[: min(self.counters.mapped, LATENCY_WINDOW)] * 1e3
         in_rate, out_rate = self._rates.rates(now, self.counters.received, self.counters.mapped)
+        peers = self.peers()
+        security = {}
+        if peers is not None:
+            security = {
+                "peers": peers,
+                "refused_peers": sum(not p["may_drive"] for p in peers),
+            }
         return {
+            **security,
             "state": state,
             "input_rate_hz": in_rate,
             "output_rate_hz": out_rate,
@@ -773,6 +825,11 @@ class MappingService:
             "output_encoding": ZENOH_ENCODING[self.output_encoding],
             "keys": self.keys.__dict__,
             "ros2": None if self.ros2 is None else self.ros2.describe(),
+            "security": {
+                "tls": self.tls is not None,
+                "mutual_tls": bool(self.tls is not None and self.tls.mutual),
+                "allowed_publishers": list(self.allowed_publishers) or None,
+            },
             "counters": self.counters.as_dict(),
             "latency_since_start": self.run_latency(),
             "ik_not_converged": self.mapper.counters.ik_not_converged,

@@ -42,6 +42,8 @@ class ViewOptions:
     size: tuple[int, int] = DEFAULT_SIZE
     hide: tuple[str, ...] = ()
     """Layers drawn hidden (:data:`hhm_cli.view.viewer.LAYERS`); the panel shows them again."""
+    tls: object = None
+    """:class:`~hhm_cli.io.security.TlsOptions` for a service on a ``tls/`` endpoint."""
 
 
 @dataclass(frozen=True)
@@ -91,10 +93,12 @@ def view(
     session = live = viewer = None
     try:
         if options.connect:
+            from hhm_cli.io.security import check_tls_endpoints
             from hhm_cli.io.transport import ServiceKeys, fetch_info, open_session, zenoh_config
             from hhm_cli.mapping.mapper import HybridMapper
 
-            session = open_session(zenoh_config(connect=list(options.connect)))
+            check_tls_endpoints(list(options.connect), options.tls, "--connect")
+            session = open_session(zenoh_config(connect=list(options.connect), tls=options.tls))
             keys = ServiceKeys.for_name(options.name)
             info = fetch_info(session, keys)
             served = Path(str(info.get("artifact", "")))
