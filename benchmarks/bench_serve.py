@@ -1,7 +1,7 @@
 """A 1 kHz master stream through a running ``hhm serve``: latency, drops, memory growth.
 
 Run: ``python benchmarks/bench_serve.py [--seconds 60] [--rate 1000] [--realtime-priority N]
-[--max-lag-ms MS] [--ros2-output]``.
+[--max-lag-ms MS] [--ros2-output] [--mtls]``.
 The service runs as a subprocess on a free loopback port; this process publishes the 801-frame
 motion in a loop (stamps = send time) and subscribes to the slave stream. Latency is receive
 time minus the source stamp. Targets (issue 6): p50 < 1 ms, p99 < 3 ms, zero drops, RSS
@@ -10,6 +10,10 @@ growth < 20 MB.
 With ``--ros2-output`` the service also publishes every frame on a ROS 2 topic as an rmw_zenoh
 node does (``hhm serve --ros2-output /bench_cmd``), and this process subscribes that topic too:
 the latency the service adds then includes the second publication.
+
+With ``--mtls`` the service listens on a ``tls/`` endpoint with mutual TLS and access control
+(certificates from ``hhm tls init`` in a temporary folder, ``--allow-publisher operator``) and
+this process connects with the operator's certificate.
 
 With ``--realtime-priority N`` the service runs ``hhm serve --realtime-priority N`` and this
 process (the stand-in for a glove's driver) runs under ``SCHED_FIFO`` at N - 1.
@@ -82,6 +86,11 @@ def main() -> None:
         action="store_true",
         help="serve with --ros2-output /bench_cmd and receive that topic too",
     )
+    parser.add_argument(
+        "--mtls",
+        action="store_true",
+        help="serve over mutual TLS with access control (--allow-publisher operator)",
+    )
     args = parser.parse_args()
     mapper = load_mapper()  # build or reuse the default artifact before timing anything
     serve_options = []
@@ -102,6 +111,26 @@ def main() -> None:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     endpoint = f"tcp/127.0.0.1:{port}"
+    client_tls = None
+    if args.mtls:
+        import tempfile
+
+        from hhm_cli.io.certificates import init_lab
+        from hhm_cli.io.security import TlsOptions
+
+        lab = init_lab(Path(tempfile.mkdtemp()) / "lab")
+        endpoint = f"tls/127.0.0.1:{port}"
+        serve_options += [
+            "--tls-certificate",
+            str(lab.service_certificate),
+            "--tls-key",
+            str(lab.service_key),
+            "--tls-client-ca",
+            str(lab.ca_certificate),
+            "--allow-publisher",
+            lab.operator,
+        ]
+        client_tls = TlsOptions(lab.operator_certificate, lab.operator_key, lab.ca_certificate)
     serve = subprocess.Popen(
         [sys.executable, "-m", "hhm_cli", "serve", "--listen", endpoint, *serve_options],
         stdout=subprocess.PIPE,
@@ -110,7 +139,7 @@ def main() -> None:
     )
     try:
         assert "ready" in serve.stdout.readline()
-        session = open_session(zenoh_config(connect=[endpoint]))
+        session = open_session(zenoh_config(connect=[endpoint], tls=client_tls))
         latencies: list[float] = []
         seen: list[int] = []
         lock = threading.Lock()

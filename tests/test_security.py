@@ -248,3 +248,49 @@ def test_only_the_allowed_identity_drives_the_hand(
     assert len(watched) == 801  # the intruder may watch, not drive
     assert final["frames_mapped"] == 801 and svc.counters.received == 801
     assert {p["identity"]: p["may_drive"] for p in final["peers"]}["operator"] is True
+
+
+def test_the_ros2_input_topic_is_a_master_key_too(labs, seed_build, seed_mapper, reference_motion):
+    """With `--ros2-input`, the ROS 2 topic is the master input: under access control only
+    the operator's JointState samples (rmw_zenoh framing, written from docs/design.md)
+    reach the service."""
+    from test_ros2 import DesignPublisher
+
+    from hhm_cli.io.ros2 import Ros2Options
+
+    lab, _ = labs
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    seed_mapper.reset()
+    svc = MappingService(
+        seed_mapper,
+        str(seed_build.path),
+        listen=[endpoint],
+        log=lambda _: None,
+        tls=TlsOptions(lab / "service.pem", lab / "service.key", lab / "ca.pem", mutual=True),
+        allow_publishers=("operator",),
+        max_lag_s=1.0,
+        ros2=Ros2Options(input_topic="/glove"),
+    )
+    svc.start()
+    names = seed_mapper.master_joint_names
+    try:
+        sessions = {who: _client(lab, who, endpoint) for who in ("intruder", "operator")}
+        pubs = {
+            who: DesignPublisher(s, 0, "/glove", gid=who[:1].encode() * 16)
+            for who, s in sessions.items()
+        }
+        time.sleep(0.5)
+        for i, row in enumerate(reference_motion[:10]):
+            pubs["intruder"].put(names, row, 2 * i + 1)
+            pubs["operator"].put(names, row, 2 * i + 2)
+            time.sleep(0.01)
+        deadline = time.monotonic() + 10
+        while svc.counters.mapped < 10 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.3)
+        for s in sessions.values():
+            s.close()
+    finally:
+        svc.stop()
+    assert svc.counters.received == 10 and svc.counters.mapped == 10
+    assert svc.counters.stream_restarts == 0  # one publisher's frames only
