@@ -211,6 +211,7 @@ def test_only_the_allowed_identity_drives_the_hand(
         status = svc.status()
         peers = {p["identity"]: p for p in status["peers"]}
         assert peers["intruder"]["may_drive"] is False and status["refused_peers"] == 1
+        assert status["refused_connections"] == 1 and status["refused_identities"] == ["intruder"]
         info = json.loads(bytes(next(iter(intruder.get(svc.keys.info))).ok.payload.to_bytes()))
         assert info["security"]["allowed_publishers"] == ["operator"]  # it may still ask
 
@@ -219,7 +220,28 @@ def test_only_the_allowed_identity_drives_the_hand(
         sub_session.declare_subscriber(
             svc.keys.slave, lambda s: out.append(decode(bytes(s.payload.to_bytes()), "binary"))
         )
-        time.sleep(0.3)
+        echo = subprocess.Popen(  # the intruder's `hhm echo` over TLS: watching is allowed
+            [
+                sys.executable,
+                "-m",
+                "hhm_cli",
+                "echo",
+                "--count",
+                "801",
+                "--connect",
+                endpoint,
+                "--tls-ca",
+                str(lab / "ca.pem"),
+                "--tls-certificate",
+                str(lab / "intruder.pem"),
+                "--tls-key",
+                str(lab / "intruder.key"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(2.0)  # the echo's session is up and subscribed
         send = _hhm(
             "send",
             str(REFERENCE_MOTION),
@@ -238,6 +260,7 @@ def test_only_the_allowed_identity_drives_the_hand(
         deadline = time.monotonic() + 20
         while len(out) < 801 and time.monotonic() < deadline:
             time.sleep(0.05)
+        echoed, echo_err = echo.communicate(timeout=30)
         final = svc.status()
         sub_session.close()
         intruder.close()
@@ -246,6 +269,10 @@ def test_only_the_allowed_identity_drives_the_hand(
     assert [m.seq for m in out] == list(range(801))
     assert np.abs(np.array([m.position for m in out]) - seed_batch.q_slave).max() <= 1e-9
     assert len(watched) == 801  # the intruder may watch, not drive
+    assert echo.returncode == 0, echo_err
+    rows = np.loadtxt(echoed.splitlines()[1:], delimiter=",")
+    assert rows.shape == seed_batch.q_slave.shape
+    assert np.abs(rows - seed_batch.q_slave).max() <= 1e-6  # the CSV's digits
     assert final["frames_mapped"] == 801 and svc.counters.received == 801
     assert {p["identity"]: p["may_drive"] for p in final["peers"]}["operator"] is True
 

@@ -17,7 +17,8 @@ set-ups (docs/serve.md, "Security"):
 
 Zenoh drops a refused sample without telling the application, so hhm counts refusals by
 identity instead: the status lists every connected peer with the common name of its
-certificate and whether it may drive (:func:`peer_identities`, from Zenoh's admin space).
+certificate and whether it may drive (:func:`peer_identities`, from the session's links), and
+counts the connections of identities that may not.
 """
 
 from __future__ import annotations
@@ -225,25 +226,19 @@ def access_control(
     }
 
 
-def enable_admin_space(conf) -> None:
-    """Let this session read its own admin space (the peers' certificate names); with the
-    access control above, no remote peer may query it."""
-    conf.insert_json5("adminspace/enabled", "true")
-    conf.insert_json5("adminspace/permissions/read", "true")
+def link_identity(link) -> str | None:
+    """The common name of the certificate a Zenoh link authenticated with (None: none)."""
+    name = getattr(link, "auth_identifier", None)
+    return name if isinstance(name, str) and name else None
 
 
-def peer_identities(session, allowed: Sequence[str], timeout_s: float = 0.5) -> list[dict]:
+def peer_identities(session, allowed: Sequence[str]) -> list[dict]:
     """Every connected peer: its Zenoh id, the common name of its certificate (None on a
     link without one) and whether it may drive."""
-    zid = str(session.info.zid())
     peers: dict[str, str | None] = {}
-    for reply in session.get(f"@/{zid}/session/transport/unicast/*/link/*", timeout=timeout_s):
-        if reply.ok is None:
-            continue
-        peer = str(reply.ok.key_expr).split("/")[5]
-        doc = json.loads(bytes(reply.ok.payload.to_bytes()))
-        name = doc.get("auth_identifier")
-        peers[peer] = name if isinstance(name, str) and name else peers.get(peer)
+    for link in session.info.links():
+        zid = str(link.zid)
+        peers[zid] = link_identity(link) or peers.get(zid)
     return [
         {"zid": z, "identity": name, "may_drive": name in allowed}
         for z, name in sorted(peers.items())

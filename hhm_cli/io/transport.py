@@ -390,7 +390,7 @@ class MappingService:
     def _secure(self, insecure: bool) -> None:
         """Refuse an open plain listen, and set Zenoh's access control for
         ``allowed_publishers`` (hhm_cli.io.security says why and how)."""
-        from hhm_cli.io.security import access_control, check_service, enable_admin_space
+        from hhm_cli.io.security import access_control, check_service
 
         check_service(self._conf, self.tls, self.allowed_publishers, insecure)
         if not self.allowed_publishers:
@@ -403,16 +403,29 @@ class MappingService:
             observe.append(self.ros2.output.key)
         rules = access_control(drive, observe, self.allowed_publishers)
         self._conf.insert_json5("access_control", json.dumps(rules))
-        enable_admin_space(self._conf)
 
-    def peers(self) -> list[dict] | None:
-        """Connected peers with their certificate names and whether they may drive (None
-        without access control)."""
+    def peers(self) -> dict | None:
+        """Under access control (None without): the connected peers with their certificate
+        names and whether they may drive, and the connections since start of identities
+        that may not (Zenoh drops their master samples without a word: these are what can
+        be counted)."""
         if not self.allowed_publishers or self._session is None:
             return None
-        from hhm_cli.io.security import peer_identities
+        from hhm_cli.io.security import link_identity, peer_identities
 
-        return peer_identities(self._session, self.allowed_publishers)
+        events = getattr(self, "_link_events", None)
+        while events is not None and (event := events.handler.try_recv()) is not None:
+            name = link_identity(event.link)
+            if str(event.kind).upper().endswith("PUT") and name not in self.allowed_publishers:
+                self._refused_connections += 1
+                self._refused_names.add(name or "(no certificate name)")
+        peers = peer_identities(self._session, self.allowed_publishers)
+        return {
+            "peers": peers,
+            "refused_peers": sum(not p["may_drive"] for p in peers),
+            "refused_connections": self._refused_connections,
+            "refused_identities": sorted(self._refused_names),
+        }
 
     # ----------------------------------------------------------------- lifecycle
 
@@ -455,6 +468,11 @@ class MappingService:
             self._zid = str(session.info.zid())
             self._queryable = session.declare_queryable(self.keys.info, self._on_query)
             self._token = session.liveliness().declare_token(self.keys.alive)
+            if self.allowed_publishers:  # who connects, counted in status (peers())
+                self._refused_connections, self._refused_names = 0, set()
+                self._link_events = session.info.declare_link_events_listener(
+                    zenoh.handlers.FifoChannel(1024), history=True
+                )
         except zenoh.ZError as exc:
             self.stop()
             raise TransportError(f"cannot declare the service keys: {_first_line(exc)}") from None
@@ -755,15 +773,8 @@ class MappingService:
             state = "OK"
         lat = self._latency_ring_s[: min(self.counters.mapped, LATENCY_WINDOW)] * 1e3
         in_rate, out_rate = self._rates.rates(now, self.counters.received, self.counters.mapped)
-        peers = self.peers()
-        security = {}
-        if peers is not None:
-            security = {
-                "peers": peers,
-                "refused_peers": sum(not p["may_drive"] for p in peers),
-            }
         return {
-            **security,
+            **(self.peers() or {}),
             "state": state,
             "input_rate_hz": in_rate,
             "output_rate_hz": out_rate,
