@@ -1068,7 +1068,12 @@ def serve_cmd(
     from hhm_cli.io.batch import load_mapper
     from hhm_cli.io.ros2 import ROUTER_ENDPOINT, SESSION_LISTEN, Ros2Options, domain_id_from
     from hhm_cli.io.security import check_service
-    from hhm_cli.io.transport import DEFAULT_ENDPOINT, MappingService, zenoh_config
+    from hhm_cli.io.transport import (
+        DEFAULT_ENDPOINT,
+        SERVICE_LISTEN_DEFAULT,
+        MappingService,
+        zenoh_config,
+    )
 
     tls = None
     if tls_certificate is not None or tls_key is not None or tls_client_ca is not None:
@@ -1104,7 +1109,13 @@ def serve_cmd(
     listen = listen or ([] if connect else [DEFAULT_ENDPOINT])
     _run(  # before any build: an open listen, TLS without a TLS endpoint
         lambda: check_service(
-            zenoh_config(listen, connect or [], config, multicast, tls),
+            zenoh_config(
+                listen or ([SERVICE_LISTEN_DEFAULT] if config is None else []),
+                connect or [],
+                config,
+                multicast,
+                tls,
+            ),
             tls,
             tuple(allow_publisher or ()),
             insecure,

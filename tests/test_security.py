@@ -321,3 +321,31 @@ def test_the_ros2_input_topic_is_a_master_key_too(labs, seed_build, seed_mapper,
         svc.stop()
     assert svc.counters.received == 10 and svc.counters.mapped == 10
     assert svc.counters.stream_restarts == 0  # one publisher's frames only
+
+
+def test_a_service_that_only_connects_listens_on_loopback_alone(seed_mapper, seed_build):
+    """Zenoh's default for a peer is to listen on every interface (tcp/[::]:0); a service
+    given only --connect (a router's address) listens on loopback, so it is not open to the
+    network through the back door (found by the listen check itself)."""
+    import zenoh
+
+    from hhm_cli.io.security import endpoints_of
+
+    assert endpoints_of(zenoh.Config(), "listen") == ["tcp/[::]:0"]  # what Zenoh would do
+    svc = MappingService(seed_mapper, str(seed_build.path), listen=[], connect=["tcp/127.0.0.1:1"])
+    assert endpoints_of(svc._conf, "listen") == ["tcp/127.0.0.1:0"]
+    done = _hhm(
+        "serve",
+        "--pair",
+        PAIR,
+        "--artifact",
+        str(seed_build.path),
+        "--connect",
+        "tcp/127.0.0.1:1",
+        "--insecure",
+        "--name",
+        "x",
+        "--max-lag-ms",
+        "-1",
+    )
+    assert done.returncode == 2 and "max lag" in done.stderr  # past the listen check

@@ -73,6 +73,8 @@ from hhm_cli.io.realtime import (
 from hhm_cli.mapping.mapper import HybridMapper
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+SERVICE_LISTEN_DEFAULT = "tcp/127.0.0.1:0"
+"""Where a service given only ``--connect`` listens (loopback, a port of the OS's choice)."""
 STALE_AFTER_S = 1.0
 REORDER_WINDOW = 8
 """A seq fewer than this many behind the last accepted one is a late frame (rejected as out
@@ -354,6 +356,11 @@ class MappingService:
                 mapper.master_joint_names,
                 mapper.slave.hand.name,
             )
+        if not listen and config_file is None:
+            # Zenoh's own default would listen on every interface (tcp/[::]:0): a service
+            # that only connects out (to a router) listens on loopback alone, for this
+            # machine's peers; others reach it through the router
+            listen = (SERVICE_LISTEN_DEFAULT,)
         self._conf = zenoh_config(listen, connect, config_file, multicast, tls)
         self.tls = tls
         self.allowed_publishers = tuple(allow_publishers)
