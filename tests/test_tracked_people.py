@@ -332,3 +332,75 @@ def test_the_contact_weight_and_the_fit_options_are_checked():
     ):
         with pytest.raises(InputDataError, match=words):
             FitOptions(**{field: value})
+
+
+def _vision_pro_poses(frames: np.ndarray, seed: int = 2) -> np.ndarray:
+    """(N, 25, 4, 4) visionOS joint poses of (N, 25, 3) WebXR-ordered positions: in a wrist
+    frame (each frame's joints relative to its wrist, turned by one rotation), each joint
+    with an orientation of its own (the fit must not read them)."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    turn = Rotation.random(random_state=seed).as_matrix()
+    poses = np.zeros((len(frames), 25, 4, 4))
+    poses[..., :3, :3] = (
+        Rotation.random(len(frames) * 25, random_state=rng)
+        .as_matrix()
+        .reshape(len(frames), 25, 3, 3)
+    )
+    poses[..., :3, 3] = (frames - frames[:, :1]) @ turn.T
+    poses[..., 3, 3] = 1.0
+    return poses
+
+
+def test_vision_pro_poses_fit_as_the_same_hand_s_positions(tmp_path, seed_build):
+    """A real hand's poses (handy.js, right) saved as Vision Pro streams them, 25 4x4 poses a
+    frame in the wrist frame, row- or column-major: `hhm fit` gives the joints of the same
+    positions in the headset's frame (the fit reads a hand, not a frame: within 1e-6 rad),
+    and `hhm map` takes the file as keypoint input."""
+    frames = np.load(DATA / "recordings" / "handy_js" / "handy_poses_right_webxr25_m.npy")
+    poses = _vision_pro_poses(frames)
+    files = {"positions": frames, "poses": poses, "transposed": np.swapaxes(poses, 2, 3)}
+    fitted = {}
+    for name, array in files.items():
+        np.save(tmp_path / f"{name}.npy", array)
+        result = CliRunner().invoke(app, ["fit", str(tmp_path / f"{name}.npy")])
+        assert result.exit_code == 0, result.output
+        fitted[name] = np.loadtxt(result.stdout.splitlines()[1:], delimiter=",")
+    assert fitted["positions"].shape == (len(frames), 20)
+    assert np.abs(fitted["poses"] - fitted["positions"]).max() < 1e-6
+    assert np.abs(fitted["transposed"] - fitted["poses"]).max() < 1e-9
+    mapped = CliRunner().invoke(
+        app,
+        [
+            "map",
+            str(tmp_path / "poses.npy"),
+            "--input",
+            "keypoints",
+            "--artifact",
+            str(seed_build.path),
+        ],
+    )
+    assert mapped.exit_code == 0, mapped.output
+    assert len(mapped.stdout.splitlines()) == len(frames) + 1
+
+
+def test_bad_numpy_recordings_are_one_line(tmp_path):
+    frames = np.load(DATA / "recordings" / "handy_js" / "handy_poses_right_webxr25_m.npy")
+    poses = _vision_pro_poses(frames[:3])
+    bent = poses.copy()
+    bent[..., 3, :] = 0.5  # no [0, 0, 0, 1] row or column
+    cases = {
+        "shape": (np.zeros((3, 25, 4, 3)), "shape (3, 25, 4, 3) (valid: (N, 25, 4, 4)"),
+        "count": (np.zeros((3, 22, 3)), "22 keypoints a frame, not a layout's"),
+        "bent": (bent, "not homogeneous poses"),
+        "text": (np.array([["a"]]), "not numbers"),
+    }
+    for name, (array, message) in cases.items():
+        np.save(tmp_path / f"{name}.npy", array)
+        result = CliRunner().invoke(app, ["fit", str(tmp_path / f"{name}.npy")])
+        assert result.exit_code == 2 and message in result.output, (name, result.output)
+        assert f"{name}.npy" in result.output and "Traceback" not in result.output
+    (tmp_path / "pickled.npy").write_bytes(b"\x93NUMPY garbage")
+    result = CliRunner().invoke(app, ["fit", str(tmp_path / "pickled.npy")])
+    assert result.exit_code == 2 and "not a .npy array" in result.output

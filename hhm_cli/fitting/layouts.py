@@ -9,6 +9,11 @@ A keypoint CSV has the columns ``<name>_x, <name>_y, <name>_z`` for every name o
   metacarpal, proximal, (intermediate,) distal and tip joints; the thumb has no intermediate.
 - **WebXR** ``XRHand`` (25 joints, a browser headset's): OpenXR's without the palm, under
   WebXR's own names (``index-finger-phalanx-proximal`` as ``index_finger_phalanx_proximal``).
+- **visionOS** ``HandSkeleton`` (Apple Vision Pro, 25 hand joints; the two forearm joints are
+  not read): ``wrist``, the thumb's knuckle, intermediate base, intermediate tip and tip,
+  and per finger its metacarpal, knuckle, intermediate base, intermediate tip and tip, under
+  Apple's names in snake case (``indexFingerIntermediateBase`` as
+  ``index_finger_intermediate_base``). Its order is WebXR's, joint for joint.
 """
 
 from __future__ import annotations
@@ -81,7 +86,32 @@ def _webxr() -> Layout:
     return Layout("webxr", "wrist", fingers)
 
 
-LAYOUTS: dict[str, Layout] = {lay.name: lay for lay in (_mediapipe(), _openxr(), _webxr())}
+def _visionos() -> Layout:
+    """visionOS ``HandSkeleton.JointName`` 0-24 (wrist to little-finger tip)."""
+    fingers = {
+        "thumb": tuple(
+            f"thumb_{p}" for p in ("knuckle", "intermediate_base", "intermediate_tip", "tip")
+        )
+    }
+    parts = ("metacarpal", "knuckle", "intermediate_base", "intermediate_tip", "tip")
+    for role, stem in (
+        ("index", "index_finger"),
+        ("middle", "middle_finger"),
+        ("ring", "ring_finger"),
+        ("little", "little_finger"),
+    ):
+        fingers[role] = tuple(f"{stem}_{p}" for p in parts)
+    return Layout("visionos", "wrist", fingers)
+
+
+LAYOUTS: dict[str, Layout] = {
+    lay.name: lay for lay in (_mediapipe(), _openxr(), _webxr(), _visionos())
+}
+LAYOUT_BY_COUNT: dict[int, Layout] = {}
+"""The layout a bare count of keypoints names (a binary message, a PoseArray, a ``.npy`` of
+positions): 25 is WebXR's, whose order is visionOS's too."""
+for _layout in LAYOUTS.values():
+    LAYOUT_BY_COUNT.setdefault(len(_layout.names), _layout)
 UNITS = {"m": 1.0, "mm": 1e-3}
 
 

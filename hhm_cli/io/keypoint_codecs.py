@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hhm_cli.errors import TransportError
-from hhm_cli.fitting.layouts import LAYOUTS, Layout
+from hhm_cli.fitting.layouts import LAYOUT_BY_COUNT, LAYOUTS, Layout
 from hhm_cli.io.codecs import (
     BINARY_HEADER,
     SEQ_MAX,
@@ -42,7 +42,6 @@ KEYPOINT_ZENOH_ENCODING = {
     "binary": "application/octet-stream;hhm/keypoints/v1",
     "json": "application/json",
 }
-_BY_COUNT = {len(layout.names): layout for layout in LAYOUTS.values()}
 
 
 @dataclass(frozen=True)
@@ -57,10 +56,10 @@ class KeypointMessage:
 
 
 def layout_of_count(count: int) -> Layout:
-    if count not in _BY_COUNT:
-        known = ", ".join(f"{n} ({lay.name})" for n, lay in _BY_COUNT.items())
+    if count not in LAYOUT_BY_COUNT:
+        known = ", ".join(f"{n} ({lay.name})" for n, lay in LAYOUT_BY_COUNT.items())
         raise DecodeError("wrong-length", f"{count} keypoints, not a known layout ({known})")
-    return _BY_COUNT[count]
+    return LAYOUT_BY_COUNT[count]
 
 
 def encode_keypoints(message: KeypointMessage, form: str) -> bytes:

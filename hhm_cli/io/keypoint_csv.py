@@ -87,9 +87,86 @@ class KeypointCsvReader:
             yield KeypointRow(line, points)
 
 
+NPY_SHAPES = (
+    "(N, 25, 4, 4) or (N, 27, 4, 4): Apple Vision Pro joint poses (visionOS order, metres; "
+    "the two forearm joints are not read)",
+    "(N, P, 3): positions in a layout's order, P = 21 MediaPipe, 25 WebXR/visionOS, 26 OpenXR",
+)
+
+
+class NpyKeypointLines:
+    """A ``.npy`` recording read as the lines of the keypoint CSV it holds, so that every
+    keypoint path (``fit``, ``map``, ``send``, ``view``, ``calibrate``) takes it as it is.
+
+    Why ``.npy``: Vision Pro streamers (e.g. VisionProTeleop's ``right_fingers``) hand out
+    each frame's 25 joints as 4x4 poses in the wrist frame, and numpy is how such a stream
+    is saved. The fit reads positions alone: the translation of each pose (its last column,
+    or its last row for a transposed, column-major matrix)."""
+
+    def __init__(self, path: Path) -> None:
+        from hhm_cli.fitting.layouts import LAYOUT_BY_COUNT, LAYOUTS
+
+        try:
+            array = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise InputDataError(f"{path}: not a .npy array ({exc})") from None
+        if not np.issubdtype(array.dtype, np.number):
+            raise InputDataError(f"{path}: a {array.dtype} array, not numbers")
+        array = array.astype(float)
+        if array.ndim == 4 and array.shape[1] in (25, 27) and array.shape[2:] == (4, 4):
+            points = _translations(array[:, :25], path)
+            layout = LAYOUTS["visionos"]
+        elif array.ndim == 3 and array.shape[2] == 3:
+            by_count = LAYOUT_BY_COUNT
+            if array.shape[1] not in by_count:
+                raise InputDataError(
+                    f"{path}: {array.shape[1]} keypoints a frame, not a layout's "
+                    f"(valid shapes: {'; '.join(NPY_SHAPES)})"
+                )
+            points, layout = array, by_count[array.shape[1]]
+        else:
+            raise InputDataError(f"{path}: shape {array.shape} (valid: {'; '.join(NPY_SHAPES)})")
+        self.layout = layout
+        self.points = points
+
+    def __iter__(self):
+        yield ",".join(self.layout.columns()) + "\n"
+        for frame in self.points:
+            yield ",".join("" if not np.isfinite(v) else repr(float(v)) for v in frame.ravel())
+            yield "\n"
+
+    def close(self) -> None:
+        pass
+
+
+def _translations(poses: np.ndarray, path) -> np.ndarray:
+    """(N, J, 3) positions of (N, J, 4, 4) homogeneous poses, row- or column-major; a frame
+    of NaN (a lost hand) stays NaN."""
+    rows = poses[..., 3, :]
+    cols = poses[..., :, 3]
+    ok = np.isfinite(poses).all(axis=(2, 3))
+    unit = np.array([0.0, 0.0, 0.0, 1.0])
+    if np.allclose(rows[ok], unit, atol=1e-6):
+        out = poses[..., :3, 3]
+    elif np.allclose(cols[ok], unit, atol=1e-6):
+        out = poses[..., 3, :3]  # transposed: column-major matrices saved as rows
+    else:
+        raise InputDataError(
+            f"{path}: 4x4 matrices without a [0, 0, 0, 1] row or column: not homogeneous poses"
+        )
+    out = out.copy()
+    out[~ok] = np.nan
+    return out
+
+
 def open_keypoint_source(path: str | Path):
-    """``(line stream, source name)`` of a keypoint CSV file, or of standard input for ``-``."""
+    """``(line stream, source name)`` of a keypoint CSV file (or ``.npy`` recording:
+    :class:`NpyKeypointLines`), or of standard input for ``-``."""
     source = str(path)
+    if source.endswith(".npy"):
+        if not Path(path).is_file():
+            raise InputDataError(f"{source}: file not found")
+        return NpyKeypointLines(Path(path)), source
     if source == "-":
         from hhm_cli.io.csvio import open_stdin
 
@@ -121,6 +198,8 @@ def is_keypoint_csv(path: str | Path) -> bool:
     one): such a file is keypoints, and a wrong one is then named against its layout."""
     from hhm_cli.fitting.layouts import LAYOUTS
 
+    if str(path).endswith(".npy"):
+        return True  # a numpy recording is keypoints (NpyKeypointLines), or refused as such
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
             header = next(csv.reader(fh), [])
