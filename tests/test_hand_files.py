@@ -189,3 +189,49 @@ def test_hands_names_a_damaged_file_as_damaged(tmp_path, monkeypatch):
     kinds = [line.split()[0] for line in lines]
     assert kinds == ["hand", "pair", "damaged", "damaged"]
     assert "not YAML" in lines[2] and "neither a hand file" in lines[3]
+
+
+def test_shipped_hands_are_named_from_any_folder(tmp_path):
+    """A pair file anywhere may name a shipped hand (`master: paradigmatic`); it loads as the
+    shipped pair does, a misspelt name lists the shipped ones, and `hhm pair init` writes
+    shipped hands by name (a pair written outside hands/ used to hold
+    ../../<checkout>/hands/..., broken once the checkout moved)."""
+    import yaml
+
+    from hhm_cli.errors import HandFileError
+    from hhm_cli.model.pair_file import load_pair
+    from hhm_cli.model.pair_init import PairFit, write_pair
+
+    shipped = HANDS / "paradigmatic_ubhand.yaml"
+    doc = yaml.safe_load(shipped.read_text())
+    doc.update(master="paradigmatic", slave="ubhand")
+    elsewhere = tmp_path / "deep" / "pair.yaml"
+    elsewhere.parent.mkdir()
+    elsewhere.write_text(yaml.safe_dump(doc))
+    mine, theirs = load_pair(elsewhere), load_pair(shipped)
+    assert mine.master.path == theirs.master.path == HANDS / "paradigmatic.yaml"
+    assert mine.slave.path == HANDS / "ubhand.yaml"
+    assert mine.joint_map == theirs.joint_map
+    doc["master"] = "paradigmatc"
+    elsewhere.write_text(yaml.safe_dump(doc))
+    with pytest.raises(
+        HandFileError, match=r"master: 'paradigmatc' is not a shipped hand \(valid: .*paradigmatic"
+    ):
+        load_pair(elsewhere)
+    own = tmp_path / "my_hand.yaml"
+    own.write_text((HANDS / "ubhand.yaml").read_text())
+    written = write_pair(
+        PairFit(HANDS / "paradigmatic.yaml", own, {}, ()), tmp_path / "sub" / "p.yaml"
+    )
+    lines = written.read_text().splitlines()
+    assert "master: paradigmatic" in lines and "slave: ../my_hand.yaml" in lines
+
+
+def test_master_option_takes_a_shipped_name_or_a_path():
+    named = CliRunner().invoke(
+        app,
+        ["motion", "random", "--master", "paradigmatic", "--keys", "2", "--frames-per-key", "3"],
+    )
+    assert named.exit_code == 0, named.output
+    bad = CliRunner().invoke(app, ["motion", "random", "--master", "nonesuch", "--keys", "2"])
+    assert bad.exit_code == 2 and "'nonesuch' is not a shipped hand (valid:" in bad.output

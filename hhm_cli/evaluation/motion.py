@@ -250,10 +250,10 @@ def concatenate(motions: list[Motion]) -> Motion:
 def master_kinematics(hand_file: str | Path | None = None) -> HandKinematics:
     """The kinematics of a master hand file, or of the seed pair's master by default (what
     the generators above take)."""
-    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.hand_file import given_hand_path, load_hand
     from hhm_cli.model.kinematics import build_hand, resolve_hand_joints
     from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
     if hand_file is None:
         return build_hand(load_pair(DEFAULT_PAIR_FILE).master)
-    return build_hand(resolve_hand_joints(load_hand(hand_file)))
+    return build_hand(resolve_hand_joints(load_hand(given_hand_path(hand_file))))

@@ -223,12 +223,12 @@ def convert_units(points: np.ndarray, from_units: str, to_units: str) -> np.ndar
 
 def master_hand(master_file: str | Path | None = None):
     """The master's kinematics: a hand file's, or the seed pair's master."""
-    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.hand_file import given_hand_path, load_hand
     from hhm_cli.model.kinematics import build_hand
     from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
     if master_file is not None:
-        return build_hand(load_hand(master_file))
+        return build_hand(load_hand(given_hand_path(master_file)))
     return build_hand(load_pair(DEFAULT_PAIR_FILE).master)
 
 
@@ -309,7 +309,7 @@ def calibrate_file(
     :class:`~hhm_cli.fitting.calibrate.Calibration` and the written path."""
     from hhm_cli.atomic import check_writable
     from hhm_cli.fitting.calibrate import calibrate, write_calibration
-    from hhm_cli.model.hand_file import load_hand
+    from hhm_cli.model.hand_file import given_hand_path, load_hand
     from hhm_cli.model.kinematics import build_hand
     from hhm_cli.model.pair_file import DEFAULT_PAIR_FILE, load_pair
 
@@ -317,7 +317,9 @@ def calibrate_file(
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
     check_writable(output)
     hand = (
-        load_hand(master_file) if master_file is not None else load_pair(DEFAULT_PAIR_FILE).master
+        load_hand(given_hand_path(master_file))
+        if master_file is not None
+        else load_pair(DEFAULT_PAIR_FILE).master
     )
     frames = read_keypoint_csv(path)
     try:

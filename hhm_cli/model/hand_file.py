@@ -646,3 +646,33 @@ def file_kind(path: Path) -> tuple[str, str]:
 def shipped_files() -> list[Path]:
     """Hand and pair files shipped in ``hands/``."""
     return sorted(HANDS_DIR.glob("*.yaml"))
+
+
+def shipped_hand_names() -> tuple[str, ...]:
+    """The names of the hand files shipped in ``hands/`` (what a pair file may name)."""
+    return tuple(p.stem for p in shipped_files() if file_kind(p)[0] == "hand")
+
+
+def hand_reference(ref: str, base_dir: Path) -> Path:
+    """Where a pair file's ``master``/``slave`` (or a ``--master``) points: a shipped hand by
+    name (``paradigmatic``: ``hands/paradigmatic.yaml``, whichever folder the pair file is
+    in, so that a pair written elsewhere survives the checkout moving), or a file path, which
+    ends in ``.yaml``/``.yml`` or has a folder, relative to ``base_dir``. ValueError names
+    the shipped hands for a bare name that is none of them."""
+    if "/" in ref or "\\" in ref or ref.endswith((".yaml", ".yml")):
+        return base_dir / ref
+    if (HANDS_DIR / f"{ref}.yaml").is_file() and ref in shipped_hand_names():
+        return HANDS_DIR / f"{ref}.yaml"
+    raise ValueError(
+        f"'{ref}' is not a shipped hand (valid: {', '.join(shipped_hand_names())}); a file is "
+        "named by its path, ending in .yaml"
+    )
+
+
+def given_hand_path(ref: str | Path) -> Path:
+    """A hand given on the command line (``--master``): a shipped hand's name or a path
+    from the working folder; HandFileError naming the valid names otherwise."""
+    try:
+        return hand_reference(str(ref), Path.cwd())
+    except ValueError as exc:
+        raise HandFileError(ref, "", str(exc)) from None

@@ -24,6 +24,8 @@ from hhm_cli.model.hand_file import (
     ROLES,
     Hand,
     KeyContext,
+    given_hand_path,
+    hand_reference,
     join_key,
     load_hand,
     read_yaml_file,
@@ -199,9 +201,16 @@ def load_pair(
     )
     name = ctx.string(doc["name"], "name")
     ang = ANGLE_UNITS[ctx.choice(doc.get("angle_unit", "rad"), "angle_unit", tuple(ANGLE_UNITS))]
-    master_path = path.parent / ctx.string(doc["master"], "master")
-    master = load_hand(Path(master) if master is not None else master_path)
-    slave = load_hand(path.parent / ctx.string(doc["slave"], "slave"))
+    refs = {}
+    for key in ("master", "slave"):
+        try:
+            refs[key] = hand_reference(ctx.string(doc[key], key), path.parent)
+        except ValueError as exc:
+            raise ctx.fail(key, str(exc)) from None
+    if master is not None:  # --master: a shipped hand by name, or a path
+        refs["master"] = given_hand_path(master)
+    master = load_hand(refs["master"])
+    slave = load_hand(refs["slave"])
     if resolve_joints:  # the model fingers' joints, so the joint map is checked by name
         master = resolve_hand_joints(master)
         slave = resolve_hand_joints(slave)

@@ -365,11 +365,22 @@ def fit_files(
     return PairFit(Path(master_path), Path(slave_path), dict(finger_map), fits)
 
 
+def _reference(hand_path: Path, output: Path) -> str:
+    """How a written pair names a hand: a shipped one by name (the pair then works from any
+    folder, whichever checkout it was written in), any other by its path from the pair."""
+    from hhm_cli.model.hand_file import HANDS_DIR, shipped_hand_names
+
+    resolved = hand_path.resolve()
+    if resolved.parent == HANDS_DIR.resolve() and resolved.stem in shipped_hand_names():
+        return resolved.stem
+    return os.path.relpath(resolved, output.parent.resolve())
+
+
 def write_pair(fit: PairFit, output: str | Path, name: str | None = None) -> Path:
     """Write a fitted pair as a pair file (atomically), the residuals as comments."""
     output = Path(output)
     rel = {
-        k: os.path.relpath(p.resolve(), output.parent.resolve())
+        k: _reference(p, output)
         for k, p in (("master", fit.master_path), ("slave", fit.slave_path))
     }
     lines = [
