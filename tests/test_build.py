@@ -10,6 +10,7 @@ import pytest
 import yaml
 from conftest import HANDS
 from scipy.interpolate import RBFInterpolator
+from scipy.spatial import ConvexHull, cKDTree
 from typer.testing import CliRunner
 
 from hhm_cli.build.artifact import read_artifact, write_artifact
@@ -45,8 +46,11 @@ def test_every_point_of_p_is_inside_or_on_h(seed_build):
     for pair, side_name, side in _sides(seed_build.artifact):
         dist = side.hull.signed_distance(side.points_m)
         assert dist.max() <= 1e-12, (pair.finger, side_name, dist.max())
-        # and the hull's vertices are points of P
-        assert len(side.points_m) == side.point_count
+        # and the hull's vertices are points of P (each one exactly, by nearest neighbour)
+        nearest, _ = cKDTree(side.points_m).query(side.hull.vertices_m)
+        assert nearest.max() <= 1e-12, (pair.finger, side_name, nearest.max())
+        # and it is P's hull, not a smaller one: the same volume as Qhull's of P
+        assert side.hull.volume_m3 == pytest.approx(ConvexHull(side.points_m).volume, rel=1e-9)
 
 
 def test_centroid_is_inside_h_and_is_the_grid_mean(seed_build):
@@ -105,14 +109,20 @@ def test_rbf_weights_match_scipy(seed_build):
 
 
 def _points_in_band(side, scale, n, rng):
-    """Random points of B_H = B_Hs minus B_H, by sampling rays from g."""
-    trans = RadialTransition.fit(side.hull, side.centroid_m, scale)
+    """Random points of B_H = B_Hs minus B_H, by sampling rays from g. Where a ray leaves H
+    is found from H's facet planes directly (the nearest plane the ray crosses), not from the
+    transition's gauge the tests then check."""
     dirs = rng.normal(size=(n, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    # gauge is positively homogeneous: the boundary of H along dir is at 1 / gauge(g + dir)
-    radius = 1.0 / trans.gauge(side.centroid_m + dirs)
+    normals, offsets = side.hull.equations[:, :3], side.hull.equations[:, 3]
+    g = side.centroid_m
+    along = dirs @ normals.T  # (n, F): how fast the ray nears each plane
+    room = -(normals @ g + offsets)  # (F,) > 0: g is inside every plane
+    with np.errstate(divide="ignore"):
+        hits = np.where(along > 0, room / along, np.inf)
+    radius = hits.min(axis=1)
     t = rng.uniform(1.0, scale, n)
-    return side.centroid_m + dirs * (radius * t)[:, None], t
+    return g + dirs * (radius * t)[:, None], t
 
 
 def test_transitions_stay_in_unit_interval_on_the_band(seed_build):

@@ -1,4 +1,4 @@
-"""Finger kinematics: FK check values (KINEMATICS.md), batch FK == Pinocchio, URDF chains."""
+"""Finger kinematics: FK check values (docs/KINEMATICS.md), batch FK == Pinocchio, URDF chains."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hhm_cli.model.hand_file import load_hand
 from hhm_cli.model.kinematics import build_hand, home_frame_axes, resolve_hand_joints
 
 MM = 1e-3
-TOL_CHECK = 0.01 * MM  # KINEMATICS.md check values are to 0.01 mm
+TOL_CHECK = 0.01 * MM  # docs/KINEMATICS.md check values are to 0.01 mm
 
 
 def _kin(path):
@@ -29,7 +29,7 @@ def _kin(path):
     ],
 )
 def test_master_fk_check_values(role, q_deg, tip_mm):
-    """KINEMATICS.md check values of the paradigmatic hand, both FK paths, to 0.01 mm."""
+    """docs/KINEMATICS.md check values of the paradigmatic hand, both FK paths, to 0.01 mm."""
     chain = _kin(HANDS / "paradigmatic.yaml").finger(role)
     q = np.radians(q_deg)
     np.testing.assert_allclose(chain.tip_pose(q)[1], np.array(tip_mm) * MM, atol=TOL_CHECK)
@@ -48,7 +48,7 @@ def test_master_fk_check_values(role, q_deg, tip_mm):
     ],
 )
 def test_slave_fk_check_values(role, tip_mm):
-    """KINEMATICS.md check values of the UBHand at q = 0 (given to 0.01 mm, so 0.005 + eps)."""
+    """docs/KINEMATICS.md check values of the UBHand at q = 0 (given to 0.01 mm, so 0.005 + eps)."""
     chain = _kin(HANDS / "ubhand.yaml").finger(role)
     q = np.zeros(4)
     np.testing.assert_allclose(chain.tip_pose(q)[1], np.array(tip_mm) * MM, atol=TOL_CHECK)

@@ -32,7 +32,8 @@ def test_pinches_close(seed_mapper, seed_batch, reference_motion):
 
 
 def test_joint_mapping_alone_leaves_the_gap_of_kinematics_md(seed_mapper, reference_motion):
-    """Eq. (24) alone (unclamped, as the reference code): 32, 47, 52, 58 mm at the contacts."""
+    """Eq. (24) alone (unclamped, as the reference code): 32, 47, 52, 58 mm at the contacts,
+    the gaps docs/KINEMATICS.md records of the authors' implementation."""
     expected = (32.0, 46.5, 51.8, 57.7)
     for (row, finger), mm in zip(CONTACTS, expected):
         q = seed_mapper.joint_map.apply(reference_motion[[row]])

@@ -4,6 +4,7 @@ known by construction."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -74,7 +75,16 @@ def test_pair_init_writes_a_pair_that_loads_builds_and_maps(tmp_path):
     assert entries["index_abd"].source == "index_1"
     assert entries["index_mcp"].source == "index_2"  # the one driver: the MCP, the largest lever
     text = out.read_text()
-    assert "fit RMS" in text and ("refitted in the band" in text or "kept" in text)
+    assert "fit RMS" in text
+    # the thumb either was refitted in the band, and then fits better than before, or was
+    # kept because the band fit did not improve on it: the numbers the file states say which
+    refit = re.search(r"fit RMS ([\d.]+) mm, .*refitted in the band.*before: ([\d.]+) mm", text)
+    kept = re.search(r"band fit \(([\d.]+) mm .*did not improve on this map's ([\d.]+) mm", text)
+    assert (refit is None) != (kept is None), text
+    if refit is not None:
+        assert float(refit.group(1)) < float(refit.group(2))
+    else:
+        assert float(kept.group(1)) >= float(kept.group(2))
     kin = build_hand(load_hand(TEST_HANDS / "coupled_hand.yaml"))
     assert kin.finger("index").n_joints == 2
 

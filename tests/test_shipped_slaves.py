@@ -87,8 +87,9 @@ def test_the_tips_to_tips_contacts_close_where_the_pair_exists(shipped):
 def test_the_urdf_mimic_relations_hold_in_the_output(shipped):
     """Every ``<mimic>`` of the slave's URDF, read here with ElementTree, holds in the full
     output (followers computed from their drivers) to 1e-9 rad. (The Ability's URDF names its
-    drivers without the hand's prefix; its hand file's couplings fix that, and so does this
-    test, by the prefix, not by reading the hand file.)"""
+    drivers without the hand's prefix, "index_q1" for "Right_index_q1"; its hand file's
+    couplings fix that. This test finds the driver from the URDF's own tree instead: the
+    joint whose child link is the follower's parent link, and which the mimic's name ends.)"""
     models = {f.chain.model_path for f in shipped.pair.slave.fingers}
     (model,) = models  # each shipped slave is one model file
     assert model.suffix == ".urdf"
@@ -96,13 +97,17 @@ def test_the_urdf_mimic_relations_hold_in_the_output(shipped):
     full = shipped.output_joints(shipped.map_batch(motion.q).q_slave)
     col = {n: i for i, n in enumerate(shipped.output_joint_names())}
     checked = 0
-    for joint in ET.parse(model).getroot().iter("joint"):
+    joints = list(ET.parse(model).getroot().iter("joint"))
+    into = {j.find("child").get("link"): j.get("name") for j in joints}
+    for joint in joints:
         mimic, name = joint.find("mimic"), joint.get("name")
         if mimic is None or name not in col:
             continue
         driver = mimic.get("joint")
-        if driver not in col:  # the Ability's URDF names "index_q1" for "Right_index_q1"
-            driver = f"{name.split('_')[0]}_{driver}"
+        if driver not in col:  # a name the URDF does not hold: its tree says which joint
+            upstream = into[joint.find("parent").get("link")]
+            assert upstream.endswith(driver), (name, driver, upstream)
+            driver = upstream
         mult = float(mimic.get("multiplier", 1.0))
         off = float(mimic.get("offset", 0.0))
         expected = mult * full[:, col[driver]] + off
