@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from conftest import HANDS
 
-from hhm_cli.build.frames import cartesian_targets
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.metrics import tip_distance_m
 from hhm_cli.evaluation.motion import pinch_motion
@@ -33,6 +32,14 @@ def mappers(seed_build):
         return HybridMapper(seed_build.artifact, dataclasses.replace(spec, mapping=mapping))
 
     return with_separation("scaled"), with_separation("kept")
+
+
+def _eq_22_23(p_m, t_mg, t_sg, b):
+    """The paper's eqs. (22)-(23), written out here from the text: the master tip in {G_M}
+    (T_MG^-1 p), placed in the slave hand by T_SG, scaled by b about the slave centroid g_S."""
+    in_hand = t_sg @ np.linalg.solve(t_mg, np.append(p_m, 1.0))
+    g_s = t_sg[:3, 3]
+    return b * (in_hand[:3] - g_s) + g_s
 
 
 def test_the_compiled_targets_are_eq_23_of_the_midpoint_plus_the_turned_offset(mappers, seed_build):
@@ -55,10 +62,10 @@ def test_the_compiled_targets_are_eq_23_of_the_midpoint_plus_the_turned_offset(m
                 for tip in (thumb, finger):
                     pipeline._pair_target(ints, floats, index, m_pos, tip, out, mid)
                     if kept:
-                        expected = cartesian_targets(centre, t_mg, t_sg, pair.b)[0]
+                        expected = _eq_22_23(centre, t_mg, t_sg, pair.b)
                         expected = expected + turn @ (m_pos[tip] - centre)
                     else:
-                        expected = cartesian_targets(m_pos[tip], t_mg, t_sg, pair.b)[0]
+                        expected = _eq_22_23(m_pos[tip], t_mg, t_sg, pair.b)
                     np.testing.assert_allclose(out, expected, rtol=0, atol=1e-14)
 
 
