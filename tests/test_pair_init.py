@@ -21,6 +21,19 @@ HANDS = ROOT / "hands"
 TEST_HANDS = Path(__file__).parent / "hands"
 
 
+def _kept_builds() -> Path:
+    """pair init builds: a cache kept between runs beside the shipped pairs' (conftest's
+    ``build_cache_dir``, keyed on the builder's code). Artifacts are named by their input
+    hash, so a pair init whose fit writes the same pair file reuses the build, and any
+    change to the fit, the hands or the builder builds anew (the four builds were 200 s of
+    a CI run)."""
+    from conftest import build_cache_dir
+
+    path = build_cache_dir() / "pair-init"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def _hhm(*args: str, cache: Path) -> subprocess.CompletedProcess:
     """The CLI with its build cache in ``cache`` (pair init builds), not the repository's."""
     return subprocess.run(
@@ -64,7 +77,7 @@ def test_pair_init_writes_a_pair_that_loads_builds_and_maps(tmp_path):
     out = tmp_path / "fitted.yaml"
     proc = _hhm(
         "pair", "init", str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml"),
-        "-o", str(out), "--finger", "thumb=thumb", "--finger", "index=index", cache=tmp_path,
+        "-o", str(out), "--finger", "thumb=thumb", "--finger", "index=index", cache=_kept_builds(),
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     pair = load_pair(out)
@@ -105,7 +118,7 @@ def test_pair_init_settings_go_into_the_file_before_the_band_fit(tmp_path):
     fingers = ["--finger", "thumb=thumb", "--finger", "index=index"]
     plain, wide = tmp_path / "plain.yaml", tmp_path / "wide.yaml"
     for out, extra in ((plain, []), (wide, ["--settings", str(settings)])):
-        proc = _hhm("pair", "init", *args, "-o", str(out), *fingers, *extra, cache=tmp_path)
+        proc = _hhm("pair", "init", *args, "-o", str(out), *fingers, *extra, cache=_kept_builds())
         assert proc.returncode == 0, proc.stderr
     assert "  # wider, for the thumb's travel\n  scale: 2.0\n" in wide.read_text()
     assert load_pair(wide).build.scale == 2.0
@@ -129,7 +142,7 @@ def test_bad_settings_are_one_line_naming_the_file_and_nothing_is_written(tmp_pa
     out = tmp_path / "out" / "pair.yaml"
     proc = _hhm(
         "pair", "init", str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml"),
-        "-o", str(out), "--settings", str(settings), cache=tmp_path,
+        "-o", str(out), "--settings", str(settings), cache=_kept_builds(),
     )  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.startswith(f"hhm: error: {settings}: {problem}")
