@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import fcntl
+import os
 from pathlib import Path
 
 import pytest
@@ -67,6 +68,59 @@ def build_cache_dir() -> Path:
         home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
         base = str(Path(home) / "hhm" / "test-builds")
     return Path(base) / builder_code_sha256()
+
+
+def cached_pinches(mapper, seeds) -> list:
+    """``draw_pinches(mapper, seeds)``, kept between runs beside the test builds: drawing is
+    bounded least squares from random starts, about a second a motion (fifty were 90 s of a
+    CI run), and it is deterministic given its code, the master hand and numpy/scipy. So the
+    key holds all of those; any change draws anew."""
+    import hashlib
+    import json
+
+    import numpy as np
+    import scipy
+
+    from hhm_cli.evaluation.motion import Motion
+    from hhm_cli.evaluation.pinches import draw_pinches
+
+    digest = hashlib.sha256()
+    for folder in ("hhm_cli/evaluation", "hhm_cli/model"):
+        for f in sorted((ROOT / folder).rglob("*.py")):
+            digest.update(str(f.relative_to(ROOT)).encode() + b"\0" + f.read_bytes() + b"\0")
+    for f in mapper.master.hand.source_files:
+        digest.update(Path(f).read_bytes())
+    paired = [p.master_finger for p in mapper.pair_runtimes]
+    digest.update(json.dumps([np.__version__, scipy.__version__, paired, list(seeds)]).encode())
+    path = build_cache_dir() / "pinches" / f"{digest.hexdigest()[:20]}.npz"
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            return [
+                Motion(
+                    tuple(m["joint_names"]),
+                    data[f"q{i}"],
+                    tuple(m["pair"]),
+                    tuple(m["contact_rows"]),
+                    tuple(tuple(t) for t in m["touching"]),
+                )
+                for i, m in enumerate(meta)
+            ]
+    motions = draw_pinches(mapper, list(seeds))
+    meta = [
+        {
+            "joint_names": list(m.joint_names),
+            "pair": list(m.pair),
+            "contact_rows": list(m.contact_rows),
+            "touching": [list(t) for t in m.touching],
+        }
+        for m in motions
+    ]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scratch = path.with_name(f".{path.stem}.{os.getpid()}.npz")
+    np.savez(scratch, meta=json.dumps(meta), **{f"q{i}": m.q for i, m in enumerate(motions)})
+    os.replace(scratch, path)  # whole or not at all, whichever worker writes it
+    return motions
 
 
 @pytest.fixture(scope="session")

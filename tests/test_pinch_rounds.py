@@ -16,10 +16,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import cached_pinches
 
 from hhm_cli.errors import HhmError
 from hhm_cli.evaluation.motion import pinch_motion
-from hhm_cli.evaluation.pinches import draw_pinches, evaluate_pinches
+from hhm_cli.evaluation.pinches import evaluate_pinches
 from hhm_cli.mapping import pipeline
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.model import threads
@@ -38,7 +39,7 @@ def _variant(seed_build, seed_pair, **mapping) -> HybridMapper:
 def judged_motions(seed_mapper):
     """The pinches of seeds 3000-3049, drawn once for every mapping of the seed pair below
     (the tests that share them run on one worker: their ``xdist_group``)."""
-    return draw_pinches(seed_mapper, FIFTY)
+    return cached_pinches(seed_mapper, FIFTY)
 
 
 @pytest.fixture(scope="module")
