@@ -216,25 +216,18 @@ def test_serve_ros2_mistakes_are_one_line_and_exit_2(tmp_path):
             "not a valid name",
         ),
     ]
-    for extra, message in cases:
-        proc = subprocess.run(
-            [sys.executable, "-m", "hhm_cli", "serve", "--pair", PAIR, *extra],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-        assert proc.returncode == 2, (extra, proc.stderr)
-        lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and message in lines[0], (extra, proc.stderr)
-    env = {**__import__("os").environ, "ROS_DOMAIN_ID": "nine"}
-    proc = subprocess.run(
-        [sys.executable, "-m", "hhm_cli", "echo", "--ros2", "/x"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=env,
-    )
-    assert proc.returncode == 2 and "ROS_DOMAIN_ID='nine'" in proc.stderr
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    runner = CliRunner()
+    for extra, message in cases:  # in this process: each is refused before anything loads
+        result = runner.invoke(app, ["serve", "--pair", PAIR, *extra])
+        assert result.exit_code == 2, (extra, result.output)
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0], (extra, result.output)
+    result = runner.invoke(app, ["echo", "--ros2", "/x"], env={"ROS_DOMAIN_ID": "nine"})
+    assert result.exit_code == 2 and "ROS_DOMAIN_ID='nine'" in result.output
 
 
 # ------------------------------------------------------------------------ with the seed pair

@@ -97,11 +97,17 @@ def test_serve_refuses_an_open_listen_in_one_line_before_any_build(tmp_path):
         ),
         (["--allow-publisher", "operator"], "--allow-publisher needs mutual TLS"),
     ]
-    for extra, message in cases:
-        done = _hhm("serve", "--pair", PAIR, "--artifact", str(tmp_path / "missing.h5"), *extra)
-        assert done.returncode == 2, (extra, done.stderr)
-        lines = done.stderr.strip().splitlines()
-        assert len(lines) == 1 and message in lines[0], (extra, done.stderr)
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    for extra, message in cases:  # in this process: each is refused before anything loads
+        result = CliRunner().invoke(
+            app, ["serve", "--pair", PAIR, "--artifact", str(tmp_path / "missing.h5"), *extra]
+        )
+        assert result.exit_code == 2, (extra, result.output)
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0], (extra, result.output)
 
 
 def test_tls_options_name_what_is_wrong(labs, tmp_path):
