@@ -70,6 +70,14 @@ def build_cache_dir() -> Path:
     return Path(base) / builder_code_sha256()
 
 
+def kept_dir(name: str) -> Path:
+    """A folder of :func:`build_cache_dir` kept between runs, for builds named by their input
+    hash (``ensure_artifact`` rebuilds whatever does not match its inputs)."""
+    path = build_cache_dir() / name
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def cached_pinches(mapper, seeds) -> list:
     """``draw_pinches(mapper, seeds)``, kept between runs beside the test builds: drawing is
     bounded least squares from random starts, about a second a motion (fifty were 90 s of a

@@ -14,7 +14,6 @@ from scipy.spatial import ConvexHull, cKDTree
 from typer.testing import CliRunner
 
 from hhm_cli.build.artifact import read_artifact, write_artifact
-from hhm_cli.build.builder import build_artifact
 from hhm_cli.build.frames import (
     CartesianMap,
     cartesian_targets,
@@ -344,15 +343,19 @@ def test_failed_write_leaves_no_file(seed_build, tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_pair_whose_tips_cannot_meet_is_left_out(tmp_path):
     """A little finger moved 0.5 m away cannot touch the thumb: reported and left out."""
+    from conftest import kept_dir
+
+    from hhm_cli.build.builder import ensure_artifact
+
+    here = kept_dir("far-little")  # kept between runs: the same files reuse the build
     doc = yaml.safe_load((HANDS / "paradigmatic.yaml").read_text())
     doc["fingers"][4]["dh"]["base"]["translation"] = [0, -24, 573]
-    (tmp_path / "far.yaml").write_text(yaml.safe_dump(doc))
+    (here / "far.yaml").write_text(yaml.safe_dump(doc))
     pair_doc = yaml.safe_load((HANDS / "paradigmatic_ubhand.yaml").read_text())
-    pair_doc["master"] = str(tmp_path / "far.yaml")
-    pair_doc["slave"] = str(HANDS / "ubhand.yaml")
-    (tmp_path / "pair.yaml").write_text(yaml.safe_dump(pair_doc))
-    coarse = BuildParams(granularity_m=0.004, scale=1.2, tip_step_m=0.008)
-    artifact = build_artifact(load_pair(tmp_path / "pair.yaml"), coarse)
+    pair_doc.update(master="far.yaml", slave="ubhand")
+    pair_doc.setdefault("build", {}).update(granularity_mm=4.0, scale=1.2, tip_step_mm=8.0)
+    (here / "pair.yaml").write_text(yaml.safe_dump(pair_doc))
+    artifact = ensure_artifact(here / "pair.yaml", here / "far.h5").artifact
     assert "little" not in artifact.pair_fingers
     # the exact test's minimum, at least the bases' distance (551 mm) less both fingers'
     # link lengths from the hand file (thumb 85 mm, little under 100 mm)
@@ -462,12 +465,16 @@ def test_an_artifact_whose_checkout_is_gone_maps_with_the_shipped_files(tmp_path
     be refused as stale."""
     import shutil
 
+    from conftest import kept_dir
+
     from hhm_cli.build.builder import ensure_artifact
     from hhm_cli.mapping.mapper import HybridMapper
 
     copy = tmp_path / "hands"
     shutil.copytree(HANDS, copy, ignore=shutil.ignore_patterns("models"))
-    out = tmp_path / "seed.h5"
+    # kept between runs: a later run's copy has the same content, so the artifact built from
+    # the first run's copy (removed with it) is reused, and still names that gone copy
+    out = kept_dir("checkout-gone") / "seed.h5"
     ensure_artifact(copy / "paradigmatic_ubhand.yaml", out, granularity_m=3e-3)
     shutil.rmtree(copy)
     mapper = HybridMapper.from_files(out)

@@ -23,15 +23,12 @@ TEST_HANDS = Path(__file__).parent / "hands"
 
 def _kept_builds() -> Path:
     """pair init builds: a cache kept between runs beside the shipped pairs' (conftest's
-    ``build_cache_dir``, keyed on the builder's code). Artifacts are named by their input
-    hash, so a pair init whose fit writes the same pair file reuses the build, and any
-    change to the fit, the hands or the builder builds anew (the four builds were 200 s of
-    a CI run)."""
-    from conftest import build_cache_dir
+    ``kept_dir``). Artifacts are named by their input hash, so a pair init whose fit writes
+    the same pair file reuses the build, and any change to the fit, the hands or the builder
+    builds anew (the four builds were 200 s of a CI run)."""
+    from conftest import kept_dir
 
-    path = build_cache_dir() / "pair-init"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    return kept_dir("pair-init")
 
 
 def _hhm(*args: str, cache: Path) -> subprocess.CompletedProcess:
