@@ -653,22 +653,26 @@ class MappingService:
         while len(waiting) > 1 and (now - waiting[0][1] >= allowance or len(waiting) > MAX_WAITING):
             arrived = waiting.popleft()[1]
             self.counters.dropped_stale += 1
-            if self._cpu_share(arrived, now) < 0.5:
+            if self._cpu_share(arrived) < 0.5:
                 self.counters.dropped_off_cpu += 1
 
     def _mark(self) -> None:
         """A checkpoint of the worker's wall and CPU clocks (worker thread)."""
         self._clock_marks.append((time.monotonic(), time.thread_time()))
 
-    def _cpu_share(self, since: float, now: float) -> float:
-        """The share of the time the worker thread was running, over ``since .. now``
-        widened back to the checkpoint at or before ``since`` (the worker passes one each
-        frame, so by at most a frame's time); 1 when no checkpoint is that old."""
+    def _cpu_share(self, since: float) -> float:
+        """The share of the time the worker thread was running, from ``since`` (widened back
+        to the checkpoint at or before it: the worker passes one each frame, so by at most a
+        frame's time) to this moment; 1 when no checkpoint is that old. Both clocks are read
+        now: the span ends where the CPU time is read, not at the arrival of the frame that
+        made this one stale (a drop decided after a backlog used to set the CPU time since
+        then against a shorter span, and call a slept wait a busy one)."""
         marks = self._clock_marks
+        present, cpu_now = time.monotonic(), time.thread_time()
         for wall, cpu in reversed(marks):
             if wall <= since:
-                span = now - wall
-                return 1.0 if span <= 0.0 else (time.thread_time() - cpu) / span
+                span = present - wall
+                return 1.0 if span <= 0.0 else (cpu_now - cpu) / span
         return 1.0
 
     def _next_frame(self) -> tuple[JointMessage, float, int] | None:
