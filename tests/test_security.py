@@ -355,3 +355,19 @@ def test_a_service_that_only_connects_listens_on_loopback_alone(seed_mapper, see
         "-1",
     )
     assert done.returncode == 2 and "max lag" in done.stderr  # past the listen check
+
+
+def test_view_takes_the_client_tls_options(tmp_path):
+    """`hhm view --connect` carries `--tls-ca` to its session: with a plain endpoint it is
+    the same one line as `echo` and `send` (nothing opened, nothing loaded)."""
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    ca = tmp_path / "ca.pem"
+    ca.write_text("-----BEGIN CERTIFICATE-----\n-----END CERTIFICATE-----\n")
+    result = CliRunner().invoke(
+        app, ["view", "--connect", "tcp/127.0.0.1:1", "--tls-ca", str(ca), "--port", "0"]
+    )
+    assert result.exit_code == 2, result.output
+    assert "no tls/ endpoint: give --connect tls/HOST:PORT" in result.output
