@@ -675,8 +675,7 @@ def test_a_browser_that_dies_is_one_line(monkeypatch):
     false = shutil.which("false")  # exits at once, as a browser that cannot start does
     monkeypatch.setattr(browser.shutil, "which", lambda _name: false)
     monkeypatch.setattr(browser.tempfile, "mkdtemp", mkdtemp)
-    start = time.monotonic()
+    # the exit was noticed: a timeout would say "did not connect to the viewer in 60 s"
     with pytest.raises(ViewerError, match="exited before it connected"):
         browser.render(Server(), 64, 64, timeout_s=60.0)
-    assert time.monotonic() - start < 30.0  # not the 60 s timeout: the exit was noticed
     assert profiles and not Path(profiles[0]).exists()
