@@ -70,6 +70,27 @@ def build_cache_dir() -> Path:
     return Path(base) / builder_code_sha256()
 
 
+def free_port() -> int:
+    """A TCP port free on loopback now (for a test's explicit ``tcp/127.0.0.1:<port>``)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(pred, timeout: float = 5.0) -> bool:
+    """Poll ``pred`` every 20 ms until it holds (True) or ``timeout`` seconds pass (False)."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return False
+
+
 def kept_dir(name: str) -> Path:
     """A folder of :func:`build_cache_dir` kept between runs, for builds named by their input
     hash (``ensure_artifact`` rebuilds whatever does not match its inputs)."""

@@ -23,7 +23,8 @@ import time
 import numpy as np
 import pytest
 import zenoh
-from conftest import HANDS, REFERENCE_MOTION
+from conftest import HANDS, REFERENCE_MOTION, free_port
+from conftest import wait_for as _wait
 from rosbags.typesys import Stores, get_typestore
 
 from hhm_cli.errors import TransportError
@@ -34,12 +35,6 @@ PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
 STORE = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = "sensor_msgs/msg/JointState"
 DESIGN_ATTACHMENT = struct.Struct("<qqB16s")  # docs/design.md, "Publishers"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def design_key(domain: int, topic: str, msg_type: str) -> str:
@@ -115,15 +110,6 @@ def tokens(session, domain: int) -> list[list[str]]:
         for r in session.liveliness().get(f"@ros2_lv/{domain}/**", timeout=2.0)
         if r.ok is not None
     ]
-
-
-def _wait(pred, timeout=10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 # ------------------------------------------------------------------------ no build needed
@@ -374,7 +360,7 @@ def test_a_ros2_publisher_from_design_md_drives_the_service_and_bad_samples_are_
     try:
         sub = DesignSubscriber(client, domain, out_topic)
         pub = DesignPublisher(client, domain, in_topic)
-        assert _wait(lambda: pub.matched)
+        assert _wait(lambda: pub.matched, timeout=10)
         names = seed_mapper.master_joint_names[::-1]
         rows = reference_motion[:, ::-1]
         raw = client.declare_publisher(design_key(domain, in_topic, JOINT_STATE))
@@ -506,7 +492,7 @@ def test_through_a_router_as_rmw_zenohd_runs_it(seed_build, seed_mapper, referen
             svc.keys.master, encoding=zenoh.Encoding(ZENOH_ENCODING["binary"])
         )
 
-        assert _wait(lambda: master.matching_status.matching)
+        assert _wait(lambda: master.matching_status.matching, timeout=10)
         time.sleep(0.3)
         for i, row in enumerate(reference_motion[:50]):
             master.put(encode(JointMessage(i, i + 1, row), "binary"))
@@ -576,7 +562,7 @@ def test_a_tracker_s_pose_array_drives_keypoint_input(seed_build, seed_mapper):
         )
         key = design_key(domain, topic, "geometry_msgs/msg/PoseArray")
         pub = client.declare_publisher(key)
-        assert _wait(lambda: pub.matching_status.matching)
+        assert _wait(lambda: pub.matching_status.matching, timeout=10)
         time.sleep(0.3)
         for i, f in enumerate(frames):
             attach = DESIGN_ATTACHMENT.pack(i + 1, time.time_ns(), 16, b"T" * 16)
@@ -584,7 +570,7 @@ def test_a_tracker_s_pose_array_drives_keypoint_input(seed_build, seed_mapper):
             if i == 10:
                 pub.put(pose_array_cdr(f[:5], 1), attachment=attach)
             time.sleep(0.01)
-        assert _wait(lambda: len(got) == len(frames)), f"{len(got)} of {len(frames)}"
+        assert _wait(lambda: len(got) == len(frames), timeout=10), f"{len(got)} of {len(frames)}"
         status = svc.status()
     finally:
         client.close()
@@ -669,14 +655,14 @@ def test_input_names_file_takes_a_glove_node_s_own_names(
         sub = DesignSubscriber(client, 0, "/cmd")
         sub.want = 40
         pub = DesignPublisher(client, 0, "/glove")
-        assert _wait(lambda: pub.matched)
+        assert _wait(lambda: pub.matched, timeout=10)
         glove = [f"glove_{i}" for i in range(len(master))]
         for i, row in enumerate(reference_motion[:40]):
             pub.put(glove, row, i + 1)
             time.sleep(0.005)
         pub.put([*glove[:-1], "glove_x"], row, 99)
         assert sub.done.wait(timeout=10), f"{len(sub.samples)} of 40"
-        assert _wait(lambda: svc.status()["rejected"]["wrong-names"] == 1)
+        assert _wait(lambda: svc.status()["rejected"]["wrong-names"] == 1, timeout=10)
     finally:
         client.close()
         svc.stop()

@@ -8,7 +8,6 @@ comes out (compared with `hhm map` of the same motion, the batch mapper).
 from __future__ import annotations
 
 import json
-import socket
 import stat
 import subprocess
 import sys
@@ -16,7 +15,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import HANDS, REFERENCE_MOTION
+from conftest import HANDS, REFERENCE_MOTION, free_port
 
 from hhm_cli.errors import TransportError
 from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
@@ -24,12 +23,6 @@ from hhm_cli.io.security import TlsOptions, check_listen
 from hhm_cli.io.transport import MappingService, open_session, zenoh_config
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _hhm(*args, **kw) -> subprocess.CompletedProcess:

@@ -15,7 +15,8 @@ import time
 import numpy as np
 import pytest
 import zenoh
-from conftest import HANDS, REFERENCE_MOTION
+from conftest import HANDS, REFERENCE_MOTION, free_port
+from conftest import wait_for as _wait
 
 from hhm_cli.errors import TransportError
 from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
@@ -29,12 +30,6 @@ from hhm_cli.io.transport import (
 )
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _hhm(*args: str, **kw) -> subprocess.Popen:
@@ -125,15 +120,6 @@ def service(seed_mapper, seed_build):
 
 def _put(client, key, payload, form):
     client.put(key, payload, encoding=zenoh.Encoding(ZENOH_ENCODING.get(form, form)))
-
-
-def _wait(pred, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 @contextlib.contextmanager
