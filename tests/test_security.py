@@ -139,6 +139,16 @@ def test_tls_init_makes_a_ca_and_certificates_it_signed_with_private_keys(labs):
     assert stat.S_IMODE(lab.stat().st_mode) == 0o700
     again = _hhm("tls", "init", str(lab))
     assert again.returncode == 2 and "exists (hhm tls init never overwrites" in again.stderr
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    twice = CliRunner().invoke(app, ["tls", "add", str(lab), "intruder"])
+    assert twice.exit_code == 2 and "intruder.pem: exists" in twice.output
+    nowhere = CliRunner().invoke(app, ["tls", "add", str(lab / "none"), "viewer"])
+    assert nowhere.exit_code == 2 and "ca.pem: cannot read" in nowhere.output
+    bad_name = CliRunner().invoke(app, ["tls", "init", str(lab / "x"), "--operator", "a b"])
+    assert bad_name.exit_code == 2 and "not a usable certificate name" in bad_name.output
 
 
 # ------------------------------------------------------------------------ with the seed pair
