@@ -3,14 +3,15 @@
 # Hand frame: z along the fingers, +y toward the thumb, +x the palm normal.
 # Joint rows: [alpha, a, d, lower, upper], standard DH T = Rz(q) Tz(d) Tx(a) Rx(alpha).
 # person_limits: per joint [lower, upper], the range a tracked person's keypoints may be fitted
-# in (hhm fit / hhm map --input keypoints; docs/keypoints.md). The limits above are the
-# model's. Fingers: the active ranges of a real hand (American Academy of Orthopaedic
-# Surgeons, "Joint Motion: Method of Measuring and Recording", 1965; MCP -30..90 with
-# 25 deg of spread, PIP 0..110 and DIP 0..90 with 10 deg of hyperextension each, as trackers
-# report them). Thumb: this model's thumb is not anatomical (its second and third axes are
-# parallel), so its ranges are the model's widened by 30 deg (20 at the last joint) at
-# either end: what its tip needs to oppose every finger tip of a real hand (measured on the
-# glove recording, docs/keypoints.md).
+# in (hhm fit / hhm map --input keypoints; docs/keypoints.md), and which the builds' master
+# workspaces sample. The limits above are the model's. Fingers: the active ranges of a real
+# hand (American Academy of Orthopaedic Surgeons, "Joint Motion: Method of Measuring and
+# Recording", 1965: MCP spread 25 deg, flexion 90 deg with 15 of hyperextension, PIP 110 and
+# DIP 85 with 10 each, as trackers report them), within the model's limits widened by 15 deg.
+# Thumb: this model's thumb is not anatomical (its second and third axes are parallel), so
+# its ranges are the model's widened by 15 deg at either end, and its first joint to +30 deg:
+# the smallest that brings the fitted thumb within the person's gap + 5 mm of every finger
+# tip the person touches in the glove recording (docs/keypoints.md).
 name: paradigmatic
 description: SynGrasp paradigmatic hand (master), 5 fingers x 4 joints
 length_unit: mm
@@ -24,7 +25,7 @@ fingers:
         - [0, 35, 0, 0, 120]
         - [-90, 30, 0, 0, 90]
         - [0, 20, 0, 0, 70]
-    person_limits: [[-195, 15], [0, 135], [-15, 105], [-15, 85]]
+    person_limits: [[-195, 30], [0, 135], [-15, 105], [-15, 85]]
   - role: index
     dh:
       base: {rotation: [[0, 0, 1], [0, -1, 0], [1, 0, 0]], translation: [0, 24, 73]}

@@ -297,19 +297,23 @@ def build_artifact(
 
 
 def widened(hand: Hand, margin_rad: float) -> Hand:
-    """``hand`` with every joint range widened by ``margin_rad`` on both sides."""
-    if margin_rad == 0.0:
-        return hand
-    fingers = tuple(
-        replace(
-            f,
-            joints=tuple(
-                Joint(j.name, j.lower_rad - margin_rad, j.upper_rad + margin_rad) for j in f.joints
-            ),
+    """``hand`` with every joint range widened by ``margin_rad`` on both sides and, where the
+    hand file gives a finger ``person_limits``, to at least those: the master workspaces
+    cover every configuration a tracked person's fit may produce (``hhm_cli.fitting``), so
+    that a person's contact lies inside the hulls (k > 0) rather than beyond them, where the
+    slave would follow the joint map however close the tips are (docs/keypoints.md)."""
+    fingers = []
+    for f in hand.fingers:
+        person = f.person_limits_rad or tuple((j.lower_rad, j.upper_rad) for j in f.joints)
+        joints = tuple(
+            Joint(j.name, min(j.lower_rad - margin_rad, lo), max(j.upper_rad + margin_rad, hi))
+            for j, (lo, hi) in zip(f.joints, person)
         )
-        for f in hand.fingers
-    )
-    return replace(hand, fingers=fingers)
+        fingers.append(replace(f, joints=joints))
+    widest = tuple(fingers)
+    if all(a.joints == b.joints for a, b in zip(widest, hand.fingers)):
+        return hand
+    return replace(hand, fingers=widest)
 
 
 def default_artifact_path(pair: PairSpec, params: BuildParams | None = None) -> Path:
