@@ -447,7 +447,8 @@ def inspect_cmd(
         f"d = {p.granularity_m * 1e3:g} mm, s = {p.scale:g}"
         + "".join(f" ({f}: {v:g})" for f, v in p.finger_scales)
         + f", tip step {p.tip_step_m * 1e3:g} mm, "
-        f"inputs sha256 {artifact.input_sha256[:12]}"
+        f"master sampled within its limits ± {math.degrees(p.master_limit_margin_rad):g} deg "
+        f"and its person_limits, inputs sha256 {artifact.input_sha256[:12]}"
     )
     for item in artifact.inputs:
         typer.echo(f"  {item.role:12s} {item.sha256[:12]}  {item.path}")

@@ -77,6 +77,85 @@ def test_grid_interior_matches_brute_force():
     np.testing.assert_allclose(fast.centroid_m, inside.mean(axis=0), atol=1e-15)
 
 
+def test_grid_interior_of_a_large_hull_is_counted_in_bounded_memory(monkeypatch):
+    """A large hand's hull (a LEAP hand's: 190 x 150 grid lines, thousands of facets) took
+    gigabytes when every line met every facet at once. Counted a chunk of lines at a time
+    the peak is a fraction of that (numpy's allocations are traced), and a tiny chunk
+    counts what the brute force does."""
+    import tracemalloc
+
+    from hhm_cli.build import hull as hull_mod
+    from hhm_cli.build.hull import convex_hull
+
+    rng = np.random.default_rng(7)
+    big = rng.normal(size=(1500, 3))
+    big = convex_hull(0.06 * big / np.linalg.norm(big, axis=1, keepdims=True))  # a sphere
+    lines_times_facets = 61 * 61 * len(big.equations)  # d = 2 mm
+    monkeypatch.setattr(hull_mod, "INTERIOR_CHUNK", lines_times_facets // 50)
+    tracemalloc.start()
+    grid_interior(big, np.full(3, -0.0605), 0.002)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 0.25 * 8 * lines_times_facets  # all at once: 3x one float per pair
+
+    small = convex_hull(rng.normal(size=(60, 3)) * 0.01)
+    origin, d = np.array([-0.0503, -0.0507, -0.05002]), 0.001
+    axes = [origin[i] + d * np.arange(110) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    inside = grid[small.contains(grid, tol=1e-12)]
+    monkeypatch.setattr(hull_mod, "INTERIOR_CHUNK", 7 * len(small.equations))
+    chunked = grid_interior(small, origin, d)
+    assert chunked.count == len(inside)
+    np.testing.assert_allclose(chunked.centroid_m, inside.mean(axis=0), atol=1e-15)
+
+
+def test_contact_refinement_lists_neighbours_in_bounded_memory(monkeypatch):
+    """The refinement's first frontier is the whole sampled contact set (a million voxels on
+    a LEAP-sized hand), whose 26 neighbours each were one array of gigabytes. Listed a chunk
+    at a time: the set a brute force over the grid gives, in a small fraction of that."""
+    import tracemalloc
+
+    from hhm_cli.build import workspace as ws
+    from hhm_cli.build.workspace import VoxelGrid
+
+    grid = VoxelGrid(np.zeros(3), 0.001, (40, 50, 60))
+    rng = np.random.default_rng(3)
+    contact = rng.random(grid.size) < 0.02
+    tested = rng.random(grid.size) < 0.3
+    frontier = np.flatnonzero(contact)
+    shape = np.array(grid.shape)
+    near = np.zeros(grid.shape, dtype=bool)  # brute force: dilate by one voxel, every way
+    c3 = contact.reshape(grid.shape)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            for dk in (-1, 0, 1):
+                src = c3[
+                    max(0, -di) : grid.shape[0] - max(0, di),
+                    max(0, -dj) : grid.shape[1] - max(0, dj),
+                    max(0, -dk) : grid.shape[2] - max(0, dk),
+                ]
+                near[
+                    max(0, di) : grid.shape[0] - max(0, -di) or None,
+                    max(0, dj) : grid.shape[1] - max(0, -dj) or None,
+                    max(0, dk) : grid.shape[2] - max(0, -dk) or None,
+                ] |= src
+    expected = np.flatnonzero(near.ravel() & ~contact & ~tested)
+    monkeypatch.setattr(ws, "NEIGHBOUR_CHUNK", 97)
+    got = ws._untested_neighbours(grid, frontier, shape, contact, tested)
+    np.testing.assert_array_equal(got, expected)
+
+    monkeypatch.setattr(ws, "NEIGHBOUR_CHUNK", 10_000)
+    big = VoxelGrid(np.zeros(3), 0.001, (100, 100, 100))
+    frontier = np.arange(100_000, 300_000) * 3
+    none = np.zeros(big.size, dtype=bool)
+    tracemalloc.start()
+    ws._untested_neighbours(big, frontier, np.array(big.shape), none, none)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    all_at_once = frontier.size * 26 * 3 * 8  # the (N, 26, 3) int64 candidates alone
+    assert peak < 0.5 * all_at_once  # all at once: 2.4x this
+
+
 def test_scaled_hull_vertices_are_exactly_scaled(seed_build):
     """Eq. (9): h_s = s (h - g) + g, and the scaled facet equations hold for them; s is the
     pair's own where the pair file gives one (the seed pair's little: 2.6, the rest 2.2)."""

@@ -31,6 +31,9 @@ from hhm_cli.errors import BuildError
 
 INSIDE_TOL_M = 1e-12
 """Tolerance of the half-space tests (metres), far below any voxel."""
+INTERIOR_CHUNK = 2_000_000
+"""Grid lines times hull facets evaluated at once by :func:`grid_interior` (floats: about
+16 MB an array)."""
 
 
 @dataclass(frozen=True)
@@ -113,23 +116,18 @@ def grid_interior(hull: Hull, origin_m: np.ndarray, granularity_m: float) -> Gri
     ys = origin_m[1] + d * np.arange(lo[1], hi[1] + 1)
     zs = origin_m[2] + d * np.arange(lo[2], hi[2] + 1)
     yy, zz = (a.ravel() for a in np.meshgrid(ys, zs, indexing="ij"))
-    n = hull.equations[:, :3]
-    # facet j: n_x x <= -(n_y y + n_z z + c) =: rhs
-    rhs = -(np.outer(yy, n[:, 1]) + np.outer(zz, n[:, 2]) + hull.equations[:, 3]) + 1e-9 * d
-    nx = n[:, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = rhs / nx
-    x_hi = np.where(nx > 0, bound, np.inf).min(axis=1)
-    x_lo = np.where(nx < 0, bound, -np.inf).max(axis=1)
-    # facets with n_x == 0 constrain (y, z) only
-    flat = np.abs(nx) <= 1e-15
-    if flat.any():
-        ok = (rhs[:, flat] >= 0).all(axis=1)
-        x_hi = np.where(ok, x_hi, -np.inf)
-    i_lo = np.ceil((x_lo - origin_m[0]) / d - 1e-9)
-    i_hi = np.floor((x_hi - origin_m[0]) / d + 1e-9)
-    line = np.isfinite(i_lo) & np.isfinite(i_hi) & (i_hi >= i_lo)
-    cnt = np.where(line, i_hi - i_lo + 1, 0.0)
+    cnt = np.empty(yy.size)
+    i_lo = np.empty(yy.size)
+    i_hi = np.empty(yy.size)
+    # lines x facets floats per step: a large hand's hull (LEAP, 190 x 150 lines, thousands
+    # of facets) held gigabytes at once; per line the arithmetic is the same in any chunk
+    step = max(1, INTERIOR_CHUNK // len(hull.equations))
+    for start in range(0, yy.size, step):
+        part = slice(start, start + step)
+        i_lo[part], i_hi[part], cnt[part] = _line_intervals(
+            hull.equations, yy[part], zz[part], origin_m[0], d
+        )
+    line = cnt > 0
     total = cnt.sum()
     if total == 0:
         raise BuildError("no grid point lies inside the hull")
@@ -143,6 +141,30 @@ def grid_interior(hull: Hull, origin_m: np.ndarray, granularity_m: float) -> Gri
         ]
     )
     return GridInterior(count=int(total), centroid_m=centroid)
+
+
+def _line_intervals(
+    equations: np.ndarray, yy: np.ndarray, zz: np.ndarray, x0: float, d: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per grid line (y, z) parallel to x: the first and last grid index inside the hull and
+    their count (0 where the line misses it), from the facet inequalities."""
+    n = equations[:, :3]
+    # facet j: n_x x <= -(n_y y + n_z z + c) =: rhs
+    rhs = -(np.outer(yy, n[:, 1]) + np.outer(zz, n[:, 2]) + equations[:, 3]) + 1e-9 * d
+    nx = n[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = rhs / nx
+    x_hi = np.where(nx > 0, bound, np.inf).min(axis=1)
+    x_lo = np.where(nx < 0, bound, -np.inf).max(axis=1)
+    # facets with n_x == 0 constrain (y, z) only
+    flat = np.abs(nx) <= 1e-15
+    if flat.any():
+        ok = (rhs[:, flat] >= 0).all(axis=1)
+        x_hi = np.where(ok, x_hi, -np.inf)
+    i_lo = np.ceil((x_lo - x0) / d - 1e-9)
+    i_hi = np.floor((x_hi - x0) / d + 1e-9)
+    line = np.isfinite(i_lo) & np.isfinite(i_hi) & (i_hi >= i_lo)
+    return i_lo, i_hi, np.where(line, i_hi - i_lo + 1, 0.0)
 
 
 def scaled_hull(hull: Hull, centroid_m: np.ndarray, scale: float) -> Hull:

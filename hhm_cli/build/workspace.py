@@ -33,12 +33,15 @@ from scipy.spatial import cKDTree
 from hhm_cli.errors import BuildError
 from hhm_cli.model.ik import solve
 from hhm_cli.model.kinematics import FingerChain
+from hhm_cli.model.threads import run_chunks, workers
 
 ProgressFn = Callable[[float], None]
 
 MAX_VOXELS = 150_000_000
 """Largest voxel grid a build allocates (a boolean grid per finger and per test: about 1.5 GB
 in all at this size); past it the build stops before it starts and names a coarser d."""
+SAMPLING_STEP = 2
+"""Values of a finger's first joint one thread samples between progress reports."""
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ class VoxelGrid:
             coarser = granularity_m * (voxels / MAX_VOXELS) ** (1 / 3)
             raise BuildError(
                 f"the voxel grid around the hand would have {voxels:.3g} voxels at "
-                f"d = {granularity_m * 1e3:g} mm (at most {MAX_VOXELS:.0e}): choose "
+                f"d = {granularity_m * 1e3:g} mm (at most {MAX_VOXELS:.3g}): choose "
                 f"--granularity-mm {math.ceil(coarser * 1e4) / 10:g} or more"
             )
         return cls(origin_m=start * granularity_m, granularity_m=granularity_m, shape=shape)
@@ -146,14 +149,22 @@ def finger_voxels(
         rest = np.stack(np.meshgrid(*axes[1:], indexing="ij"), axis=-1).reshape(-1, len(axes) - 1)
     else:  # a one-joint (or one-driver) finger: its workspace is a curve
         rest = np.empty((1, 0))
-    q = np.empty((rest.shape[0], len(axes)))
-    q[:, 1:] = rest
-    for n, q0 in enumerate(axes[0]):
-        q[:, 0] = q0
-        idx = grid.indices(chain.tip_positions(q))
-        occupied[grid.flat(idx)] = True
+
+    def sample(k0: int, k1: int) -> None:
+        q = np.empty((rest.shape[0], len(axes)))
+        q[:, 1:] = rest
+        for q0 in axes[0][k0:k1]:
+            q[:, 0] = q0
+            occupied[grid.flat(grid.indices(chain.tip_positions(q)))] = True
+
+    # on every core (the FK's array operations release the GIL; a voxel set does not depend
+    # on the order its samples are written in), a few values of the first joint per step
+    per_step = SAMPLING_STEP * workers()
+    for k0 in range(0, len(axes[0]), per_step):
+        k1 = min(k0 + per_step, len(axes[0]))
+        run_chunks(lambda a, b, k0=k0: sample(k0 + a, k0 + b), k1 - k0, SAMPLING_STEP)
         if progress is not None:
-            progress((n + 1) / len(axes[0]))
+            progress(k1 / len(axes[0]))
     return occupied
 
 
@@ -271,6 +282,31 @@ class RefinedContact:
     some contact voxels (the build says so)."""
 
 
+NEIGHBOUR_CHUNK = 100_000
+"""Frontier voxels whose 26 neighbours are listed at once: the first round's frontier is the
+whole sampled contact set (a million voxels on a LEAP-sized hand), whose neighbour indices
+took gigabytes in one array."""
+
+
+def _untested_neighbours(
+    grid: VoxelGrid,
+    frontier: np.ndarray,
+    shape: np.ndarray,
+    contact: np.ndarray,
+    tested: np.ndarray,
+) -> np.ndarray:
+    """Sorted flat indices of the grid neighbours of ``frontier`` neither in ``contact`` nor
+    ``tested``, listed a chunk of the frontier at a time (the same set as all at once)."""
+    parts = []
+    for start in range(0, frontier.size, NEIGHBOUR_CHUNK):
+        idx = grid.unflat(frontier[start : start + NEIGHBOUR_CHUNK])
+        cand = (idx[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
+        cand = cand[((cand >= 0) & (cand < shape)).all(axis=1)]
+        flat = np.unique(grid.flat(cand))
+        parts.append(flat[~contact[flat] & ~tested[flat]])
+    return np.unique(np.concatenate(parts)) if parts else np.empty(0, dtype=np.int64)
+
+
 def refine_contact_voxels(
     thumb: ReachabilityOracle, finger: ReachabilityOracle, max_rounds: int = 200
 ) -> RefinedContact:
@@ -285,11 +321,7 @@ def refine_contact_voxels(
     rounds = 0
     while frontier.size and rounds < max_rounds:
         rounds += 1
-        idx = grid.unflat(frontier)
-        cand = (idx[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
-        cand = cand[((cand >= 0) & (cand < shape)).all(axis=1)]
-        flat = np.unique(grid.flat(cand))
-        flat = flat[~contact[flat] & ~tested[flat]]
+        flat = _untested_neighbours(grid, frontier, shape, contact, tested)
         tested[flat] = True
         keep = flat[thumb.reached(flat)]
         accepted = keep[finger.reached(keep)]
