@@ -224,8 +224,12 @@ def hand_init(
 
 @pair_app.command("init")
 def pair_init(
-    master: Annotated[Path, typer.Argument(help="The master hand file.")],
-    slave: Annotated[Path, typer.Argument(help="The slave hand file.")],
+    master: Annotated[
+        str, typer.Argument(help="The master hand: a shipped hand's name or a hand file.")
+    ],
+    slave: Annotated[
+        str, typer.Argument(help="The slave hand: a shipped hand's name or a hand file.")
+    ],
     output: Annotated[Path, typer.Option("-o", "--output", help="The pair file to write.")],
     finger: Annotated[
         list[str] | None,
@@ -233,11 +237,13 @@ def pair_init(
     ] = None,
     name: Annotated[str | None, typer.Option("--name", help="Pair name.")] = None,
     settings: Annotated[
-        Path | None,
+        str | None,
         typer.Option(
             "--settings",
-            help="YAML of build: and mapping: sections, copied into the pair (comments too) "
-            "before the thumb is fitted to its band.",
+            help="build: and mapping: sections copied into the pair (comments too) before "
+            "the thumb is fitted to its band: a shipped name (default: 'default', the ones "
+            "that work on hands nobody tuned for; 'paper': the paper's literal ones) or a "
+            "YAML file.",
         ),
     ] = None,
 ) -> None:

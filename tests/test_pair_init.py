@@ -31,13 +31,14 @@ def _kept_builds() -> Path:
     return kept_dir("pair-init")
 
 
-def _hhm(*args: str, cache: Path) -> subprocess.CompletedProcess:
+def _hhm(*args: str, cache: Path, cwd: Path | None = None) -> subprocess.CompletedProcess:
     """The CLI with its build cache in ``cache`` (pair init builds), not the repository's."""
     return subprocess.run(
         [sys.executable, "-m", "hhm_cli", *args],
         capture_output=True,
         text=True,
         timeout=900,
+        cwd=cwd,
         env={**os.environ, "HHM_CACHE_DIR": str(cache)},
     )
 
@@ -107,19 +108,51 @@ def _band_samples(pair_file: Path) -> int:
 
 def test_pair_init_settings_go_into_the_file_before_the_band_fit(tmp_path):
     """``--settings``: its sections reach the pair file verbatim (comments too), and the
-    thumb is fitted to the band they set: a wider s (2.0 against the default 1.2) puts more
-    of the same master thumb samples inside H_s."""
+    thumb is fitted to the band they set: a wider s (2.0 against the paper's 1.2) puts more
+    of the same master thumb samples inside H_s. Without ``--settings`` the pair gets
+    ``hands/settings/default.yaml``; ``paper`` writes no sections (the file format's
+    defaults); the master named as a shipped hand from another folder."""
     settings = tmp_path / "settings.yaml"
     settings.write_text("build:\n  # wider, for the thumb's travel\n  scale: 2.0\n")
     args = [str(HANDS / "paradigmatic.yaml"), str(TEST_HANDS / "coupled_hand.yaml")]
     fingers = ["--finger", "thumb=thumb", "--finger", "index=index"]
-    plain, wide = tmp_path / "plain.yaml", tmp_path / "wide.yaml"
-    for out, extra in ((plain, []), (wide, ["--settings", str(settings)])):
+    paper, wide = tmp_path / "paper.yaml", tmp_path / "wide.yaml"
+    for out, extra in ((paper, ["--settings", "paper"]), (wide, ["--settings", str(settings)])):
         proc = _hhm("pair", "init", *args, "-o", str(out), *fingers, *extra, cache=_kept_builds())
         assert proc.returncode == 0, proc.stderr
     assert "  # wider, for the thumb's travel\n  scale: 2.0\n" in wide.read_text()
     assert load_pair(wide).build.scale == 2.0
-    assert _band_samples(wide) > 1.5 * _band_samples(plain)
+    assert "build:" not in paper.read_text() and "mapping:" not in paper.read_text()
+    assert load_pair(paper).build.scale == 1.2  # eq. (9)'s s in the paper
+    assert load_pair(paper).build.master_limit_margin_rad == 0.0
+    assert _band_samples(wide) > 1.5 * _band_samples(paper)
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    test_hand = os.path.relpath(TEST_HANDS / "coupled_hand.yaml", elsewhere)
+    proc = _hhm(
+        "pair", "init", "paradigmatic", test_hand, "-o", "mine.yaml", *fingers,
+        cache=_kept_builds(), cwd=elsewhere,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    written = (elsewhere / "mine.yaml").read_text()
+    assert "\nmaster: paradigmatic\n" in written
+    assert (HANDS / "settings" / "default.yaml").read_text().rstrip("\n") in written
+
+
+def test_settings_are_named_or_given_by_path():
+    """``--settings``: a shipped name, ``paper`` (none), a file by path; anything else is
+    one error naming the valid names."""
+    from hhm_cli.errors import HandFileError
+    from hhm_cli.model.pair_init import settings_file
+
+    assert settings_file(None) == HANDS / "settings" / "default.yaml"
+    assert settings_file("allegro") == HANDS / "settings" / "allegro.yaml"
+    assert settings_file("paper") is None
+    assert settings_file("mine.yaml") == Path("mine.yaml")
+    with pytest.raises(HandFileError) as info:
+        settings_file("alegro")
+    assert "valid: paper, ability, allegro, default" in str(info.value)
 
 
 @pytest.mark.parametrize(

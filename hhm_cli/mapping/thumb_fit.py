@@ -37,6 +37,7 @@ import numpy as np
 
 from hhm_cli.errors import HandFileError
 from hhm_cli.mapping.mapper import HybridMapper
+from hhm_cli.model.hand_file import given_hand_path
 from hhm_cli.model.pair_file import load_pair
 from hhm_cli.model.pair_init import (
     FitProblem,
@@ -45,6 +46,7 @@ from hhm_cli.model.pair_init import (
     fit_files,
     fit_map,
     read_settings,
+    settings_file,
     write_pair,
 )
 
@@ -156,12 +158,17 @@ def init_pair(
 ) -> tuple[PairFit, BandFit | None]:
     """``hhm pair init`` (module docstring): the pair file written, and the band fit.
 
-    ``settings``: a file of ``build`` and ``mapping`` sections (:func:`read_settings`) written
-    into the pair before the band is built, so that the thumb is fitted to the band the pair
-    will map with (a wider s, a master margin), not to the default one."""
+    ``master_path``, ``slave_path``: shipped hands by name or files by path.
+    ``settings``: a file of ``build`` and ``mapping`` sections (:func:`read_settings`), a
+    shipped one's name, ``paper`` for none, or None for ``default``
+    (:func:`~hhm_cli.model.pair_init.settings_file`), written into the pair before the band
+    is built, so that the thumb is fitted to the band the pair will map with (a wider s, a
+    master margin), not to another one."""
     from hhm_cli.build.builder import ensure_artifact
 
+    settings = settings_file(settings)
     settings_text = read_settings(settings) if settings is not None else ""
+    master_path, slave_path = given_hand_path(master_path), given_hand_path(slave_path)
     fit = replace(fit_files(master_path, slave_path, finger_map), settings_text=settings_text)
     if settings_text:  # the settings' values, checked before the build and the output
         check = Path(output).with_name(f".{Path(output).name}.settings-check.yaml")

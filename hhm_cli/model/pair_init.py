@@ -45,7 +45,7 @@ from scipy.spatial import cKDTree
 
 from hhm_cli.atomic import atomic_text
 from hhm_cli.errors import HandFileError, KinematicsError
-from hhm_cli.model.hand_file import ROLES, load_hand
+from hhm_cli.model.hand_file import HANDS_DIR, ROLES, load_hand
 from hhm_cli.model.kinematics import (
     FingerChain,
     HandKinematics,
@@ -368,7 +368,7 @@ def fit_files(
 def _reference(hand_path: Path, output: Path) -> str:
     """How a written pair names a hand: a shipped one by name (the pair then works from any
     folder, whichever checkout it was written in), any other by its path from the pair."""
-    from hhm_cli.model.hand_file import HANDS_DIR, shipped_hand_names
+    from hhm_cli.model.hand_file import shipped_hand_names
 
     resolved = hand_path.resolve()
     if resolved.parent == HANDS_DIR.resolve() and resolved.stem in shipped_hand_names():
@@ -419,6 +419,41 @@ def write_pair(fit: PairFit, output: str | Path, name: str | None = None) -> Pat
 
 
 SETTINGS_SECTIONS = ("build", "mapping")
+DEFAULT_SETTINGS = "default"
+"""What ``hhm pair init`` writes without ``--settings``: ``hands/settings/default.yaml``, the
+settings that work on hands nobody tuned them for (its header has the measurements)."""
+PAPER_SETTINGS = "paper"
+"""No ``build``/``mapping`` sections: the pair file's own defaults, the paper's values where
+it gives them (s = 1.2 of eq. 9, the model's limits) and hhm's elsewhere."""
+
+
+def settings_dir() -> Path:
+    """``hands/settings``: the shipped settings files."""
+    return HANDS_DIR / "settings"
+
+
+def settings_names() -> tuple[str, ...]:
+    """The names ``--settings`` takes besides a file: ``paper`` and the shipped files."""
+    return (PAPER_SETTINGS, *sorted(p.stem for p in settings_dir().glob("*.yaml")))
+
+
+def settings_file(ref: str | Path | None) -> Path | None:
+    """The settings file a ``--settings`` value names: a shipped one by name, ``paper`` for
+    none, or a path (a value with a folder or ending in .yaml); None gives the default."""
+    ref = DEFAULT_SETTINGS if ref is None else str(ref)
+    if ref == PAPER_SETTINGS:
+        return None
+    if "/" in ref or "\\" in ref or ref.endswith((".yaml", ".yml")):
+        return Path(ref)
+    shipped = settings_dir() / f"{ref}.yaml"
+    if ref in settings_names() and shipped.is_file():
+        return shipped
+    raise HandFileError(
+        ref,
+        "",
+        f"not a shipped settings name (valid: {', '.join(settings_names())}); a file is "
+        "named by its path, ending in .yaml",
+    )
 
 
 def read_settings(path: str | Path) -> str:
