@@ -927,6 +927,35 @@ def fit_cmd(
     typer.echo(text, err=True)
 
 
+@app.command("glove")
+def glove_cmd(
+    glove_csv: Annotated[
+        str, typer.Argument(help="A glove's angle CSV (a header of its channels), or - for stdin.")
+    ],
+    output: CsvOutputOption = None,
+    glove: Annotated[
+        str,
+        typer.Option(
+            "--glove",
+            help="Mapping file of channels to master joints: a shipped name or a YAML file.",
+        ),
+    ] = "manus_ergonomics",
+    master: MasterHandOption = None,
+) -> None:
+    """Master joints (radians) from a data glove's joint angles, through a mapping file; row
+    by row, so that `hhm glove - | hhm map -` maps a glove live."""
+    from hhm_cli.fitting.glove import load_glove_map
+    from hhm_cli.io.glove_csv import convert_glove_file
+
+    if output is not None:
+        from hhm_cli.atomic import check_writable
+
+        _run(lambda: check_writable(output))
+    mapping = _run(lambda: load_glove_map(glove, master))
+    report = _run(lambda: convert_glove_file(glove_csv, mapping, output, sys.stdout))
+    typer.echo(f"hhm glove: {report.summary()}", err=True)
+
+
 @app.command("serve")
 def serve_cmd(
     artifact: Annotated[Path | None, typer.Option("--artifact", help="Artifact to serve.")] = None,
