@@ -17,7 +17,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hhm_cli.model.ik import _pose, _spd_solve, hold_joint
+from hhm_cli.model.kernels import hold_joint, pose_into, spd_solve
 
 
 @numba.njit(cache=True, nogil=True)
@@ -26,7 +26,7 @@ def _evaluate(chain, point_joints, target, weights, q, work, pts, jac, res):
     steps, couple, tip_local, tip_rot = chain[0], chain[1], chain[2], chain[3]
     rot, pos, scratch = work
     n_model = steps.shape[0]
-    _pose(steps, couple, tip_local, tip_rot, q, rot, pos, scratch)
+    pose_into(steps, couple, tip_local, tip_rot, q, rot, pos, scratch)
     k = point_joints.shape[0] + 1
     for m in range(k - 1):
         for a in range(3):
@@ -65,7 +65,7 @@ def finger_tip(chain, q):
     n_model = steps.shape[0]
     rot, pos = np.empty((3, 3)), np.empty(3)
     scratch = np.empty((2 * n_model + 7, 3))
-    _pose(steps, couple, tip_local, tip_rot, q, rot, pos, scratch)
+    pose_into(steps, couple, tip_local, tip_rot, q, rot, pos, scratch)
     return pos
 
 
@@ -143,7 +143,7 @@ def fit_points(
         for j in range(n):  # a joint at a bound that the step would push out is held
             if (q[j] <= lo[j] and grad[j] > 0.0) or (q[j] >= hi[j] and grad[j] < 0.0):
                 hold_joint(hess, grad, j)
-        _spd_solve(hess, grad, chol, step)
+        spd_solve(hess, grad, chol, step)
         moved = 0.0
         for j in range(n):
             q_new[j] = min(max(q[j] + step[j], lo[j]), hi[j])

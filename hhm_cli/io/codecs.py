@@ -150,8 +150,8 @@ def decode(payload: bytes, form: str) -> JointMessage:
     if form == "json":
         try:
             doc = json.loads(payload)
-            seq = _integer(doc["seq"], "seq", 0, SEQ_MAX)
-            stamp = _integer(doc["stamp_ns"], "stamp_ns", STAMP_MIN, STAMP_MAX)
+            seq = checked_integer(doc["seq"], "seq", 0, SEQ_MAX)
+            stamp = checked_integer(doc["stamp_ns"], "stamp_ns", STAMP_MIN, STAMP_MAX)
             names = doc.get("names")
             position = np.array(doc["position"], dtype=float)
         except DecodeError:
@@ -177,13 +177,13 @@ def decode(payload: bytes, form: str) -> JointMessage:
         digits = frame_id[4:]
         seq = -1
         if frame_id.startswith("seq=") and digits.isascii() and digits.isdigit():
-            seq = _integer(int(digits), "header.frame_id seq", 0, SEQ_MAX)
+            seq = checked_integer(int(digits), "header.frame_id seq", 0, SEQ_MAX)
         names = tuple(str(n) for n in msg.name) or None
         return checked(JointMessage(seq, stamp, np.asarray(msg.position, dtype=float), names))
     raise DecodeError("unknown-encoding", f"'{form}' (valid: {', '.join(ENCODINGS)})")
 
 
-def _integer(value: object, field: str, lo: int, hi: int) -> int:
+def checked_integer(value: object, field: str, lo: int, hi: int) -> int:
     """A whole number within [lo, hi] (the binary form's u64 seq, i64 stamp), else rejected:
     a value the binary form could not carry must not reach the service's ordering."""
     if isinstance(value, bool) or not isinstance(value, int):

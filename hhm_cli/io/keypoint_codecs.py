@@ -31,8 +31,8 @@ from hhm_cli.io.codecs import (
     STAMP_MAX,
     STAMP_MIN,
     DecodeError,
-    _integer,
     binary_header,
+    checked_integer,
 )
 
 KEYPOINT_FORMS: tuple[str, ...] = ("binary", "json")
@@ -91,8 +91,8 @@ def decode_keypoints(payload: bytes, form: str) -> KeypointMessage:
     if form == "json":
         try:
             doc = json.loads(payload)
-            seq = _integer(doc["seq"], "seq", 0, SEQ_MAX)
-            stamp = _integer(doc["stamp_ns"], "stamp_ns", STAMP_MIN, STAMP_MAX)
+            seq = checked_integer(doc["seq"], "seq", 0, SEQ_MAX)
+            stamp = checked_integer(doc["stamp_ns"], "stamp_ns", STAMP_MIN, STAMP_MAX)
             raw = doc["keypoints"]
             pts = np.array([[np.nan if v is None else v for v in p] for p in raw], dtype=float)
             names = doc.get("names")

@@ -5,7 +5,7 @@ whose gain k is above 0 (:mod:`hhm_cli.mapping.mapper` describes the steps and t
 
 1. the orientation input ``R_map = C R_M`` of eqs. (18)-(19) (:func:`orientation_targets`
    computes it for many frames at once, for ``hhm inspect``);
-2. q_C's start where there is no previous frame to track (:func:`_select_with`: the
+2. q_C's start where there is no previous frame to track (:func:`select_with`: the
    multi-start), then q_C, the slave IK of eq. (14) for the Cartesian input ``p_C`` alone
    (k = 1), with the posture term toward the joint-mapped ``q_Q``;
 3. where k < 1, the blend of eq. (16): the tip input ``(1 - k) p_Q + k p_C`` with
@@ -24,15 +24,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hhm_cli.model.ik import (
-    _carve1,
-    _carve2,
-    _pose_jacobian,
-    _solve_with,
-    as_rows,
-    pick,
-    solve_memory_size,
-)
+from hhm_cli.model.ik import as_rows, pick, solve_memory_size, solve_with
+from hhm_cli.model.kernels import carve1, carve2, pose_jacobian_into
 from hhm_cli.model.kinematics import FingerChain
 
 
@@ -61,20 +54,20 @@ def _orientation_kernel(master, orientation, q_master, rot_map):
     jac_p, jac_w = np.empty((3, m)), np.empty((3, m))
     scratch = np.empty((2 * m_steps.shape[0] + 7, 3))
     for k in range(q_master.shape[0]):
-        _pose_jacobian(
+        pose_jacobian_into(
             m_steps, m_couple, m_tip_local, m_tip_rot, q_master[k], rot, pos, jac_p, jac_w, scratch
         )
-        _mul3(orientation, rot, False, rot_map[k])
+        mul3(orientation, rot, False, rot_map[k])
 
 
 @numba.njit(cache=True, nogil=True)
 def select_memory_size(n, n_model):
-    """Floats of working memory :func:`_select_with` needs."""
+    """Floats of working memory :func:`select_with` needs."""
     return 12 * n + 9 + 27 + 6 + solve_memory_size(n, n_model)
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _select_with(chain, tips, book_q, target, rotation, q_joint, params, out, memory, its, conv):
+def select_with(chain, tips, book_q, target, rotation, q_joint, params, out, memory, its, conv):
     """q_C's start where there is no previous frame to track
     (:meth:`hhm_cli.mapping.mapper.HybridMapper` documents the rule): from q_Q and from the
     two codebook configurations whose tips are nearest to the target (exact distances), a
@@ -94,13 +87,13 @@ def _select_with(chain, tips, book_q, target, rotation, q_joint, params, out, me
         elif d < d_second:
             second, d_second = i, d
     n = q_joint.shape[0]
-    starts, at = _carve2(memory, 0, 3, n)
-    refs, at = _carve2(memory, at, 3, n)
-    q, at = _carve2(memory, at, 3, n)
-    targets, at = _carve2(memory, at, 3, 3)
+    starts, at = carve2(memory, 0, 3, n)
+    refs, at = carve2(memory, at, 3, n)
+    q, at = carve2(memory, at, 3, n)
+    targets, at = carve2(memory, at, 3, 3)
     rotations = memory[at : at + 27].reshape((3, 3, 3))
-    cost, at = _carve1(memory, at + 27, 3)
-    err, at = _carve1(memory, at, 3)
+    cost, at = carve1(memory, at + 27, 3)
+    err, at = carve1(memory, at, 3)
     for j in range(n):
         starts[0, j] = q_joint[j]
         starts[1, j] = book_q[best, j]
@@ -115,7 +108,7 @@ def _select_with(chain, tips, book_q, target, rotation, q_joint, params, out, me
     goals = (targets, rotations, w_o > 0.0, refs, w_r > 0.0, starts, w_o, w_r, iterations)
     outs = (q, err, its[:3], conv[:3], cost)
     first = n - n  # 0 as a runtime int64: a literal 0 or 3 would compile another copy
-    _solve_with(first, first + 3, chain, (*goals, 1e-7, 0.0, strict), outs, memory[at:])
+    solve_with(first, first + 3, chain, (*goals, 1e-7, 0.0, strict), outs, memory[at:])
     winner = pick(err, cost, strict)
     for j in range(n):
         out[j] = q[winner, j]
@@ -123,14 +116,14 @@ def _select_with(chain, tips, book_q, target, rotation, q_joint, params, out, me
 
 @numba.njit(cache=True, nogil=True)
 def blend_memory_size(n, n_model, rows):
-    """Floats of working memory :func:`_blend_with` needs (its solves' included)."""
+    """Floats of working memory :func:`blend_with` needs (its solves' included)."""
     return (
         12 + 6 * n + 3 * (2 * n_model + 7) + 21 + rows * (9 + n + 2) + solve_memory_size(n, n_model)
     )
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
+def blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
     """Steps 2-4 of the module docstring for rows k0 .. k1 - 1 (on views of them), in the
     caller's ``memory`` (:func:`blend_memory_size`) and ``its`` (int64), ``conv`` (bool),
     one entry per row. Allocates nothing, so it is compiled without reference counting
@@ -155,29 +148,29 @@ def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
     reached, failures = reached[k0:k1], failures[k0:k1]
     rows, n = q_joint.shape
     n_scratch = 2 * steps.shape[0] + 7
-    rot, at = _carve2(memory, 0, 3, 3)
-    pos, at = _carve1(memory, at, 3)
-    jac_p, at = _carve2(memory, at, 3, n)
-    jac_w, at = _carve2(memory, at, 3, n)
-    scratch, at = _carve2(memory, at, n_scratch, 3)
-    slerp_scratch, at = _carve2(memory, at, 7, 3)
+    rot, at = carve2(memory, 0, 3, 3)
+    pos, at = carve1(memory, at, 3)
+    jac_p, at = carve2(memory, at, 3, n)
+    jac_w, at = carve2(memory, at, 3, n)
+    scratch, at = carve2(memory, at, n_scratch, 3)
+    slerp_scratch, at = carve2(memory, at, 7, 3)
     rot_in = memory[at : at + 9 * rows].reshape((rows, 3, 3))
-    q_ref, at = _carve2(memory, at + 9 * rows, rows, n)
-    err, at = _carve1(memory, at, rows)
-    cost, at = _carve1(memory, at, rows)
+    q_ref, at = carve2(memory, at + 9 * rows, rows, n)
+    err, at = carve1(memory, at, rows)
+    cost, at = carve1(memory, at, rows)
     solve_memory = memory[at:]
     use_rot, use_ref = w_o > 0.0, w_r > 0.0
     # 2. q_C (eq. 14 for the Cartesian input alone), posture toward q_Q
     tail = (w_o, w_r, max_iterations, tolerance, 0.0, strict)
     goals = (p_cart, rot_map, use_rot, q_joint, use_ref, q_start, *tail)
-    first = rows - rows  # 0 as a runtime int64 (see _select_with)
+    first = rows - rows  # 0 as a runtime int64 (see select_with)
     if cart_given:  # q_C is already solved (the start is the answer)
         for k in range(rows):
             conv[k] = True
             for j in range(n):
                 q_cart[k, j] = q_start[k, j]
     else:
-        _solve_with(first, rows, chain, goals, (q_cart, err, its, conv, cost), solve_memory)
+        solve_with(first, rows, chain, goals, (q_cart, err, its, conv, cost), solve_memory)
     # 3. the blend of eq. (16) where k < 1, started at q_ref, posture toward q_Q
     blend_goals = (target, rot_in, use_rot, q_joint, use_ref, q_ref, *tail)
     for k in range(rows):
@@ -190,7 +183,7 @@ def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
             for a in range(3):
                 target[k, a] = p_cart[k, a]
             continue
-        _pose_jacobian(
+        pose_jacobian_into(
             steps, couple, tip_local, tip_rot, q_joint[k], rot, pos, jac_p, jac_w, scratch
         )
         for a in range(3):
@@ -206,12 +199,14 @@ def _blend_with(k0, k1, chain, rows_in, params, outs, memory, its, conv):
                 q_ref[k, j] = q_blend_start[k, j]
             else:
                 q_ref[k, j] = (1.0 - g) * q_joint[k, j] + g * q_cart[k, j]
-        _solve_with(k, k + 1, chain, blend_goals, (q_out, err, its, conv, cost), solve_memory)
+        solve_with(k, k + 1, chain, blend_goals, (q_out, err, its, conv, cost), solve_memory)
         if not conv[k]:
             failures[k] += 1
     # 4. the tip reached
     for k in range(rows):
-        _pose_jacobian(steps, couple, tip_local, tip_rot, q_out[k], rot, pos, jac_p, jac_w, scratch)
+        pose_jacobian_into(
+            steps, couple, tip_local, tip_rot, q_out[k], rot, pos, jac_p, jac_w, scratch
+        )
         for a in range(3):
             reached[k, a] = pos[a]
 
@@ -227,7 +222,7 @@ def _slerp_one(rot_a, rot_b, t, out, scratch):
     (7, 3) working memory."""
     rel = scratch[0:3]
     step = scratch[3:6]
-    _mul3(rot_a, rot_b, True, rel)
+    mul3(rot_a, rot_b, True, rel)
     ax = rel[2, 1] - rel[1, 2]
     ay = rel[0, 2] - rel[2, 0]
     az = rel[1, 0] - rel[0, 1]
@@ -268,11 +263,11 @@ def _slerp_one(rot_a, rot_b, t, out, scratch):
     step[2, 0] = uz * ux * v - uy * s
     step[2, 1] = uz * uy * v + ux * s
     step[2, 2] = c + uz * uz * v
-    _mul3(rot_a, step, False, out)
+    mul3(rot_a, step, False, out)
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _mul3(a, b, transpose_a, out):
+def mul3(a, b, transpose_a, out):
     """``out = a b`` (``a^T b`` with ``transpose_a``) for 3x3 arrays, in loops: numpy's
     ``@`` in a kernel would allocate and call BLAS for nine products."""
     for i in range(3):

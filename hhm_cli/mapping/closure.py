@@ -31,7 +31,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hhm_cli.model.ik import _carve1, _carve2, _pose_jacobian
+from hhm_cli.model.kernels import carve1, carve2, pose_jacobian_into
 
 LAMBDA_REL = 1e-6
 """Damping of the 3x3 system, relative to its mean eigenvalue: it keeps a near-singular pair
@@ -58,7 +58,7 @@ def memory_size(n_t: int, n_f: int) -> int:
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _tip_jacobian(chain, q, rot, pos, jac_p, jac_w, scratch):
     steps, couple, tip_local, tip_rot = chain[0], chain[1], chain[2], chain[3]
-    _pose_jacobian(steps, couple, tip_local, tip_rot, q, rot, pos, jac_p, jac_w, scratch)
+    pose_jacobian_into(steps, couple, tip_local, tip_rot, q, rot, pos, jac_p, jac_w, scratch)
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
@@ -79,26 +79,26 @@ def close_pair(chain_t, chain_f, q_t, q_f, goal, weight, memory, scratch):
     :func:`memory_size` floats, ``scratch`` the pose kernel's (rows, 3). Returns the gap's
     remaining distance from its goal (m)."""
     n_t, n_f = q_t.shape[0], q_f.shape[0]
-    rot, at = _carve2(memory, 0, 3, 3)
-    p_t, at = _carve1(memory, at, 3)
-    p_f, at = _carve1(memory, at, 3)
-    jt, at = _carve2(memory, at, 3, n_t)
-    jf, at = _carve2(memory, at, 3, n_f)
-    jwt, at = _carve2(memory, at, 3, n_t)
-    jwf, at = _carve2(memory, at, 3, n_f)
-    a, at = _carve2(memory, at, 3, 3)
-    c, at = _carve1(memory, at, 3)
-    y, at = _carve1(memory, at, 3)
-    rhs, at = _carve1(memory, at, 3)
-    aim, at = _carve1(memory, at, 3)
-    free_t, at = _carve1(memory, at, n_t)
-    free_f, at = _carve1(memory, at, n_f)
-    b_t, at = _carve1(memory, at, n_t)
-    b_f, at = _carve1(memory, at, n_f)
-    d_t, at = _carve1(memory, at, n_t)
-    d_f, at = _carve1(memory, at, n_f)
-    x_t, at = _carve1(memory, at, n_t)
-    x_f, at = _carve1(memory, at, n_f)
+    rot, at = carve2(memory, 0, 3, 3)
+    p_t, at = carve1(memory, at, 3)
+    p_f, at = carve1(memory, at, 3)
+    jt, at = carve2(memory, at, 3, n_t)
+    jf, at = carve2(memory, at, 3, n_f)
+    jwt, at = carve2(memory, at, 3, n_t)
+    jwf, at = carve2(memory, at, 3, n_f)
+    a, at = carve2(memory, at, 3, 3)
+    c, at = carve1(memory, at, 3)
+    y, at = carve1(memory, at, 3)
+    rhs, at = carve1(memory, at, 3)
+    aim, at = carve1(memory, at, 3)
+    free_t, at = carve1(memory, at, n_t)
+    free_f, at = carve1(memory, at, n_f)
+    b_t, at = carve1(memory, at, n_t)
+    b_f, at = carve1(memory, at, n_f)
+    d_t, at = carve1(memory, at, n_t)
+    d_f, at = carve1(memory, at, n_f)
+    x_t, at = carve1(memory, at, n_t)
+    x_f, at = carve1(memory, at, n_f)
     lo_t, hi_t, lo_f, hi_f = chain_t[4], chain_t[5], chain_f[4], chain_f[5]
     for j in range(n_t):
         b_t[j] = q_t[j]

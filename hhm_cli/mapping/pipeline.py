@@ -51,15 +51,16 @@ from hhm_cli.build.hull import (
     nearest_on_hull,
 )
 from hhm_cli.mapping.blend import (
-    _blend_with,
-    _mul3,
-    _select_with,
     blend_memory_size,
+    blend_with,
+    mul3,
+    select_with,
 )
 from hhm_cli.mapping.closure import close_pair
 from hhm_cli.mapping.closure import memory_size as closure_memory
 from hhm_cli.model.hand_file import LIMIT_TOL_RAD
-from hhm_cli.model.ik import IkWeights, _carve1, _carve2, _pose
+from hhm_cli.model.ik import IkWeights
+from hhm_cli.model.kernels import carve1, carve2, pose_into
 from hhm_cli.model.kinematics import FingerChain, HandKinematics
 from hhm_cli.model.threads import run_ranges
 
@@ -464,10 +465,10 @@ def _close_the_pinch(
         v = q[max(j_src[t0 + j], 0)] * j_scale[t0 + j] + j_offset[t0 + j]
         q_joint_t[j] = min(max(v, s_lo[t0 + j]), s_hi[t0 + j])
     rot = memory[n_t : n_t + 9].reshape((3, 3))
-    _pose(chain_t[0], chain_t[1], chain_t[2], chain_t[3], q_joint_t, rot, p_q, scratch)
+    pose_into(chain_t[0], chain_t[1], chain_t[2], chain_t[3], q_joint_t, rot, p_q, scratch)
     for a in range(3):
         goal[a] = (1.0 - gain) * p_q[a]
-    _pose(chain_f[0], chain_f[1], chain_f[2], chain_f[3], q_joint_f, rot, p_q, scratch)
+    pose_into(chain_f[0], chain_f[1], chain_f[2], chain_f[3], q_joint_f, rot, p_q, scratch)
     _pair_target(ints, floats, pair, m_pos, ints[6][thumb], c_t, mid)
     for a in range(3):
         goal[a] += gain * c_t[a] - (1.0 - gain) * p_q[a]
@@ -487,7 +488,7 @@ def _master_tips(ints, floats, q, m_rot, m_pos, scratch):
     m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
     for i in range(m_tip_local.shape[0]):
         a, b = m_step_off[i], m_step_off[i + 1]
-        _pose(
+        pose_into(
             m_steps[a:b],
             m_couple[a:b],
             m_tip_local[i],
@@ -569,23 +570,23 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     m_rot = memory[at : at + 9 * n_mf].reshape((n_mf, 3, 3))
     m_pos = memory[at + 9 * n_mf : at + 12 * n_mf].reshape((n_mf, 3))
     at += 12 * n_mf
-    buf, at = _carve1(memory, at, 6 * max_n)
+    buf, at = carve1(memory, at, 6 * max_n)
     rot_map = memory[at : at + 9].reshape((1, 3, 3))  # one row of the blend's (rows, 3, 3)
     at += 9
-    pos_c, at = _carve2(memory, at, 1, 3)
-    target, at = _carve2(memory, at, 1, 3)
-    reached, at = _carve2(memory, at, 1, 3)
-    gain_row, at = _carve1(memory, at, 1)
-    tip_rot, at = _carve2(memory, at, 3, 3)
-    saved_has, at = _carve1(memory, at, 2)
+    pos_c, at = carve2(memory, at, 1, 3)
+    target, at = carve2(memory, at, 1, 3)
+    reached, at = carve2(memory, at, 1, 3)
+    gain_row, at = carve1(memory, at, 1)
+    tip_rot, at = carve2(memory, at, 3, 3)
+    saved_has, at = carve1(memory, at, 2)
     # 3-vectors: the blend's miss, the pair's target shifts and the pinch rounds' tips
-    vectors, at = _carve2(memory, at, 13, 3)
+    vectors, at = carve2(memory, at, 13, 3)
     miss, thumb_miss, thumb_shift, pos_base = vectors[0], vectors[1], vectors[2], vectors[3]
     d_next, tip_pos, d_t, miss_t = vectors[4], vectors[5], vectors[6], vectors[7]
     miss_f, thumb_at, thumb_pq, thumb_c = vectors[8], vectors[9], vectors[10], vectors[11]
     mid = vectors[12]
-    saved_out, at = _carve2(memory, at, 2, max_n)
-    round_q, at = _carve2(memory, at, 2, max_n)
+    saved_out, at = carve2(memory, at, 2, max_n)
+    round_q, at = carve2(memory, at, 2, max_n)
     blend_memory = memory[at:]
     fails, its, tracked, conv, sched = flags
     blend_params = (w_o, w_r, max_iterations, tolerance, strict, switch, False)
@@ -689,7 +690,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 elif is_thumb:  # and in a pinch round the finger's moves the thumb
                     # (in the final blend by k of it: the rounds act as the pair nears k = 1)
                     pos_c[0, a] += thumb_shift[a] * (weight if mode == 2 else 1.0)
-            _mul3(s_orient[fi], m_rot[mf], False, rot_map[0])  # eqs. (18)-(19)
+            mul3(s_orient[fi], m_rot[mf], False, rot_map[0])  # eqs. (18)-(19)
             sa, sb = s_step_off[fi], s_step_off[fi + 1]
             c0, c1 = s_col_lo[fi], s_col_hi[fi]
             n = c1 - c0
@@ -729,7 +730,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 else:
                     b0, b1 = book_off[fi], book_off[fi + 1]
                     book = book_q[book_q_off[fi] : book_q_off[fi + 1]].reshape((b1 - b0, n))
-                    _select_with(
+                    select_with(
                         chain,
                         book_tips[b0:b1],
                         book,
@@ -753,7 +754,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 solve_params = thumb_final if mode == 2 else thumb_blend
             else:
                 solve_params = final_params if mode == 2 else blend_params
-            _blend_with(0, 1, chain, rows_in, solve_params, outs_f, blend_memory, its[:1], conv[:1])
+            blend_with(0, 1, chain, rows_in, solve_params, outs_f, blend_memory, its[:1], conv[:1])
             failures[row] += fails[0]
             # the next frame tracks the first pass's q_C (for the pinching pair too: the
             # rounds then start each frame from what a frame without them would reach, so the
@@ -776,7 +777,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                 thumb_done = True
                 for a in range(3):
                     thumb_at[a] = reached[0, a]
-                _pose(
+                pose_into(
                     s_steps[sa:sb],
                     s_couple[sa:sb],
                     s_tip_local[fi],
@@ -793,7 +794,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                         q_out, q_joint[0], scratch, vectors, blend_memory,
                     )  # fmt: skip
                     ta, tb = s_step_off[first], s_step_off[first + 1]
-                    _pose(
+                    pose_into(
                         s_steps[ta:tb],
                         s_couple[ta:tb],
                         s_tip_local[first],
@@ -811,7 +812,7 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
                         thumb_miss[a] = miss[a]
                 continue
             # pinch rounds: where q_C's tip is, against the unshifted Cartesian target
-            _pose(
+            pose_into(
                 s_steps[sa:sb],
                 s_couple[sa:sb],
                 s_tip_local[fi],

@@ -61,6 +61,15 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from hhm_cli.model.kernels import (
+    carve1,
+    carve2,
+    copy1,
+    copy2,
+    hold_joint,
+    pose_jacobian_into,
+    spd_solve,
+)
 from hhm_cli.model.kinematics import FingerChain
 from hhm_cli.model.threads import run_chunks, workers
 from hhm_cli.model.weights import (  # noqa: F401 (re-exported: the solver's API)
@@ -110,135 +119,6 @@ class IkResult:
 # --------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, nogil=True, _nrt=False)
-def _pose(steps, couple, tip_local, tip_rot_local, q, rot, pos, scratch):
-    """Tip pose of ``T = A_1 Rz(a_1) ... A_n Rz(a_n) B`` (hand frame) into ``rot`` and
-    ``pos``, leaving each joint's origin and axis in rows ``i`` and ``n + i`` of ``scratch``
-    for :func:`_pose_jacobian` (the master side of a frame needs the pose alone).
-
-    The running frame lives in scalars, and ``scratch`` is indexed, never sliced: every array
-    view costs two atomic reference-count operations in compiled code, which were most of a
-    mapped frame's time."""
-    n = steps.shape[0]
-    r00, r01, r02 = steps[0, 0, 0], steps[0, 0, 1], steps[0, 0, 2]
-    r10, r11, r12 = steps[0, 1, 0], steps[0, 1, 1], steps[0, 1, 2]
-    r20, r21, r22 = steps[0, 2, 0], steps[0, 2, 1], steps[0, 2, 2]
-    t0, t1, t2 = steps[0, 0, 3], steps[0, 1, 3], steps[0, 2, 3]
-    for i in range(n):
-        if i > 0:
-            x, y, z = steps[i, 0, 3], steps[i, 1, 3], steps[i, 2, 3]
-            t0, t1, t2 = (
-                t0 + r00 * x + r01 * y + r02 * z,
-                t1 + r10 * x + r11 * y + r12 * z,
-                t2 + r20 * x + r21 * y + r22 * z,
-            )
-            a00, a01, a02 = steps[i, 0, 0], steps[i, 0, 1], steps[i, 0, 2]
-            a10, a11, a12 = steps[i, 1, 0], steps[i, 1, 1], steps[i, 1, 2]
-            a20, a21, a22 = steps[i, 2, 0], steps[i, 2, 1], steps[i, 2, 2]
-            r00, r01, r02 = (
-                r00 * a00 + r01 * a10 + r02 * a20,
-                r00 * a01 + r01 * a11 + r02 * a21,
-                r00 * a02 + r01 * a12 + r02 * a22,
-            )
-            r10, r11, r12 = (
-                r10 * a00 + r11 * a10 + r12 * a20,
-                r10 * a01 + r11 * a11 + r12 * a21,
-                r10 * a02 + r11 * a12 + r12 * a22,
-            )
-            r20, r21, r22 = (
-                r20 * a00 + r21 * a10 + r22 * a20,
-                r20 * a01 + r21 * a11 + r22 * a21,
-                r20 * a02 + r21 * a12 + r22 * a22,
-            )
-        scratch[i, 0], scratch[i, 1], scratch[i, 2] = t0, t1, t2
-        scratch[n + i, 0], scratch[n + i, 1], scratch[n + i, 2] = r02, r12, r22
-        angle = couple[i, 1] * q[int(couple[i, 0])] + couple[i, 2]
-        c_q = np.cos(angle)
-        s_q = np.sin(angle)
-        r00, r01 = c_q * r00 + s_q * r01, c_q * r01 - s_q * r00
-        r10, r11 = c_q * r10 + s_q * r11, c_q * r11 - s_q * r10
-        r20, r21 = c_q * r20 + s_q * r21, c_q * r21 - s_q * r20
-    x, y, z = tip_local[0], tip_local[1], tip_local[2]
-    pos[0] = t0 + r00 * x + r01 * y + r02 * z
-    pos[1] = t1 + r10 * x + r11 * y + r12 * z
-    pos[2] = t2 + r20 * x + r21 * y + r22 * z
-    for b in range(3):
-        x, y, z = tip_rot_local[0, b], tip_rot_local[1, b], tip_rot_local[2, b]
-        rot[0, b] = r00 * x + r01 * y + r02 * z
-        rot[1, b] = r10 * x + r11 * y + r12 * z
-        rot[2, b] = r20 * x + r21 * y + r22 * z
-
-
-@numba.njit(cache=True, nogil=True, _nrt=False)
-def _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch):
-    """Tip pose and geometric Jacobian of ``T = A_1 Rz(a_1) ... A_n Rz(a_n) B`` (hand frame)
-    into the given output arrays, with the joint angles ``a_i = mult_i q[src_i] + off_i`` of
-    the coupling ``couple``, (n, 3) rows ``(src_i, mult_i, off_i)``
-    (:mod:`hhm_cli.model.coupling`; one float array, since numba's parallel kernels do not take
-    tuples that mix integer and float arrays): the Jacobian
-    is with respect to the m drivers ``q`` (chain rule, column ``src_i`` gathers
-    ``mult_i`` times joint i's column). ``scratch`` is (2 n + 7, 3) working memory, passed in
-    so that the IK's inner loop allocates nothing."""
-    n = steps.shape[0]
-    m = q.shape[0]
-    _pose(steps, couple, tip_local, tip_rot_local, q, rot, pos, scratch)
-    for j in range(m):
-        for a in range(3):
-            jac_p[a, j] = 0.0
-            jac_w[a, j] = 0.0
-    for i in range(n):
-        d0 = pos[0] - scratch[i, 0]
-        d1 = pos[1] - scratch[i, 1]
-        d2 = pos[2] - scratch[i, 2]
-        w0, w1, w2 = scratch[n + i, 0], scratch[n + i, 1], scratch[n + i, 2]
-        j = int(couple[i, 0])
-        f = couple[i, 1]
-        jac_w[0, j] += f * w0
-        jac_w[1, j] += f * w1
-        jac_w[2, j] += f * w2
-        jac_p[0, j] += f * (w1 * d2 - w2 * d1)
-        jac_p[1, j] += f * (w2 * d0 - w0 * d2)
-        jac_p[2, j] += f * (w0 * d1 - w1 * d0)
-
-
-@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
-def hold_joint(hess, grad, j):
-    """Take joint j out of a Newton system ``hess step = -grad`` (its step becomes 0): a
-    joint at a bound that the step would push outward is held for that step."""
-    for m in range(hess.shape[0]):
-        hess[j, m] = 0.0
-        hess[m, j] = 0.0
-    hess[j, j] = 1.0
-    grad[j] = 0.0
-
-
-@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
-def _copy1(dst, src):
-    """``dst[:] = src`` without the temporary a slice assignment may make."""
-    for i in range(dst.shape[0]):
-        dst[i] = src[i]
-
-
-@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
-def _copy2(dst, src):
-    """``dst[:, :] = src`` likewise."""
-    for i in range(dst.shape[0]):
-        for j in range(dst.shape[1]):
-            dst[i, j] = src[i, j]
-
-
-@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
-def _carve1(memory, at, n):
-    """``memory[at:at + n]`` and the next offset."""
-    return memory[at : at + n], at + n
-
-
-@numba.njit(cache=True, nogil=True, inline="always", _nrt=False)
-def _carve2(memory, at, rows, cols):
-    """``memory[at:...]`` as a C-contiguous (rows, cols) view, and the next offset."""
-    return memory[at : at + rows * cols].reshape((rows, cols)), at + rows * cols
-
-
 @numba.njit(cache=True, nogil=True)
 def _solve_range(k0, k1, chain, goals, outs):
     """Solve problems k0 .. k1 - 1 (see :func:`solve`), with working memory of its own.
@@ -249,12 +129,12 @@ def _solve_range(k0, k1, chain, goals, outs):
     so that each kernel passes them on in one line.
     """
     memory = np.empty(solve_memory_size(goals[5].shape[1], chain[0].shape[0]))
-    _solve_with(k0, k1, chain, goals, outs, memory)
+    solve_with(k0, k1, chain, goals, outs, memory)
 
 
 @numba.njit(cache=True, nogil=True)
 def solve_memory_size(n, n_model):
-    """Floats of working memory :func:`_solve_with` needs for n drivers and n_model joints."""
+    """Floats of working memory :func:`solve_with` needs for n drivers and n_model joints."""
     rows = 2 * n_model + 7
     size = 9 + 3 + 6 * n + n * n + n + 3 + n + 3 * rows + n * n
     size += n + n * n + n + 3 * n + 3 + n * n  # kept
@@ -263,7 +143,7 @@ def solve_memory_size(n, n_model):
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
-def _solve_with(k0, k1, chain, goals, outs, memory):
+def solve_with(k0, k1, chain, goals, outs, memory):
     """:func:`_solve_range` in the caller's ``memory`` (at least :func:`solve_memory_size`).
 
     Compiled without numba's reference counting (``_nrt=False``): it allocates nothing, and
@@ -278,43 +158,43 @@ def _solve_with(k0, k1, chain, goals, outs, memory):
     m = n if strict and with_secondary else 0  # the strict solver's extra working memory
     rows = 2 * steps.shape[0] + 7
     at = 0
-    rot, at = _carve2(memory, at, 3, 3)
-    pos, at = _carve1(memory, at, 3)
-    jac_p, at = _carve2(memory, at, 3, n)
-    jac_w, at = _carve2(memory, at, 3, n)
-    hess, at = _carve2(memory, at, n, n)
-    grad, at = _carve1(memory, at, n)
-    r_p, at = _carve1(memory, at, 3)
-    q, at = _carve1(memory, at, n)
-    scratch, at = _carve2(memory, at, rows, 3)
-    curvature, at = _carve2(memory, at, n, n)
+    rot, at = carve2(memory, at, 3, 3)
+    pos, at = carve1(memory, at, 3)
+    jac_p, at = carve2(memory, at, 3, n)
+    jac_w, at = carve2(memory, at, 3, n)
+    hess, at = carve2(memory, at, n, n)
+    grad, at = carve1(memory, at, n)
+    r_p, at = carve1(memory, at, 3)
+    q, at = carve1(memory, at, n)
+    scratch, at = carve2(memory, at, rows, 3)
+    curvature, at = carve2(memory, at, n, n)
     model_chain = (steps, couple, tip_local, tip_rot_local, inv_reach)
     work = (rot, pos, jac_p, jac_w, r_p, hess, grad, scratch, curvature)
-    kept_q, at = _carve1(memory, at, n)
-    kept_h, at = _carve2(memory, at, n, n)  # hessian (weighted) or secondary one (strict)
-    kept_g, at = _carve1(memory, at, n)  # gradient, likewise
-    kept_jac, at = _carve2(memory, at, 3, m)  # position Jacobian (strict)
-    kept_r, at = _carve1(memory, at, 3)  # position residual (strict)
-    kept_c, at = _carve2(memory, at, n, n)  # position curvature (weighted)
+    kept_q, at = carve1(memory, at, n)
+    kept_h, at = carve2(memory, at, n, n)  # hessian (weighted) or secondary one (strict)
+    kept_g, at = carve1(memory, at, n)  # gradient, likewise
+    kept_jac, at = carve2(memory, at, 3, m)  # position Jacobian (strict)
+    kept_r, at = carve1(memory, at, 3)  # position residual (strict)
+    kept_c, at = carve2(memory, at, n, n)  # position curvature (weighted)
     kept = (kept_q, kept_h, kept_g, kept_jac, kept_r, kept_c)
-    chol, at = _carve2(memory, at, n, n)  # Cholesky factor (both)
-    step, at = _carve1(memory, at, n)  # step (both)
-    proj, at = _carve2(memory, at, m, m)
-    h2n, at = _carve2(memory, at, m, m)
-    rhs, at = _carve1(memory, at, m)
-    system, at = _carve2(memory, at, m, m)
-    z, at = _carve1(memory, at, m)
+    chol, at = carve2(memory, at, n, n)  # Cholesky factor (both)
+    step, at = carve1(memory, at, n)  # step (both)
+    proj, at = carve2(memory, at, m, m)
+    h2n, at = carve2(memory, at, m, m)
+    rhs, at = carve1(memory, at, m)
+    system, at = carve2(memory, at, m, m)
+    z, at = carve1(memory, at, m)
     buffers = (chol, step, proj, h2n, rhs, system, z)
-    m3, at = _carve2(memory, at, 3, 3)
-    chol3, at = _carve2(memory, at, 3, 3)
-    y3, at = _carve1(memory, at, 3)
-    col3, at = _carve1(memory, at, 3)
-    x3n, at = _carve2(memory, at, 3, m)
+    m3, at = carve2(memory, at, 3, 3)
+    chol3, at = carve2(memory, at, 3, 3)
+    y3, at = carve1(memory, at, 3)
+    col3, at = carve1(memory, at, 3)
+    x3n, at = carve2(memory, at, 3, m)
     buffers3 = (m3, chol3, y3, col3, x3n)
-    free, at = _carve1(memory, at, m)  # 1.0: free, 0.0: frozen (strict)
-    free_s, at = _carve1(memory, at, m)
-    dq_p, at = _carve1(memory, at, m)
-    position_step, at = _carve1(memory, at, m)
+    free, at = carve1(memory, at, m)  # 1.0: free, 0.0: frozen (strict)
+    free_s, at = carve1(memory, at, m)
+    dq_p, at = carve1(memory, at, m)
+    position_step, at = carve1(memory, at, m)
     strict_work = (free, free_s, dq_p, position_step)
     for k in range(k0, k1):
         kr = k if use_rot else 0  # unused terms come as one dummy row
@@ -396,12 +276,12 @@ def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iter
             for j in range(n):
                 hess[i, j] = kept_hess[i, j] + kept_curvature[i, j]
             hess[i, i] += damping
-        if not _spd_solve(hess, grad, chol, step):  # not convex here: Gauss-Newton
+        if not spd_solve(hess, grad, chol, step):  # not convex here: Gauss-Newton
             for i in range(n):
                 for j in range(n):
                     hess[i, j] = kept_hess[i, j]
                 hess[i, i] += damping
-            _spd_solve(hess, grad, chol, step)
+            spd_solve(hess, grad, chol, step)
         for _hold in range(n):  # hold the joints the step pushes outward, until none does
             blocked_any = False
             for j in range(n):
@@ -410,7 +290,7 @@ def _iterate_weighted(model_chain, goal, lo, hi, q, work, kept, memory, max_iter
                     hold_joint(hess, grad, j)
             if not blocked_any:
                 break
-            _spd_solve(hess, grad, chol, step)
+            spd_solve(hess, grad, chol, step)
         moved = 0.0
         for j in range(n):
             new = min(max(q[j] + step[j], lo[j]), hi[j])
@@ -451,11 +331,11 @@ def _iterate_strict(
     e_p, c2 = _model_parts(model_chain, goal, q, work)
     kept_merit = priority * 0.5 * e_p + c2
     kept_e_p = e_p
-    _copy1(q_kept, q)
-    _copy2(kept_h2, hess)
-    _copy1(kept_g2, grad)
-    _copy2(kept_jac, jac_p)
-    _copy1(kept_r, r_p)
+    copy1(q_kept, q)
+    copy2(kept_h2, hess)
+    copy1(kept_g2, grad)
+    copy2(kept_jac, jac_p)
+    copy1(kept_r, r_p)
     extra_p = 0.0  # Levenberg-Marquardt damping of the position step after a failure
     extra_s = 0.0  # and of the secondary step
     iterations = 0
@@ -504,7 +384,7 @@ def _iterate_strict(
         accepted = False
         done = False
         moved = 0.0
-        _copy1(position_step, dq_p)
+        copy1(position_step, dq_p)
         for candidate in range(2):
             trial = step if candidate == 0 else position_step
             finite = True
@@ -532,11 +412,11 @@ def _iterate_strict(
             merit = priority * 0.5 * e_p + c2
             if merit <= kept_merit:
                 kept_merit, kept_e_p = merit, e_p
-                _copy1(q_kept, q)
-                _copy2(kept_h2, hess)
-                _copy1(kept_g2, grad)
-                _copy2(kept_jac, jac_p)
-                _copy1(kept_r, r_p)
+                copy1(q_kept, q)
+                copy2(kept_h2, hess)
+                copy1(kept_g2, grad)
+                copy2(kept_jac, jac_p)
+                copy1(kept_r, r_p)
                 extra_p *= 0.1
                 if candidate == 0:
                     extra_s *= 0.1
@@ -555,7 +435,7 @@ def _iterate_strict(
         elif done:  # a step this small, and none of the null space left untaken
             converged = True
             break
-    _copy1(q, q_kept)
+    copy1(q, q_kept)
     return iterations, converged, kept_e_p, kept_merit - priority * 0.5 * kept_e_p
 
 
@@ -589,7 +469,7 @@ def _primary_step(jac, r_p, free, damping, dq_p, m3, chol3, y3):
     _gram(jac, free, m3)
     for a in range(3):
         m3[a, a] += damping
-    _spd_solve(m3, r_p, chol3, y3)  # y3 = -(J S J^T + lambda)^-1 r_p
+    spd_solve(m3, r_p, chol3, y3)  # y3 = -(J S J^T + lambda)^-1 r_p
     for j in range(dq_p.shape[0]):
         acc = 0.0
         if free[j]:
@@ -614,7 +494,7 @@ def _secondary_step(jac, h2, g2, free, dq_p, mu, step, buffers, buffers3):
         if free[j]:
             for a in range(3):
                 col3[a] = jac[a, j]
-            _spd_solve(m3, col3, chol3, y3)  # y3 = -(J S J^T + eps)^-1 J e_j
+            spd_solve(m3, col3, chol3, y3)  # y3 = -(J S J^T + eps)^-1 J e_j
             for a in range(3):
                 x3n[a, j] = -y3[a]
         else:
@@ -654,7 +534,7 @@ def _secondary_step(jac, h2, g2, free, dq_p, mu, step, buffers, buffers3):
         h2n[i, 0] = acc
     for i in range(n):
         rhs[i] = h2n[i, 0]
-    _spd_solve(system, rhs, chol, z)  # z = -(N H2 N + mu)^-1 N (g2 + H2 dq_p)
+    spd_solve(system, rhs, chol, z)  # z = -(N H2 N + mu)^-1 N (g2 + H2 dq_p)
     for i in range(n):
         acc = dq_p[i]
         for m in range(n):
@@ -667,37 +547,6 @@ def _solve_kernel(chain, goals, outs):
     """All problems on this thread (one frame of a stream: no thread start-up)."""
     n_prob = goals[5].shape[0]
     _solve_range(n_prob - n_prob, n_prob, chain, goals, outs)  # a literal 0: another compile
-
-
-@numba.njit(cache=True, nogil=True, _nrt=False)
-def _spd_solve(a, b, chol, out):
-    """``out = -a^-1 b`` for a symmetric positive definite ``a`` (Cholesky, in scratch
-    ``chol``). The damped Gauss-Newton matrix always is; for 4-6 joints this costs a tenth
-    of a LAPACK call from compiled code, which allocates. Returns False (and a meaningless
-    ``out``) when ``a`` is not positive definite."""
-    n = a.shape[0]
-    ok = True
-    for i in range(n):
-        for j in range(i + 1):
-            acc = a[i, j]
-            for m in range(j):
-                acc -= chol[i, m] * chol[j, m]
-            if i == j:
-                ok = ok and acc > 0.0
-                chol[i, i] = np.sqrt(acc)
-            else:
-                chol[i, j] = acc / chol[j, j]
-    for i in range(n):  # forward: L y = -b
-        acc = -b[i]
-        for m in range(i):
-            acc -= chol[i, m] * out[m]
-        out[i] = acc / chol[i, i]
-    for i in range(n - 1, -1, -1):  # back: L^T x = y
-        acc = out[i]
-        for m in range(i + 1, n):
-            acc -= chol[m, i] * out[m]
-        out[i] = acc / chol[i, i]
-    return ok
 
 
 # inline="always" on the weighted model and its two parts, and on nothing larger: inlined,
@@ -781,7 +630,7 @@ def _position_terms(chain, goal, q, work):
     target_p, box_half = goal[0], goal[7]
     rot, pos, jac_p, jac_w, r_p, hess, grad, scratch = work[:8]
     n = q.shape[0]
-    _pose_jacobian(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
+    pose_jacobian_into(steps, couple, tip_local, tip_rot_local, q, rot, pos, jac_p, jac_w, scratch)
     for a in range(3):
         off = pos[a] - target_p[a]
         keep = 1.0
@@ -909,7 +758,7 @@ def chain_arrays(chain: FingerChain) -> tuple:
 
 
 def scratch_rows(chain: FingerChain) -> int:
-    """Rows of :func:`_pose_jacobian`'s working memory for this chain."""
+    """Rows of :func:`pose_jacobian_into`'s working memory for this chain."""
     return 2 * chain.n_model_joints + 7
 
 
@@ -936,7 +785,7 @@ def pose_jacobian(chain: FingerChain, q: np.ndarray) -> tuple[np.ndarray, np.nda
     jac_p, jac_w = np.empty((3, n)), np.empty((3, n))
     q = np.asarray(q, dtype=float)
     scratch = np.empty((scratch_rows(chain), 3))
-    _pose_jacobian(
+    pose_jacobian_into(
         steps, chain.kernel_coupling, tip_local, tip_rot, q, rot, pos, jac_p, jac_w, scratch
     )
     return rot, pos, np.vstack([jac_p, jac_w])
