@@ -71,8 +71,10 @@ FitOption = Annotated[
     typer.Option(
         "--fit",
         help="Keypoint fit: person (a tracked person's hand shape on the master's proportions, "
-        "contacts kept, a real hand's ranges; the default) or exact (the keypoints' positions "
-        "within the model's limits: keypoints made by the master itself; docs/keypoints.md).",
+        "contacts kept, a real hand's ranges; the default), contact (the same, with a contact "
+        "moved into the pair's master hull, where the mapping transfers it; map and serve) or "
+        "exact (the keypoints' positions within the model's limits: keypoints made by the "
+        "master itself; docs/keypoints.md).",
     ),
 ]
 HandOption = Annotated[
@@ -906,6 +908,15 @@ def fit_cmd(
 
     smoothing = _run(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     fit_options = _run(lambda: fit_options_from(fit, hand_side))
+    if fit_options.into_regions:  # the hulls are a pair's: hhm fit has only a master
+        from hhm_cli.errors import InputDataError
+
+        _fail(
+            InputDataError(
+                "--fit contact moves contacts into a pair's master hulls and hhm fit has no "
+                "pair: use hhm map --input keypoints --fit contact (valid here: person, exact)"
+            )
+        )
     hand = _run(lambda: master_hand(master))
     fitted = _run(lambda: fit_keypoint_file(keypoints, hand, units, smoothing, fit_options))
     header, rows = list(hand.joint_names), fitted.q

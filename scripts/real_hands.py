@@ -23,7 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -152,7 +152,12 @@ def run(rec: Recording, pair_file: Path, args) -> dict:
         options = FitOptions(proportions=args.proportions, contact=contact, side=rec.side)
     if args.fit == "exact":
         options = FitOptions(proportions="observed", contact=None, side=rec.side)
-    fitter = KeypointFitter(mapper.master, LAYOUTS["mediapipe"], 1.0, options=options)
+    if args.contact and args.fit != "exact":
+        options = replace(options, into_regions=True)
+    regions = mapper.master_contact_regions()
+    fitter = KeypointFitter(
+        mapper.master, LAYOUTS["mediapipe"], 1.0, options=options, contact_regions=regions
+    )
     q_master, q_slave, held, worst_res = [], [], 0, []
     t0 = time.perf_counter()
     for i, p in enumerate(points):
@@ -215,6 +220,9 @@ def main() -> None:
     parser.add_argument("--full-mm", type=float, default=30.0)
     parser.add_argument("--free-mm", type=float, default=60.0)
     parser.add_argument("--json", type=Path)
+    parser.add_argument(
+        "--contact", action="store_true", help="--fit contact: contacts moved into the hulls H"
+    )
     args = parser.parse_args()
     recs = load_recordings()
     names = args.recording or list(recs)

@@ -314,8 +314,15 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(
     assert status["rejected"].get("unknown-encoding") == 1
     assert [m.seq for m in got] == [i for i in range(len(frames)) if i != bad_row]
     # the same frames fitted and mapped as a stream, here
-    fitter = KeypointFitter(master, layout, 1e-3, Smoothing(0.002) if smooth else None, fit_options)
     ref = HybridMapper.from_files(seed_build.path)
+    fitter = KeypointFitter(  # as the service builds it: with the pair's contact regions
+        master,
+        layout,
+        1e-3,
+        Smoothing(0.002) if smooth else None,
+        fit_options,
+        ref.master_contact_regions(),
+    )
     expected = []
     from hhm_cli.io.keypoint_csv import read_keypoint_csv
 
@@ -325,7 +332,14 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(
             expected.append(ref.map(fitter.fit(f, time_s=next(stamps)).q).q_slave)
     assert np.abs(np.array([m.position for m in got]) - np.array(expected)).max() < 1e-9
     if smooth:  # the stamps were the time steps: the same frames evenly spaced fit otherwise
-        even = KeypointFitter(master, layout, 1e-3, Smoothing(0.002, rate_hz=1.0))
+        even = KeypointFitter(
+            master,
+            layout,
+            1e-3,
+            Smoothing(0.002, rate_hz=1.0),
+            FitOptions(),
+            ref.master_contact_regions(),
+        )
         frames_sent = [f for i, f in enumerate(read_keypoint_csv(src).points) if i != bad_row]
         other = np.array([ref.map(even.fit(f).q).q_slave for f in frames_sent])
         assert np.abs(other - np.array(expected)).max() > 1e-3

@@ -576,8 +576,10 @@ def test_a_tracker_s_pose_array_drives_keypoint_input(seed_build, seed_mapper):
         client.close()
         svc.stop()
     assert status["rejected"]["wrong-length"] == 1
-    fitter = KeypointFitter(seed_mapper.master, LAYOUTS["webxr"], 1.0, None, FitOptions())
     ref = HybridMapper.from_files(seed_build.path)
+    fitter = KeypointFitter(  # as the service builds it: with the pair's contact regions
+        seed_mapper.master, LAYOUTS["webxr"], 1.0, None, FitOptions(), ref.master_contact_regions()
+    )
     expected = np.array([ref.map(fitter.fit(f).q).q_slave for f in frames])
     assert np.abs(np.array([m.position for m in got]) - expected).max() < 1e-9
 

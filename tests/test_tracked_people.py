@@ -404,3 +404,76 @@ def test_bad_numpy_recordings_are_one_line(tmp_path):
     (tmp_path / "pickled.npy").write_bytes(b"\x93NUMPY garbage")
     result = CliRunner().invoke(app, ["fit", str(tmp_path / "pickled.npy")])
     assert result.exit_code == 2 and "not a .npy array" in result.output
+
+
+def test_a_contact_region_moves_a_point_onto_its_ray_inside():
+    """ContactRegion on a hand-made hull, a 20 mm cube about (0.1, 0, 0): a point 30 mm out
+    along +x moves to 0.98 of the way to the face (x = 0.1 + 0.0098), one inside does not
+    move, and one out along a diagonal keeps its direction from the centroid."""
+    from hhm_cli.build.hull import convex_hull
+    from hhm_cli.fitting.contact import ContactRegion
+
+    c = np.array([0.1, 0.0, 0.0])
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * 0.01
+    hull = convex_hull(c + corners)
+    region = ContactRegion.of_hull(hull.equations, c)
+    point = c + np.array([0.03, 0.0, 0.0])
+    expected = c + np.array([0.0098, 0.0, 0.0])
+    np.testing.assert_allclose(point + region.shift_into(point), expected, atol=1e-15)
+    assert not region.shift_into(c + np.array([0.005, -0.009, 0.0])).any()
+    diagonal = c + np.array([0.02, 0.04, 0.0])  # the y face limits it: 0.98 * 0.01 / 0.04
+    moved = diagonal + region.shift_into(diagonal)
+    np.testing.assert_allclose(moved - c, (diagonal - c) * 0.98 * 0.01 / 0.04, atol=1e-15)
+
+
+def test_a_labelled_little_contact_moves_into_the_master_s_region(seed_build, tmp_path):
+    """handy.js ASL 6 (the thumb on the little tip, a labelled contact of a real Quest user)
+    through ``hhm map --input keypoints --fit contact``: the paradigmatic master cannot touch
+    the little where the person does, so fitted as it is (the default fit) the contact lies
+    outside the pair's master hull and the UB Hand's thumb and little stay about 100 mm apart
+    (k = 0). ``--fit contact`` moves the contact into the hull: measured by the test's own
+    DH FK of the slave, its gap closes by more than a third (not yet to the person's + 5 mm:
+    docs/keypoints.md). ASL 9 / 8 / 7 still close within the person's + 5 mm."""
+    poses = handy("right")
+    names = ["asl 9", "asl 8", "asl 7", "asl 6"]
+    src = tmp_path / "asl.csv"
+    _csv(src, WEBXR, np.array([poses[n] for n in names]))
+    out = tmp_path / "slave.csv"
+    res = CliRunner().invoke(
+        app,
+        ["map", str(src), "--input", "keypoints", "--fit", "contact", "--artifact",
+         str(seed_build.path), "-o", str(out), "--pair", str(HANDS / "paradigmatic_ubhand.yaml")],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    lines = out.read_text().splitlines()
+    header = lines[0].split(",")
+    slave = load_hand(HANDS / "ubhand.yaml")
+    order = [j.name for f in slave.fingers for j in f.joints]
+    rows = [dict(zip(header, map(float, ln.split(",")))) for ln in lines[1:]]
+    gaps = {}
+    for name, row in zip(names, rows):
+        tips = dh_tips_m(HANDS / "ubhand.yaml", np.array([row[j] for j in order]))
+        finger = ASL[name]
+        gaps[finger] = float(np.linalg.norm(tips["thumb"] - tips[finger]) * 1e3)
+        if finger != "little":
+            assert gaps[finger] <= person_gap_mm(poses[name], finger) + SLACK_MM, gaps
+    from hhm_cli.mapping.mapper import HybridMapper
+
+    mapper = HybridMapper.from_files(seed_build.path, HANDS / "paradigmatic_ubhand.yaml")
+    fitter = KeypointFitter(mapper.master, WEBXR, options=FitOptions())  # no regions
+    tips = dh_tips_m(HANDS / "ubhand.yaml", mapper.map(fitter.fit(poses["asl 6"]).q).q_slave)
+    as_fitted = float(np.linalg.norm(tips["thumb"] - tips["little"]) * 1e3)
+    assert as_fitted > 80.0  # the failure this answers
+    assert gaps["little"] < as_fitted * 2 / 3, (gaps, as_fitted)
+
+
+def test_fit_alone_refuses_the_contact_fit_it_cannot_do(tmp_path):
+    """``--fit contact`` needs a pair's hulls; ``hhm fit`` has a master only, so it says so in
+    one line and writes nothing, rather than fitting as ``person`` without a word."""
+    src = tmp_path / "right.csv"
+    _csv(src, WEBXR, np.array(list(handy("right").values()))[:3])
+    out = tmp_path / "q.csv"
+    res = CliRunner().invoke(app, ["fit", str(src), "--fit", "contact", "-o", str(out)])
+    assert res.exit_code == 2
+    assert "hhm map --input keypoints --fit contact" in res.output
+    assert res.output.count("\n") == 1 and not out.exists()

@@ -55,3 +55,44 @@ class ContactRule:
             return 0.0
         t = (self.free_m - distance_m) / (self.free_m - self.full_m)
         return t * t * (3.0 - 2.0 * t)
+
+
+INSIDE = 0.98
+"""Where a contact outside its region is moved: onto the ray from the region's centroid,
+this fraction of the way to the boundary (for a region 60 mm across, about 1 mm inside)."""
+
+
+@dataclass(frozen=True)
+class ContactRegion:
+    """The region where the master's thumb and one finger tip can touch: the pair's master
+    hull H of eq. (7) (the build's contact set), as its centroid g and its facets scaled by
+    their distance from g (the gauge ``sigma(x) = max_j n_j . (x - g) / r_j``: at most 1
+    inside H).
+
+    Why the fit needs it: a person touches thumb and finger where the master model cannot
+    (its proportions and its thumb are a model's). Fitted there, the master's tips come
+    close but lie outside H, where k = 0 and the slave follows the joint map however close
+    they are: on the shared recordings most of the approaches that failed were of this kind
+    (docs/keypoints.md). Near a contact the fit therefore moves the contact into H (the
+    person's tip vector kept): the master touches where it can, and the mapping transfers
+    the touch."""
+
+    centroid_m: np.ndarray
+    gauge_normals: np.ndarray
+    """(F, 3) ``n_j / r_j``."""
+
+    @classmethod
+    def of_hull(cls, equations: np.ndarray, centroid_m: np.ndarray) -> ContactRegion:
+        dist = -(equations[:, :3] @ centroid_m + equations[:, 3])
+        if (dist <= 0).any():
+            raise InputDataError("a contact region's centroid is not inside its hull")
+        return cls(np.asarray(centroid_m, float), equations[:, :3] / dist[:, None])
+
+    def shift_into(self, point_m: np.ndarray) -> np.ndarray:
+        """(3,) the move that brings ``point_m`` to :data:`INSIDE` of the way from the
+        centroid to the boundary along its ray, or zeros when it is that far inside."""
+        offset = point_m - self.centroid_m
+        sigma = float((self.gauge_normals @ offset).max())
+        if sigma <= INSIDE:
+            return np.zeros(3)
+        return offset * (INSIDE / sigma - 1.0)

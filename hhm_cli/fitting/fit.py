@@ -22,12 +22,13 @@ The operator's own segment lengths come from :mod:`hhm_cli.fitting.calibrate`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from hhm_cli.errors import InputDataError
-from hhm_cli.fitting.contact import ContactRule
+from hhm_cli.fitting.contact import ContactRegion, ContactRule
 from hhm_cli.fitting.layouts import Layout
 from hhm_cli.fitting.side import SideCheck, chirality_score, palm_axes
 from hhm_cli.fitting.solver import finger_tip, fit_points
@@ -94,6 +95,13 @@ class FitOptions:
     (:mod:`hhm_cli.fitting.contact`); None: as fitted."""
     side: str = "right"
     """The hand the keypoints are of. A side other than the master's is mirrored onto it."""
+    into_regions: bool = False
+    """Near a contact, move it into the pair's master hull H, where the mapping's k reaches
+    it (:class:`~hhm_cli.fitting.contact.ContactRegion`; only where the fitter was given the
+    pair's regions). Not the default: on the judged recordings it closed more of the
+    person's contacts on the slaves, but it bends the fit of exact keypoints (the master's
+    own motion) by up to 0.15 rad during approaches, and the slave stepped over 0.5 rad in
+    about 20 % more frames (docs/keypoints.md)."""
     limits: str = "person"
     """``person``: a finger's ``person_limits`` where its hand file has them (a real hand's
     range of motion; the master's are a model's: the paradigmatic thumb cannot oppose the
@@ -116,16 +124,18 @@ class FitOptions:
         return cls(proportions="observed", contact=None, limits="model")
 
 
-FITS = ("person", "exact")
+FITS = ("person", "exact", "contact")
 
 
 def fit_options_from(fit: str = "person", hand: str = "right") -> FitOptions:
     """The command line's ``--fit`` and ``--hand``: ``person`` (the defaults, for a tracked
-    person) or ``exact`` (:meth:`FitOptions.exact`), of the hand given."""
+    person), ``contact`` (the same, with contacts moved into the pair's master hulls:
+    :attr:`FitOptions.into_regions`) or ``exact`` (:meth:`FitOptions.exact`), of the hand
+    given."""
     if fit not in FITS:
         raise InputDataError(f"unknown fit '{fit}' (valid: {', '.join(FITS)})")
-    base = FitOptions(side=hand) if fit == "person" else FitOptions.exact()
-    return replace(base, side=hand)
+    base = FitOptions() if fit in ("person", "contact") else FitOptions.exact()
+    return replace(base, side=hand, into_regions=fit == "contact")
 
 
 @dataclass(frozen=True)
@@ -189,8 +199,14 @@ class KeypointFitter:
         unit_m: float = 1.0,
         smoothing: Smoothing | None = None,
         options: FitOptions = FitOptions(),
+        contact_regions: Mapping[str, ContactRegion] | None = None,
     ) -> None:
+        """``contact_regions``: per master finger, where its tip and the thumb's can touch
+        (the pair's master hulls: ``HybridMapper.master_contact_regions``); near a contact
+        the fit moves the contact into it (:class:`ContactRegion`). None: the contact stays
+        where the person's is (``hhm fit``, which knows no pair)."""
         self.master = master
+        self._regions = dict(contact_regions or {}) if options.into_regions else {}
         self.layout = layout
         self.unit_m = unit_m
         self.options = options
@@ -507,15 +523,40 @@ class KeypointFitter:
         anchor = self._met if self._met is not None else q.copy()
         for _ in range(MEET_ROUNDS):
             miss = {r: wanted[r] - (tips["thumb"] - tips[r]) for r in close}
-            if max(float(np.linalg.norm(m)) for m in miss.values()) < MEET_TOLERANCE_M:
-                return
             thumb_goal = tips["thumb"] + sum(miss.values()) / (1 + len(close))
+            shift = self._into_regions(thumb_goal, wanted, weights, close)
+            if (
+                max(float(np.linalg.norm(m)) for m in miss.values()) < MEET_TOLERANCE_M
+                and float(np.linalg.norm(shift)) < MEET_TOLERANCE_M
+            ):
+                return
+            thumb_goal = thumb_goal + shift
             goals = {"thumb": thumb_goal, **{r: thumb_goal - wanted[r] for r in close}}
             for r, goal in goals.items():
                 target = targets[r].copy()
                 target[-1] = goal
                 self._refit(by_role[r], q, target, anchor)
                 tips[r] = self._tip(r, q)
+
+    def _into_regions(
+        self,
+        thumb_goal: np.ndarray,
+        wanted: dict[str, np.ndarray],
+        weights: dict[str, float],
+        close: list[str],
+    ) -> np.ndarray:
+        """The move of every goal that brings the closest pair's contact (the midpoint of
+        its thumb and finger goals) into that pair's region, times the square of the pair's
+        weight, so that it fades in with the approach with a flat start. The closest pair
+        alone: the thumb can touch one region at a time, and an average of several pairs'
+        moves closed fewer contacts and stepped more on the development recordings (glove,
+        Leap pinch-57fps: docs/keypoints.md), and so did moving both tips in rather than
+        their midpoint (k of eq. 11 is the lesser of the two tips')."""
+        near = [r for r in close if r in self._regions]
+        if not near:
+            return np.zeros(3)
+        r = min(near, key=lambda role: float(np.linalg.norm(wanted[role])))
+        return weights[r] ** 2 * self._regions[r].shift_into(thumb_goal - 0.5 * wanted[r])
 
     def _tip(self, role: str, q: np.ndarray) -> np.ndarray:
         finger = self._by_role[role]

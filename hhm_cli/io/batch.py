@@ -204,7 +204,9 @@ def map_keypoint_stream(
         raise InputDataError(f"unknown unit '{units}' (valid: {', '.join(UNITS)})")
     reader = KeypointCsvReader(stream, source)
     fit = options.fit if options.fit is not None else FitOptions()
-    fitter = KeypointFitter(mapper.master, reader.layout, UNITS[units], smoothing, fit)
+    fitter = KeypointFitter(
+        mapper.master, reader.layout, UNITS[units], smoothing, fit, mapper.master_contact_regions()
+    )
     period = 1.0 / smoothing.rate_hz if smoothing is not None else 0.0
     header = output_header(mapper, with_gains, actuated_only)
     if with_gains:

@@ -312,8 +312,11 @@ class MappingService:
             from hhm_cli.fitting.fit import FitOptions, KeypointFitter
 
             fit = fit_options if fit_options is not None else FitOptions()
+            regions = mapper.master_contact_regions()
             self._fitters = {
-                name: KeypointFitter(mapper.master, layout, UNITS[keypoint_units], smoothing, fit)
+                name: KeypointFitter(
+                    mapper.master, layout, UNITS[keypoint_units], smoothing, fit, regions
+                )
                 for name, layout in LAYOUTS.items()
             }
         self._lag_periods = LAG_PERIODS if max_lag_s is None else 0.0

@@ -40,6 +40,7 @@ from hhm_cli.build.artifact import Artifact, read_artifact
 from hhm_cli.build.frames import CartesianMap, orientation_map
 from hhm_cli.build.hull import RadialTransition
 from hhm_cli.errors import ArtifactError, InputDataError
+from hhm_cli.fitting.contact import ContactRegion
 from hhm_cli.mapping import pipeline
 from hhm_cli.mapping.blend import orientation_targets
 from hhm_cli.mapping.pipeline import FingerRuntime, PairRuntime
@@ -292,6 +293,15 @@ class HybridMapper:
         """``q_slave`` rows in :meth:`output_joint_names` order (followers from their drivers,
         exactly: :mod:`hhm_cli.model.coupling`)."""
         return q_slave if actuated_only else self.slave.expand(q_slave)
+
+    def master_contact_regions(self) -> dict[str, ContactRegion]:
+        """Per master finger, where its tip and the master thumb's can touch: its pair's
+        master hull H and centroid (eqs. 7-8), for the keypoint fit to keep a person's
+        contact inside (:class:`hhm_cli.fitting.contact.ContactRegion`)."""
+        return {
+            p.master_finger: ContactRegion.of_hull(p.master.hull.equations, p.master.centroid_m)
+            for p in self.artifact.pairs
+        }
 
     @property
     def pair_runtimes(self) -> tuple[PairRuntime, ...]:
