@@ -128,6 +128,33 @@ class CsvRecords:
             raise InputDataError(f"{self.source}: line {line}: {problem}") from None
 
 
+def numbers_of(
+    cells: list[str], columns: Sequence[int], header: Sequence[str], source: str, line: int
+) -> np.ndarray:
+    """The finite numbers of one CSV record's ``columns``, in that order; a record of another
+    length than the header, or a cell that is not a finite number, raises naming the source,
+    the line and the column (the joint and the glove readers share it)."""
+    if len(cells) != len(header):
+        raise InputDataError(
+            f"{source}: line {line}: {len(cells)} cells, the header has {len(header)}"
+        )
+    out = np.empty(len(columns))
+    for k, col in enumerate(columns):
+        text = cells[col].strip()
+        try:
+            value = float(text)
+        except ValueError:
+            raise InputDataError(
+                f"{source}: line {line}, column '{header[col]}': '{text}' is not a number"
+            ) from None
+        if not math.isfinite(value):
+            raise InputDataError(
+                f"{source}: line {line}, column '{header[col]}': {text} is not finite"
+            )
+        out[k] = value
+    return out
+
+
 class JointCsvReader:
     """Reads a joint CSV row by row, reordering columns to ``expected`` names.
 
@@ -167,26 +194,7 @@ class JointCsvReader:
 
     def parse(self, cells: list[str], line: int) -> np.ndarray:
         """Values of one row in the expected order; raises naming line and column."""
-        if len(cells) != len(self.header):
-            raise InputDataError(
-                f"{self.source}: line {line}: {len(cells)} cells, the header has {len(self.header)}"
-            )
-        out = np.empty(len(self._order))
-        for k, col in enumerate(self._order):
-            text = cells[col].strip()
-            try:
-                value = float(text)
-            except ValueError:
-                raise InputDataError(
-                    f"{self.source}: line {line}, column '{self.header[col]}': "
-                    f"'{text}' is not a number"
-                ) from None
-            if not math.isfinite(value):
-                raise InputDataError(
-                    f"{self.source}: line {line}, column '{self.header[col]}': {text} is not finite"
-                )
-            out[k] = value
-        return out
+        return numbers_of(cells, self._order, self.header, self.source, line)
 
     def rows(
         self,

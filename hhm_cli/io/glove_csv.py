@@ -7,7 +7,6 @@ read (a time stamp, the other hand's channels) are ignored.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +16,7 @@ import numpy as np
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.glove import GloveMap, channel_columns
-from hhm_cli.io.csvio import CsvRecords, format_row
+from hhm_cli.io.csvio import CsvRecords, format_row, numbers_of
 
 
 @dataclass(frozen=True)
@@ -57,25 +56,7 @@ def convert_glove_stream(
     columns = channel_columns(glove, header, source)
 
     def parse(cells: list[str], line: int) -> np.ndarray:
-        if len(cells) != len(header):
-            raise InputDataError(
-                f"{source}: line {line}: {len(cells)} cells, the header has {len(header)}"
-            )
-        values = np.empty(len(columns))
-        for k, col in enumerate(columns):
-            text = cells[col].strip()
-            try:
-                value = float(text)
-            except ValueError:
-                raise InputDataError(
-                    f"{source}: line {line}, column '{header[col]}': '{text}' is not a number"
-                ) from None
-            if not math.isfinite(value):
-                raise InputDataError(
-                    f"{source}: line {line}, column '{header[col]}': {text} is not finite"
-                )
-            values[k] = value
-        return values
+        return numbers_of(cells, columns, header, source, line)
 
     out.write(",".join(glove.joint_names) + "\n")
     frames = 0
