@@ -58,6 +58,80 @@ from hhm_cli.mapping.blend import (
 )
 from hhm_cli.mapping.closure import close_pair
 from hhm_cli.mapping.closure import memory_size as closure_memory
+from hhm_cli.mapping.slots import (
+    F_BOOK_Q,
+    F_BOOK_TIPS,
+    F_CART_LINEAR,
+    F_CART_OFFSET,
+    F_CART_ROTATION,
+    F_COUNT,
+    F_G_CENTROID,
+    F_G_NORMALS,
+    F_H_EQ,
+    F_J_OFFSET,
+    F_J_SCALE,
+    F_M_COUPLE,
+    F_M_HI,
+    F_M_LO,
+    F_M_STEPS,
+    F_M_TIP_LOCAL,
+    F_M_TIP_ROT,
+    F_P_SCALE,
+    F_PULL_EQUATIONS,
+    F_PULL_VERTICES,
+    F_R_NODES,
+    F_R_POLY,
+    F_R_WEIGHTS,
+    F_S_COUPLE,
+    F_S_HI,
+    F_S_INV_REACH,
+    F_S_LO,
+    F_S_ORIENT,
+    F_S_STEPS,
+    F_S_TIP_LOCAL,
+    F_S_TIP_ROT,
+    I_BOOK_OFF,
+    I_BOOK_Q_OFF,
+    I_COUNT,
+    I_G_FACETS,
+    I_G_START,
+    I_H_INNER,
+    I_H_OUTER,
+    I_J_SRC,
+    I_M_COL_HI,
+    I_M_COL_LO,
+    I_M_STEP_OFF,
+    I_P_FINGER,
+    I_P_GAUGE,
+    I_P_KEEP_SEPARATION,
+    I_P_KIND,
+    I_P_PULL,
+    I_P_THUMB,
+    I_PULL_FACE_OFF,
+    I_PULL_FACES,
+    I_R_OFF,
+    I_S_COL_HI,
+    I_S_COL_LO,
+    I_S_MASTER,
+    I_S_PAIR,
+    I_S_STEP_OFF,
+    K_COUNT,
+    K_GAUGE_CELLS,
+    K_INSIDE_TOL,
+    K_JOINT_CLOSURE,
+    K_LIMIT_TOL,
+    K_MAX_ITERATIONS,
+    K_PINCH_ROUNDS,
+    K_PINCH_STOP,
+    K_SELECT_ITERATIONS,
+    K_STRICT,
+    K_SWITCH,
+    K_TOLERANCE,
+    K_TRACK,
+    K_W_ORIENTATION,
+    K_W_ORIENTATION_THUMB,
+    K_W_POSTURE,
+)
 from hhm_cli.model.hand_file import LIMIT_TOL_RAD
 from hhm_cli.model.ik import IkWeights
 from hhm_cli.model.kernels import carve1, carve2, pose_into
@@ -284,6 +358,7 @@ def pack(
         stacked(pull_vertices, (0, 3)),
         stacked(pull_equations, (0, 4)),
     )
+    assert len(ints) == I_COUNT and len(floats) == F_COUNT  # hhm_cli/mapping/slots.py
     return Packed(
         ints=ints,
         floats=floats,
@@ -305,10 +380,11 @@ def kernel_params(
     thumb_orientation_weight: float | None = None,
     joint_closure: bool = False,
 ):
-    """The scalar parameters of :func:`map_range`, in its order (the thumb's orientation
-    weight: ``weights.orientation`` unless given; last, ``mapping.pinch_closure: joint``)."""
+    """The scalar parameters of :func:`map_range`, in the order of the ``K_`` slots of
+    :mod:`hhm_cli.mapping.slots` (the thumb's orientation weight: ``weights.orientation``
+    unless given)."""
     thumb_w = weights.orientation if thumb_orientation_weight is None else thumb_orientation_weight
-    return (
+    params = (
         float(weights.orientation),
         float(weights.posture),
         int(max_iterations),
@@ -325,6 +401,8 @@ def kernel_params(
         float(thumb_w),
         bool(joint_closure),
     )
+    assert len(params) == K_COUNT  # hhm_cli/mapping/slots.py
+    return params
 
 
 def new_outputs(packed: Packed, rows: int) -> tuple:
@@ -361,11 +439,21 @@ def _plane_distance(equations, lo, hi, x):
 @numba.njit(cache=True, nogil=True)
 def _transition(ints, floats, params, p, x):
     """f of eq. (10) with the cases of eq. (17) for pair p at the master tip x."""
-    p_kind, p_gauge, g_start, g_facets = ints[12], ints[13], ints[15], ints[16]
-    r_off, h_inner, h_outer = ints[17], ints[18], ints[19]
-    p_scale, g_normals, g_centroid = floats[14], floats[17], floats[18]
-    r_nodes, r_weights, r_poly, h_eq = floats[19], floats[20], floats[21], floats[22]
-    cells, inside_tol = params[8], params[10]
+    p_kind, p_gauge, g_start, g_facets = (
+        ints[I_P_KIND],
+        ints[I_P_GAUGE],
+        ints[I_G_START],
+        ints[I_G_FACETS],
+    )
+    r_off, h_inner, h_outer = ints[I_R_OFF], ints[I_H_INNER], ints[I_H_OUTER]
+    p_scale, g_normals, g_centroid = floats[F_P_SCALE], floats[F_G_NORMALS], floats[F_G_CENTROID]
+    r_nodes, r_weights, r_poly, h_eq = (
+        floats[F_R_NODES],
+        floats[F_R_WEIGHTS],
+        floats[F_R_POLY],
+        floats[F_H_EQ],
+    )
+    cells, inside_tol = params[K_GAUGE_CELLS], params[K_INSIDE_TOL]
     if p_kind[p] == 0:  # radial: clip((s - sigma) / (s - 1), 0, 1), sigma the gauge of H
         g = p_gauge[p]
         c = g_centroid[g]
@@ -394,16 +482,22 @@ def _transition(ints, floats, params, p, x):
 def _cartesian(ints, floats, pair, x, out):
     """The Cartesian target of master tip ``x`` under pair ``pair`` (eqs. 22-23), pulled onto
     the nearest point of the slave hull where the pair says so, into ``out`` (3,)."""
-    cart_linear, cart_offset = floats[15], floats[16]
+    cart_linear, cart_offset = floats[F_CART_LINEAR], floats[F_CART_OFFSET]
     for a in range(3):
         acc = cart_offset[pair, a]
         for b in range(3):
             acc += cart_linear[pair, a, b] * x[b]
         out[a] = acc
-    g = ints[14][pair]
+    g = ints[I_P_PULL][pair]
     if g >= 0:
-        f0, f1 = ints[22][g], ints[22][g + 1]
-        nearest_on_hull(floats[28], ints[23][f0:f1], floats[29][f0:f1], out, out)
+        f0, f1 = ints[I_PULL_FACE_OFF][g], ints[I_PULL_FACE_OFF][g + 1]
+        nearest_on_hull(
+            floats[F_PULL_VERTICES],
+            ints[I_PULL_FACES][f0:f1],
+            floats[F_PULL_EQUATIONS][f0:f1],
+            out,
+            out,
+        )
 
 
 @numba.njit(cache=True, nogil=True, _nrt=False)
@@ -412,14 +506,14 @@ def _pair_target(ints, floats, pair, m_pos, tip, out, mid):
     pair ``pair`` into ``out``: :func:`_cartesian` of it, or, where the pair keeps the
     separation (``mapping.separation: kept``), :func:`_cartesian` of the pair's midpoint
     plus the tip's rotated, unscaled offset from it. ``mid`` (3,) is scratch."""
-    if ints[21][pair] == 0:
+    if ints[I_P_KEEP_SEPARATION][pair] == 0:
         _cartesian(ints, floats, pair, m_pos[tip], out)
         return
-    t, f = ints[10][pair], ints[11][pair]
+    t, f = ints[I_P_THUMB][pair], ints[I_P_FINGER][pair]
     for a in range(3):
         mid[a] = 0.5 * (m_pos[t, a] + m_pos[f, a])
     _cartesian(ints, floats, pair, mid, out)
-    rot = floats[27][pair]
+    rot = floats[F_CART_ROTATION][pair]
     for a in range(3):
         acc = 0.0
         for b in range(3):
@@ -430,16 +524,16 @@ def _pair_target(ints, floats, pair, m_pos, tip, out, mid):
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _chain_of(ints, floats, fi):
     """Slave finger ``fi`` as the IK's chain tuple (:func:`hhm_cli.model.ik.chain_arrays`)."""
-    sa, sb = ints[3][fi], ints[3][fi + 1]
-    c0, c1 = ints[4][fi], ints[5][fi]
+    sa, sb = ints[I_S_STEP_OFF][fi], ints[I_S_STEP_OFF][fi + 1]
+    c0, c1 = ints[I_S_COL_LO][fi], ints[I_S_COL_HI][fi]
     return (
-        floats[4][sa:sb],
-        floats[5][sa:sb],
-        floats[6][fi],
-        floats[7][fi],
-        floats[8][c0:c1],
-        floats[9][c0:c1],
-        floats[10][fi],
+        floats[F_S_STEPS][sa:sb],
+        floats[F_S_COUPLE][sa:sb],
+        floats[F_S_TIP_LOCAL][fi],
+        floats[F_S_TIP_ROT][fi],
+        floats[F_S_LO][c0:c1],
+        floats[F_S_HI][c0:c1],
+        floats[F_S_INV_REACH][fi],
     )
 
 
@@ -453,11 +547,11 @@ def _close_the_pinch(
     ``(1 - k)`` that of the joint-mapped tips plus ``k`` that of the Cartesian ones; the
     thumb's and the finger's outputs are moved in place. ``q_joint_f``: the finger's joint
     map; ``vectors`` rows 4-7 are free here."""
-    j_src, j_scale, j_offset = ints[20], floats[23], floats[24]
-    s_lo, s_hi = floats[8], floats[9]
+    j_src, j_scale, j_offset = ints[I_J_SRC], floats[F_J_SCALE], floats[F_J_OFFSET]
+    s_lo, s_hi = floats[F_S_LO], floats[F_S_HI]
     chain_t, chain_f = _chain_of(ints, floats, thumb), _chain_of(ints, floats, finger)
-    t0, t1 = ints[4][thumb], ints[5][thumb]
-    f0, f1 = ints[4][finger], ints[5][finger]
+    t0, t1 = ints[I_S_COL_LO][thumb], ints[I_S_COL_HI][thumb]
+    f0, f1 = ints[I_S_COL_LO][finger], ints[I_S_COL_HI][finger]
     goal, p_q, c_t, mid = vectors[4], vectors[5], vectors[6], vectors[7]
     n_t = t1 - t0
     q_joint_t = memory[:n_t]
@@ -469,10 +563,10 @@ def _close_the_pinch(
     for a in range(3):
         goal[a] = (1.0 - gain) * p_q[a]
     pose_into(chain_f[0], chain_f[1], chain_f[2], chain_f[3], q_joint_f, rot, p_q, scratch)
-    _pair_target(ints, floats, pair, m_pos, ints[6][thumb], c_t, mid)
+    _pair_target(ints, floats, pair, m_pos, ints[I_S_MASTER][thumb], c_t, mid)
     for a in range(3):
         goal[a] += gain * c_t[a] - (1.0 - gain) * p_q[a]
-    _pair_target(ints, floats, pair, m_pos, ints[6][finger], c_t, mid)
+    _pair_target(ints, floats, pair, m_pos, ints[I_S_MASTER][finger], c_t, mid)
     for a in range(3):
         goal[a] -= gain * c_t[a]
     close_pair(
@@ -484,8 +578,13 @@ def _close_the_pinch(
 @numba.njit(cache=True, nogil=True, _nrt=False)
 def _master_tips(ints, floats, q, m_rot, m_pos, scratch):
     """Every master finger's tip pose for the master joints ``q`` (step 1)."""
-    m_step_off, m_col_lo, m_col_hi = ints[0], ints[1], ints[2]
-    m_steps, m_couple, m_tip_local, m_tip_rot = floats[0], floats[1], floats[2], floats[3]
+    m_step_off, m_col_lo, m_col_hi = ints[I_M_STEP_OFF], ints[I_M_COL_LO], ints[I_M_COL_HI]
+    m_steps, m_couple, m_tip_local, m_tip_rot = (
+        floats[F_M_STEPS],
+        floats[F_M_COUPLE],
+        floats[F_M_TIP_LOCAL],
+        floats[F_M_TIP_ROT],
+    )
     for i in range(m_tip_local.shape[0]):
         a, b = m_step_off[i], m_step_off[i + 1]
         pose_into(
@@ -515,12 +614,12 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
     """Map rows k0 .. k1 - 1 of ``q_master`` (steps of the module docstring), tracking q_C
     across them in ``state`` when ``params`` say so. Allocates the working memory, once per
     call, for :func:`_map_rows`."""
-    n_mf = floats[2].shape[0]
-    max_steps = max(floats[0].shape[0], floats[4].shape[0])
+    n_mf = floats[F_M_TIP_LOCAL].shape[0]
+    max_steps = max(floats[F_M_STEPS].shape[0], floats[F_S_STEPS].shape[0])
     max_n = state[0].shape[1]
     max_model = 1
-    for fi in range(ints[3].shape[0] - 1):
-        max_model = max(max_model, ints[3][fi + 1] - ints[3][fi])
+    for fi in range(ints[I_S_STEP_OFF].shape[0] - 1):
+        max_model = max(max_model, ints[I_S_STEP_OFF][fi + 1] - ints[I_S_STEP_OFF][fi])
     memory = np.empty(
         (2 * max_steps + 7) * 3
         + 12 * n_mf
@@ -535,7 +634,9 @@ def map_range(k0, k1, ints, floats, params, q_master, state, outs):
         np.zeros(3, dtype=np.int64),
         np.zeros(1, dtype=np.bool_),
         np.zeros(3, dtype=np.bool_),
-        np.zeros(2 * (floats[6].shape[0] + 2 * params[11] + 2), dtype=np.int64),
+        np.zeros(
+            2 * (floats[F_S_TIP_LOCAL].shape[0] + 2 * params[K_PINCH_ROUNDS] + 2), dtype=np.int64
+        ),
     )
     _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags)
 
@@ -545,18 +646,49 @@ def _map_rows(k0, k1, ints, floats, params, q_master, state, outs, memory, flags
     """The row loop of :func:`map_range` in the caller's memory: compiled without reference
     counting (the views it takes per finger and row would otherwise cost two atomic
     operations each), calling out only for the multi-start, which allocates."""
-    s_step_off, s_col_lo, s_col_hi, s_master, s_pair = ints[3], ints[4], ints[5], ints[6], ints[7]
-    book_off, book_q_off, p_thumb, p_finger = ints[8], ints[9], ints[10], ints[11]
-    j_src = ints[20]
-    m_steps, m_tip_local = floats[0], floats[2]
-    s_steps, s_couple, s_tip_local, s_tip_rot = floats[4], floats[5], floats[6], floats[7]
-    s_lo, s_hi, s_orient = floats[8], floats[9], floats[11]
-    book_tips, book_q, cart_offset = floats[12], floats[13], floats[16]
-    j_scale, j_offset, m_lo, m_hi = floats[23], floats[24], floats[25], floats[26]
-    w_o, w_r, max_iterations, tolerance, strict, switch = params[:6]
-    select_iterations, track, limit_tol = params[6], params[7], params[9]
-    pinch_rounds, pinch_stop, w_o_thumb = params[11], params[12], params[13]
-    joint_closure = params[14]
+    s_step_off, s_col_lo, s_col_hi, s_master, s_pair = (
+        ints[I_S_STEP_OFF],
+        ints[I_S_COL_LO],
+        ints[I_S_COL_HI],
+        ints[I_S_MASTER],
+        ints[I_S_PAIR],
+    )
+    book_off, book_q_off, p_thumb, p_finger = (
+        ints[I_BOOK_OFF],
+        ints[I_BOOK_Q_OFF],
+        ints[I_P_THUMB],
+        ints[I_P_FINGER],
+    )
+    j_src = ints[I_J_SRC]
+    m_steps, m_tip_local = floats[F_M_STEPS], floats[F_M_TIP_LOCAL]
+    s_steps, s_couple, s_tip_local, s_tip_rot = (
+        floats[F_S_STEPS],
+        floats[F_S_COUPLE],
+        floats[F_S_TIP_LOCAL],
+        floats[F_S_TIP_ROT],
+    )
+    s_lo, s_hi, s_orient = floats[F_S_LO], floats[F_S_HI], floats[F_S_ORIENT]
+    book_tips, book_q, cart_offset = floats[F_BOOK_TIPS], floats[F_BOOK_Q], floats[F_CART_OFFSET]
+    j_scale, j_offset, m_lo, m_hi = (
+        floats[F_J_SCALE],
+        floats[F_J_OFFSET],
+        floats[F_M_LO],
+        floats[F_M_HI],
+    )
+    w_o, w_r = params[K_W_ORIENTATION], params[K_W_POSTURE]
+    max_iterations, tolerance = params[K_MAX_ITERATIONS], params[K_TOLERANCE]
+    strict, switch = params[K_STRICT], params[K_SWITCH]
+    select_iterations, track, limit_tol = (
+        params[K_SELECT_ITERATIONS],
+        params[K_TRACK],
+        params[K_LIMIT_TOL],
+    )
+    pinch_rounds, pinch_stop, w_o_thumb = (
+        params[K_PINCH_ROUNDS],
+        params[K_PINCH_STOP],
+        params[K_W_ORIENTATION_THUMB],
+    )
+    joint_closure = params[K_JOINT_CLOSURE]
     prev_q, has_prev, prev_out = state
     q_out, k_out, f_out, thumb_out, residual, out_of_limits, failures, bad_input = outs
     n_mf = m_tip_local.shape[0]
@@ -866,10 +998,10 @@ def first_free_row(ints, floats, params, q_master, k0, k1):
     there is none). Such a row's output is the joint map whatever came before, and a stream
     starts its tracking afresh after it, so a batch chunk that begins there maps exactly as a
     stream would. A row with a non-finite value does not reset a stream: never free."""
-    p_thumb, p_finger = ints[10], ints[11]
-    m_steps, m_tip_local = floats[0], floats[2]
+    p_thumb, p_finger = ints[I_P_THUMB], ints[I_P_FINGER]
+    m_steps, m_tip_local = floats[F_M_STEPS], floats[F_M_TIP_LOCAL]
     n_mf = m_tip_local.shape[0]
-    n_pairs = floats[16].shape[0]
+    n_pairs = floats[F_CART_OFFSET].shape[0]
     scratch = np.empty((2 * m_steps.shape[0] + 7, 3))
     m_rot = np.empty((n_mf, 3, 3))
     m_pos = np.empty((n_mf, 3))
@@ -900,7 +1032,7 @@ def chunk_starts(packed: Packed, params: tuple, q_master: np.ndarray) -> list[in
     a band; a chunk grows until there is one. Without tracking (rows that are not a motion)
     the plain multiples."""
     n = len(q_master)
-    if not params[7]:
+    if not params[K_TRACK]:
         return list(range(0, n, TRACK_CHUNK))
     starts = [0]
     for nominal in range(TRACK_CHUNK, n, TRACK_CHUNK):
