@@ -86,14 +86,17 @@ def test_hand_files_sit_below_the_kinematics():
 
 def test_the_command_line_imports_only_errors_at_the_top():
     """Heavy modules (numpy, pinocchio, numba, zenoh) load inside the commands that need them,
-    so `hhm --help` starts fast: cli.py's top-level imports are the standard library, typer
-    and the error root."""
-    tree = ast.parse((PACKAGE / "cli.py").read_text())
-    top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
-    modules = [n.module if isinstance(n, ast.ImportFrom) else n.names[0].name for n in top]
-    project = [m for m in modules if m and m.startswith("hhm_cli")]
-    assert set(project) <= {"hhm_cli", "hhm_cli.errors"}
-    assert not {"numpy", "pinocchio", "numba", "zenoh", "scipy"} & set(modules)
+    so `hhm --help` starts fast: the command modules' top-level imports are the standard
+    library, typer, the error root and one another."""
+    files = sorted((PACKAGE / "cli").glob("*.py"))
+    assert len(files) >= 5
+    for path in files:
+        tree = ast.parse(path.read_text())
+        top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+        modules = [n.module if isinstance(n, ast.ImportFrom) else n.names[0].name for n in top]
+        project = {m for m in modules if m and m.startswith("hhm_cli")}
+        assert project <= {"hhm_cli", "hhm_cli.errors", "hhm_cli.cli", "hhm_cli.cli.common"}, path
+        assert not {"numpy", "pinocchio", "numba", "zenoh", "scipy"} & set(modules), path
 
 
 def test_listing_the_shipped_files_loads_no_kinematics():

@@ -388,10 +388,10 @@ def test_contact_refinement_cut_short_is_said(seed_pair, monkeypatch):
 def test_progress_prints_plain_lines_when_not_a_terminal():
     import io
 
-    from hhm_cli.cli import _Progress
+    from hhm_cli.cli import StageProgress
 
     sink = io.StringIO()
-    with _Progress(sink) as progress:
+    with StageProgress(sink) as progress:
         for frac in (0.0, 0.1, 0.3, 0.3, 0.6, 1.0):
             progress.update("master workspace: thumb", frac)
         assert sink.getvalue().splitlines()[-1] == "hhm: master workspace: thumb: 100%"
