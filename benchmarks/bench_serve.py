@@ -39,7 +39,7 @@ from hhm_cli.evaluation.motion import tips_to_tips
 from hhm_cli.io.batch import load_mapper
 from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
 from hhm_cli.io.realtime import set_realtime_priority
-from hhm_cli.io.transport import open_session, zenoh_config
+from hhm_cli.io.session import open_session, zenoh_config
 
 
 def rss_mb(pid: int, field: str = "VmRSS") -> float:

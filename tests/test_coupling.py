@@ -358,7 +358,8 @@ def test_the_service_publishes_every_joint_or_the_drivers(coupled_artifact, actu
 
     from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
     from hhm_cli.io.csvio import read_joint_csv
-    from hhm_cli.io.transport import MappingService, open_session, zenoh_config
+    from hhm_cli.io.service import MappingService
+    from hhm_cli.io.session import open_session, zenoh_config
     from hhm_cli.mapping.mapper import HybridMapper
 
     mapper = HybridMapper.from_files(coupled_artifact, PAIR)

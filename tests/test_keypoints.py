@@ -235,7 +235,8 @@ def test_serve_maps_keypoints_and_rejects_a_bad_frame(
     from hhm_cli.fitting.tracking import Smoothing
     from hhm_cli.io.codecs import decode
     from hhm_cli.io.keypoint_codecs import KEYPOINT_ZENOH_ENCODING
-    from hhm_cli.io.transport import MappingService, open_session, zenoh_config
+    from hhm_cli.io.service import MappingService
+    from hhm_cli.io.session import open_session, zenoh_config
     from hhm_cli.mapping.mapper import HybridMapper
 
     layout = LAYOUTS["openxr"]
@@ -357,7 +358,7 @@ def test_send_refuses_keypoints_to_a_joint_service(master, motion, seed_build, t
     from typer.testing import CliRunner
 
     from hhm_cli.cli import app
-    from hhm_cli.io.transport import MappingService
+    from hhm_cli.io.service import MappingService
 
     layout = LAYOUTS["mediapipe"]
     src = _kp_csv(tmp_path / "kp.csv", layout, [keypoints_of(master, motion[0], layout)])

@@ -29,7 +29,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from hhm_cli.errors import TransportError
 from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, encode
-from hhm_cli.io.transport import MappingService, open_session, zenoh_config
+from hhm_cli.io.service import MappingService
+from hhm_cli.io.session import open_session, zenoh_config
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
 STORE = get_typestore(Stores.ROS2_JAZZY)

@@ -20,7 +20,8 @@ from conftest import HANDS, REFERENCE_MOTION, free_port
 from hhm_cli.errors import TransportError
 from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
 from hhm_cli.io.security import TlsOptions, check_listen
-from hhm_cli.io.transport import MappingService, open_session, zenoh_config
+from hhm_cli.io.service import MappingService
+from hhm_cli.io.session import open_session, zenoh_config
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
 

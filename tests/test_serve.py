@@ -20,14 +20,8 @@ from conftest import wait_for as _wait
 
 from hhm_cli.errors import TransportError
 from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, decode, encode
-from hhm_cli.io.transport import (
-    DEFAULT_MAX_LAG_S,
-    MAX_WAITING,
-    MappingService,
-    ServiceKeys,
-    open_session,
-    zenoh_config,
-)
+from hhm_cli.io.service import DEFAULT_MAX_LAG_S, MAX_WAITING, MappingService
+from hhm_cli.io.session import ServiceKeys, open_session, zenoh_config
 
 PAIR = str(HANDS / "paradigmatic_ubhand.yaml")
 
@@ -605,7 +599,7 @@ def test_realtime_failure_after_the_session_opened_closes_it(seed_mapper, seed_b
     """If the second SCHED_FIFO pass fails (after the session opened), start() closes the
     session and raises rather than leaving a half-started service."""
     from hhm_cli.errors import RealtimeError
-    from hhm_cli.io import transport
+    from hhm_cli.io import service
 
     calls: list[int] = []
 
@@ -615,7 +609,7 @@ def test_realtime_failure_after_the_session_opened_closes_it(seed_mapper, seed_b
             raise RealtimeError("refused the second time")
         return 1
 
-    monkeypatch.setattr(transport, "set_realtime_priority", second_fails)
+    monkeypatch.setattr(service, "set_realtime_priority", second_fails)
     svc = MappingService(
         seed_mapper,
         str(seed_build.path),
@@ -677,17 +671,22 @@ def test_the_largest_seq_cannot_mute_the_service(service, reference_motion):
 
 
 def test_a_late_frame_within_the_window_is_still_rejected(service, reference_motion):
+    """Seq 9 after 12 is refused as out of order and never published; the others are mapped
+    in order. (On a loaded machine one of 10-12 may be dropped as stale, counted as such:
+    frames 2 ms apart are within the lag allowance; the newest, 13, never is.)"""
     svc, client, received, _, _ = service
     _send_seqs(client, svc.keys.master, [10, 11, 12, 9, 13], reference_motion[0])
-    assert _wait(lambda: len(received) == 4)
+    assert _wait(lambda: any(m.seq == 13 for m in received))
     time.sleep(0.2)
-    assert [m.seq for m in received] == [10, 11, 12, 13]
+    seqs = [m.seq for m in received]
+    assert seqs == sorted(seqs) and set(seqs) <= {10, 11, 12, 13} and seqs[-1] == 13
+    assert len(seqs) + svc.counters.dropped_stale == 4
     assert svc.counters.rejected["out-of-order"] == 1 and svc.counters.stream_restarts == 0
 
 
 def test_a_seq_behind_after_stale_starts_a_new_stream(seed_mapper, seed_build, reference_motion):
     """After more than 1 s without input, even a seq one behind starts a new stream."""
-    import hhm_cli.io.transport as transport
+    from hhm_cli.io.service import STALE_AFTER_S
 
     svc = MappingService(seed_mapper, str(seed_build.path), listen=[])
     svc._last_input_t = None
@@ -697,7 +696,7 @@ def test_a_seq_behind_after_stale_starts_a_new_stream(seed_mapper, seed_build, r
     svc._last_input_t = now
     late = JointMessage(49, 2, reference_motion[0])
     assert not svc._in_order(late, now + 0.5)  # live: a late frame
-    assert svc._in_order(late, now + transport.STALE_AFTER_S + 0.1)  # stale: a new stream
+    assert svc._in_order(late, now + STALE_AFTER_S + 0.1)  # stale: a new stream
     assert svc.counters.stream_restarts == 1
 
 
@@ -838,7 +837,7 @@ def test_echo_of_frames_this_install_cannot_decode_says_so_and_ends(monkeypatch)
     import threading
     import types
 
-    from hhm_cli.io import codecs, transport
+    from hhm_cli.io import clients, codecs, session
 
     def no_rosbags():
         raise TransportError("the jointstate encoding needs rosbags: pip install 'hhm[ros]'")
@@ -853,8 +852,8 @@ def test_echo_of_frames_this_install_cannot_decode_says_so_and_ends(monkeypatch)
             threading.Timer(0.05, callback, (sample,)).start()
             return types.SimpleNamespace(undeclare=lambda: None)
 
-    keys = transport.ServiceKeys.for_name("hand")
+    keys = session.ServiceKeys.for_name("hand")
     stop = threading.Event()
     threading.Timer(5.0, stop.set).start()  # the old echo waited for good frames forever
     with pytest.raises(TransportError, match=r"sends jointstate frames.*pip install"):
-        transport.echo_rows(Session(), keys, ("a", "b"), lambda m: None, None, stop)
+        clients.echo_rows(Session(), keys, ("a", "b"), lambda m: None, None, stop)

@@ -363,7 +363,8 @@ def test_live_view_follows_a_running_service(seed_build):
     import zenoh
 
     from hhm_cli.io.codecs import JointMessage, encode
-    from hhm_cli.io.transport import MappingService, ServiceKeys, open_session, zenoh_config
+    from hhm_cli.io.service import MappingService
+    from hhm_cli.io.session import ServiceKeys, open_session, zenoh_config
     from hhm_cli.mapping.mapper import HybridMapper
     from hhm_cli.view.live import LiveSource
 
@@ -420,7 +421,7 @@ def test_live_view_draws_each_frame_once_with_its_own_slave(seed_build):
     from types import SimpleNamespace
 
     from hhm_cli.io.codecs import ZENOH_ENCODING, JointMessage, encode
-    from hhm_cli.io.transport import ServiceKeys
+    from hhm_cli.io.session import ServiceKeys
     from hhm_cli.mapping.mapper import HybridMapper
     from hhm_cli.view.live import LiveSource
 
@@ -560,7 +561,9 @@ def test_controls_seek_pause_and_pose(seed_build, seed_mapper):
 def test_view_connects_to_a_running_service(seed_build):
     """`hhm view --connect EP --name N` as a library call: it asks the service for its
     artifact, uses that file, draws the frames the service maps, and reports what it drew."""
-    from hhm_cli.io.transport import MappingService, open_session, send_rows, zenoh_config
+    from hhm_cli.io.clients import send_rows
+    from hhm_cli.io.service import MappingService
+    from hhm_cli.io.session import open_session, zenoh_config
     from hhm_cli.mapping.mapper import HybridMapper
     from hhm_cli.view.launch import ViewOptions, view
 

@@ -254,7 +254,7 @@ app.add_typer(evaluate_app, name="evaluate")
 
 def client_session(name: str, connect: list[str] | None, tls=None):
     from hhm_cli.io.security import check_tls_endpoints
-    from hhm_cli.io.transport import DEFAULT_ENDPOINT, ServiceKeys, open_session, zenoh_config
+    from hhm_cli.io.session import DEFAULT_ENDPOINT, ServiceKeys, open_session, zenoh_config
 
     endpoints = connect or [DEFAULT_ENDPOINT]
     or_exit(lambda: check_tls_endpoints(endpoints, tls, "--connect"))

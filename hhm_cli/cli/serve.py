@@ -178,12 +178,8 @@ def serve_cmd(
     from hhm_cli.io.batch import load_mapper
     from hhm_cli.io.ros2 import ROUTER_ENDPOINT, SESSION_LISTEN, Ros2Options, domain_id_from
     from hhm_cli.io.security import check_service
-    from hhm_cli.io.transport import (
-        DEFAULT_ENDPOINT,
-        SERVICE_LISTEN_DEFAULT,
-        MappingService,
-        zenoh_config,
-    )
+    from hhm_cli.io.service import MappingService
+    from hhm_cli.io.session import DEFAULT_ENDPOINT, SERVICE_LISTEN_DEFAULT, zenoh_config
 
     tls = None
     if tls_certificate is not None or tls_key is not None or tls_client_ca is not None:
@@ -324,9 +320,9 @@ def send_cmd(
     tls_key: TlsKeyOption = None,
 ) -> None:
     """Publish a master joint CSV, or a keypoint CSV, as a stream to a running `hhm serve`."""
+    from hhm_cli.io.clients import fetch_info, send_rows
     from hhm_cli.io.codecs import ENCODINGS
     from hhm_cli.io.csvio import JointCsvReader, open_stdin, read_joint_csv
-    from hhm_cli.io.transport import fetch_info, send_rows
 
     tls = client_tls(tls_ca, tls_certificate, tls_key)
     if ros2 is not None:
@@ -357,10 +353,10 @@ def send_cmd(
 
 
 def _send_ros2(file, topic, domain, rate, connect, units, tls) -> None:
+    from hhm_cli.io.clients import send_ros2
     from hhm_cli.io.csvio import read_named_joint_csv
     from hhm_cli.io.keypoint_csv import convert_units, read_keypoint_csv
     from hhm_cli.io.ros2 import domain_id_from, qualified_topic
-    from hhm_cli.io.transport import send_ros2
 
     domain_id = or_exit(lambda: domain_id_from(domain))
     topic = or_exit(lambda: qualified_topic(topic))
@@ -386,8 +382,8 @@ def _is_keypoint_csv(file: str) -> bool:
 
 
 def _send_keypoints(file, rate, encoding, name, connect, units, tls) -> None:
+    from hhm_cli.io.clients import fetch_info, send_keypoints
     from hhm_cli.io.keypoint_csv import convert_units, read_keypoint_csv
-    from hhm_cli.io.transport import fetch_info, send_keypoints
 
     frames = or_exit(lambda: read_keypoint_csv(file))
     session, keys = client_session(name, connect, tls)
@@ -436,8 +432,8 @@ def echo_cmd(
     import signal
     import threading
 
+    from hhm_cli.io.clients import echo_rows, fetch_info
     from hhm_cli.io.csvio import format_row
-    from hhm_cli.io.transport import echo_rows, fetch_info
 
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -464,9 +460,9 @@ def echo_cmd(
 
 
 def _echo_ros2(topic, domain, count, connect, stop, tls) -> None:
+    from hhm_cli.io.clients import echo_ros2
     from hhm_cli.io.csvio import format_row
     from hhm_cli.io.ros2 import domain_id_from, qualified_topic
-    from hhm_cli.io.transport import echo_ros2
 
     domain_id = or_exit(lambda: domain_id_from(domain))
     topic = or_exit(lambda: qualified_topic(topic))

@@ -4,7 +4,7 @@ Why these two exist (measured, ``docs/serve.md``): on two shared cores the servi
 threads are sometimes not scheduled for 1–3 ms. A packet capture showed the sender putting
 every frame on the wire within 0.21 ms while the service's receive callback ran up to 3 ms
 later, so frames reached the service bunched (the waiting line of
-:mod:`hhm_cli.io.transport` absorbs that up to its lag allowance). Under ``SCHED_FIFO`` the
+:mod:`hhm_cli.io.service` absorbs that up to its lag allowance). Under ``SCHED_FIFO`` the
 service's threads run as soon as they are woken, so such delays are rarer and shorter.
 Separately, a full collection of Python's garbage collector walks the whole heap of numpy,
 scipy, numba and zenoh (about 124,000 objects, 37 ms here): one such pause would drop some

@@ -93,8 +93,9 @@ def view(
     session = live = viewer = None
     try:
         if options.connect:
+            from hhm_cli.io.clients import fetch_info
             from hhm_cli.io.security import check_tls_endpoints
-            from hhm_cli.io.transport import ServiceKeys, fetch_info, open_session, zenoh_config
+            from hhm_cli.io.session import ServiceKeys, open_session, zenoh_config
             from hhm_cli.mapping.mapper import HybridMapper
 
             check_tls_endpoints(list(options.connect), options.tls, "--connect")

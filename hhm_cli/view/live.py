@@ -19,7 +19,7 @@ import numpy as np
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.io.codecs import DecodeError, arrange, decode, encoding_of
-from hhm_cli.io.transport import ServiceKeys
+from hhm_cli.io.session import ServiceKeys
 from hhm_cli.mapping.mapper import HybridMapper
 from hhm_cli.view.viewer import Shown
 

@@ -34,7 +34,6 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -46,23 +45,19 @@ from hhm_cli.fitting.layouts import LAYOUTS, UNITS
 from hhm_cli.fitting.tracking import Smoothing
 from hhm_cli.io.codecs import (
     ENCODINGS,
-    REJECT_KINDS,
     ZENOH_ENCODING,
     DecodeError,
     JointMessage,
     arrange,
-    checked,
     decode,
     encode,
     encoding_of,
-    ros_typestore,
 )
 from hhm_cli.io.keypoint_codecs import (
     KEYPOINT_FORMS,
     KEYPOINT_ZENOH_ENCODING,
     KeypointMessage,
     decode_keypoints,
-    encode_keypoints,
 )
 from hhm_cli.io.realtime import (
     check_priority,
@@ -70,163 +65,64 @@ from hhm_cli.io.realtime import (
     realtime_priority,
     set_realtime_priority,
 )
+from hhm_cli.io.session import (
+    DEFAULT_ENDPOINT,
+    SERVICE_LISTEN_DEFAULT,
+    ServiceKeys,
+    first_line,
+    open_session,
+    zenoh_config,
+)
+from hhm_cli.io.statistics import (
+    Counters,
+    RateMeter,
+)
 from hhm_cli.mapping.mapper import HybridMapper
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-SERVICE_LISTEN_DEFAULT = "tcp/127.0.0.1:0"
-"""Where a service given only ``--connect`` listens (loopback, a port of the OS's choice)."""
 STALE_AFTER_S = 1.0
+
 REORDER_WINDOW = 8
 """A seq fewer than this many behind the last accepted one is a late frame (rejected as out
 of order); further behind, or seq 0 (where every sender starts), it starts a new stream: a
 restarted sender. Over one publisher on TCP frames do not overtake each other, so a late frame
 only comes from a second path or publisher, and then only a few frames late."""
+
 REORDER_WINDOW_NS = 100_000_000
 """The same for streams ordered by stamp alone (JointState carries no seq): 100 ms."""
+
 DEFAULT_MAX_LAG_S = 2e-3
+
 LAG_PERIODS = 2.0
 """With the default allowance, a frame may also wait this many input periods: at 1 kHz that is
 the same 2 ms; at 100 Hz a worker held up for one frame time (this 2-core machine stalls a
 thread for 10 ms now and then) does not drop a frame, and lag still stays within two frames."""
+
 PERIOD_RATE = 0.05
+
 INPUT_KINDS: tuple[str, ...] = ("joints", "keypoints")
+
 MAX_WAITING = 64  # a hard bound on waiting frames, whatever the input rate
+
 DEFAULT_BUSY_WAIT_S = 2e-3
 """The worker polls this long after each frame before it sleeps: at 500 Hz and more it
 never sleeps while a stream runs; with no input it sleeps."""
+
 MAX_BUSY_WAIT_S = 0.1
+
 CHANNEL_CAPACITY = 16_384
 """Frames Zenoh holds for the worker (a ring: beyond this the oldest go, which only a flood
 of 16 s at 1 kHz reaches; the worker takes them all before each frame it maps)."""
+
 LATENCY_WINDOW = 2_000
 """The status's latency percentiles are over this many latest frames."""
-RATE_INTERVAL_S = 0.5
+
 CLOCK_MARKS = 256
+
 LATENCY_BIN_S = 1e-5
+
 LATENCY_BINS = 2_000
 """The whole-run histogram of the latency the service adds: 10 µs bins up to 20 ms, and one
 for longer."""
-
-
-@dataclass(frozen=True)
-class ServiceKeys:
-    """The key expressions of one service."""
-
-    master: str
-    slave: str
-    info: str
-    alive: str
-    status: str
-    keypoints: str
-    """Master hand-tracking keypoints (``hhm serve --input keypoints``)."""
-
-    @classmethod
-    def for_name(cls, name: str) -> ServiceKeys:
-        base = f"hhm/{name}"
-        return cls(
-            f"{base}/master/joints",
-            f"{base}/slave/joints",
-            f"{base}/info",
-            f"{base}/alive",
-            f"{base}/status",
-            f"{base}/master/keypoints",
-        )
-
-
-def zenoh_config(
-    listen: Sequence[str] = (),
-    connect: Sequence[str] = (),
-    config_file: str | Path | None = None,
-    multicast: bool = False,
-    tls=None,
-) -> zenoh.Config:
-    """A peer-mode config: explicit endpoints, multicast scouting off unless asked, and with
-    ``tls`` (:class:`~hhm_cli.io.security.TlsOptions`) its certificates."""
-    try:
-        conf = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
-        conf.insert_json5("mode", '"peer"')
-        conf.insert_json5("scouting/multicast/enabled", "true" if multicast else "false")
-        if listen:
-            conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
-        if connect:
-            conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
-        if tls is not None:
-            from hhm_cli.io.security import apply_tls
-
-            apply_tls(conf, tls)
-    except zenoh.ZError as exc:
-        where = f"{config_file}: " if config_file else ""
-        raise TransportError(f"{where}bad Zenoh configuration: {_first_line(exc)}") from None
-    return conf
-
-
-def open_session(conf: zenoh.Config) -> zenoh.Session:
-    """Open a session; a port in use or a bad endpoint becomes a one-line TransportError."""
-    try:
-        return zenoh.open(conf)
-    except zenoh.ZError as exc:
-        raise TransportError(f"cannot open the Zenoh session: {_first_line(exc)}") from None
-
-
-def _first_line(exc: Exception) -> str:
-    text = str(exc).split(" at /", 1)[0]
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
-@dataclass
-class Counters:
-    """What the service has seen; reported in status and info."""
-
-    received: int = 0
-    mapped: int = 0
-    dropped_stale: int = 0
-    dropped_off_cpu: int = 0
-    """Of ``dropped_stale``, the frames during whose wait the worker thread was on a CPU for
-    less than half the time: the OS (or another thread holding the interpreter) kept it from
-    running, not the mapping load."""
-    sequence_gaps: int = 0
-    stream_restarts: int = 0
-    """Frames whose seq (or stamp) fell far behind, or came after STALE: a new stream."""
-    rejected: dict[str, int] = field(default_factory=lambda: {k: 0 for k in REJECT_KINDS})
-    mapping_failed: int = 0
-    """Frames that decoded but whose mapping or publishing raised."""
-    internal_errors: int = 0
-    """Exceptions in the service's own callbacks and threads (bugs), each logged."""
-
-    def as_dict(self) -> dict:
-        return {
-            "received": self.received,
-            "mapped": self.mapped,
-            "dropped_stale": self.dropped_stale,
-            "dropped_off_cpu": self.dropped_off_cpu,
-            "sequence_gaps": self.sequence_gaps,
-            "stream_restarts": self.stream_restarts,
-            "rejected": dict(self.rejected),
-            "mapping_failed": self.mapping_failed,
-            "internal_errors": self.internal_errors,
-        }
-
-
-class _RateMeter:
-    """Input and output rates from the counters, over the interval since the last reading
-    at least RATE_INTERVAL_S before (the status thread reads once a second).
-
-    Why not a window of arrival times: counting a 1 kHz second of them in Python held the
-    interpreter for 0.3 ms a second, and the worker waits for the interpreter."""
-
-    def __init__(self) -> None:
-        self._last: tuple[float, int, int] | None = None
-        self._rates = (0, 0)
-
-    def rates(self, now: float, received: int, mapped: int) -> tuple[int, int]:
-        if self._last is None:
-            self._last = (now, received, mapped)
-        elif now - self._last[0] >= RATE_INTERVAL_S:
-            t, r, m = self._last
-            span = now - t
-            self._rates = (round((received - r) / span), round((mapped - m) / span))
-            self._last = (now, received, mapped)
-        return self._rates
 
 
 class MappingService:
@@ -388,7 +284,7 @@ class MappingService:
         self._last_input_t: float | None = None
         self._latency_ring_s = np.zeros(LATENCY_WINDOW)
         """The latest LATENCY_WINDOW added latencies (status), written in turn."""
-        self._rates = _RateMeter()
+        self._rates = RateMeter()
         self._clock_marks: deque[tuple[float, float]] = deque(maxlen=CLOCK_MARKS)
         """(monotonic, the worker thread's CPU time) as the worker passes its checkpoints:
         how much of a dropped frame's wait the worker spent running."""
@@ -485,7 +381,7 @@ class MappingService:
                 )
         except zenoh.ZError as exc:
             self.stop()
-            raise TransportError(f"cannot declare the service keys: {_first_line(exc)}") from None
+            raise TransportError(f"cannot declare the service keys: {first_line(exc)}") from None
         for target in (self._work, self._report):
             thread = threading.Thread(target=target, daemon=True)
             thread.start()
@@ -885,235 +781,3 @@ class MappingService:
                     return
                 self.counters.internal_errors += 1
                 self._say("status", f"hhm serve: status not published: {exc!r}")
-
-
-# --------------------------------------------------------------------------------------------
-# Pipeline tools
-# --------------------------------------------------------------------------------------------
-
-
-def fetch_info(session: zenoh.Session, keys: ServiceKeys, timeout_s: float = 5.0) -> dict:
-    """Ask a running service for its info document; wait for it to come up."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for reply in session.get(keys.info, timeout=1.0):
-            if reply.ok is not None:
-                return json.loads(bytes(reply.ok.payload.to_bytes()))
-        time.sleep(0.1)
-    raise TransportError(f"no hhm service answered on {keys.info} within {timeout_s:g} s")
-
-
-def send_rows(
-    session: zenoh.Session,
-    keys: ServiceKeys,
-    names: tuple[str, ...],
-    rows,
-    rate_hz: float,
-    form: str = "binary",
-) -> int:
-    """Publish master joint rows at ``rate_hz`` (0: as fast as possible); returns the count."""
-
-    def frame(seq: int, row) -> bytes:
-        return encode(JointMessage(seq, time.time_ns(), np.asarray(row, dtype=float), names), form)
-
-    # Encode once before pacing: the first jointstate encode builds the rosbags type store
-    # (about 0.1 s), and catching up after it would send a burst the service collapses.
-    encode(JointMessage(0, 0, np.zeros(len(names)), names), form)
-    return _publish_paced(session, keys.master, ZENOH_ENCODING[form], frame, rows, rate_hz)
-
-
-def send_keypoints(
-    session: zenoh.Session,
-    keys: ServiceKeys,
-    layout,
-    frames,
-    rate_hz: float,
-    form: str = "binary",
-) -> int:
-    """Publish keypoint frames ((P, 3) each, the layout's order, the service's unit) at
-    ``rate_hz`` to ``hhm/<name>/master/keypoints``; returns the count."""
-
-    def frame(seq: int, points) -> bytes:
-        message = KeypointMessage(seq, time.time_ns(), layout, np.asarray(points, dtype=float))
-        return encode_keypoints(message, form)
-
-    encoding = KEYPOINT_ZENOH_ENCODING[form]
-    return _publish_paced(session, keys.keypoints, encoding, frame, frames, rate_hz)
-
-
-def _publish_paced(session, key: str, encoding: str, frame, items, rate_hz: float) -> int:
-    """Publish ``frame(seq, item)`` of each item on ``key``, paced (:func:`_pace`)."""
-    publisher = session.declare_publisher(key, encoding=zenoh.Encoding(encoding))
-    try:
-        return _pace(
-            publisher.put, lambda: publisher.matching_status.matching, frame, items, rate_hz
-        )
-    finally:
-        publisher.undeclare()
-
-
-def _pace(put, matched, frame, items, rate_hz: float) -> int:
-    """The one pacing loop: item ``seq`` goes out at ``start + seq / rate_hz``, once
-    ``matched()`` (a subscriber is there) or after 3 s."""
-    deadline = time.monotonic() + 3.0  # let the route to the service's subscriber settle
-    while not matched() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    period = 1.0 / rate_hz if rate_hz > 0 else 0.0
-    start = time.perf_counter()
-    sent = 0
-    for seq, item in enumerate(items):
-        if period:
-            delay = start + seq * period - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-        put(frame(seq, item))
-        sent += 1
-    return sent
-
-
-def send_ros2(
-    session: zenoh.Session,
-    topic: str,
-    domain_id: int,
-    items,
-    rate_hz: float,
-    names: tuple[str, ...] | None = None,
-) -> int:
-    """Publish to a ROS 2 topic as an rmw_zenoh node (``hhm_send``) would: joint rows as
-    ``sensor_msgs/msg/JointState`` with ``names``, or, with ``names`` None, keypoint frames
-    ((P, 3) in metres) as ``geometry_msgs/msg/PoseArray``; stamps are the send time."""
-    from hhm_cli.io.ros2 import (
-        INPUT_TYPES,
-        JointStateEncoder,
-        Ros2Publisher,
-        Ros2Topic,
-        declare_node,
-        encode_pose_array,
-    )
-
-    kind = "joints" if names is not None else "keypoints"
-    ros_topic = Ros2Topic.of(topic, INPUT_TYPES[kind], domain_id)
-    encoder = JointStateEncoder(names, "") if names is not None else None
-
-    def frame(seq: int, item) -> bytes:
-        if encoder is not None:
-            return encoder.encode(np.asarray(item, dtype=float), time.time_ns())
-        return encode_pose_array(item, time.time_ns(), "")
-
-    frame(0, np.zeros(len(names)) if names is not None else np.zeros((1, 3)))  # build types
-    node, token = declare_node(session, "hhm_send", domain_id)
-    publisher = Ros2Publisher(session, node, ros_topic, 1)
-    try:
-        return _pace(publisher.put, lambda: publisher.matched, frame, items, rate_hz)
-    finally:
-        publisher.undeclare()
-        token.undeclare()
-
-
-def echo_ros2(
-    session: zenoh.Session,
-    topic: str,
-    domain_id: int,
-    emit: Callable[[tuple[str, ...], JointMessage], None],
-    count: int | None,
-    stop: threading.Event,
-) -> tuple[int, dict[str, int]]:
-    """Receive ``sensor_msgs/msg/JointState`` from a ROS 2 topic as an rmw_zenoh
-    subscription (node ``hhm_echo``) does, handing each to ``emit(names, message)`` in the
-    first message's joint order, until ``count`` or ``stop``. Returns the count and the
-    samples refused, by kind (another type, no attachment, bad CDR, other names)."""
-    from hhm_cli.io.ros2 import (
-        JOINT_STATE,
-        Ros2Subscription,
-        Ros2Topic,
-        declare_node,
-        decode_joint_state,
-    )
-
-    ros_topic = Ros2Topic.of(topic, JOINT_STATE, domain_id)
-    ros_typestore()  # build the types before the first sample
-    received = 0
-    refused: dict[str, int] = {}
-    names: tuple[str, ...] | None = None
-    done = threading.Event()
-    subscription: list = []
-
-    def on_sample(sample: zenoh.Sample) -> None:
-        nonlocal received, names
-        if done.is_set() or not subscription:
-            return
-        try:
-            attachment = subscription[0].check(sample)
-            got_names, position, stamp = decode_joint_state(bytes(sample.payload.to_bytes()))
-            message = checked(JointMessage(attachment.seq, stamp, position, got_names or None))
-            if names is None:
-                names = got_names or tuple(f"joint_{i}" for i in range(len(position)))
-            position = arrange(message, names)
-        except DecodeError as exc:
-            refused[exc.kind] = refused.get(exc.kind, 0) + 1
-            return
-        emit(names, JointMessage(message.seq, message.stamp_ns, position, names))
-        received += 1
-        if count is not None and received >= count:
-            done.set()
-
-    node, token = declare_node(session, "hhm_echo", domain_id)
-    subscription.append(Ros2Subscription(session, node, ros_topic, 1, on_sample))
-    try:
-        while not done.is_set() and not stop.is_set():
-            done.wait(0.1)
-    finally:
-        subscription[0].undeclare()
-        token.undeclare()
-    return received, refused
-
-
-def echo_rows(
-    session: zenoh.Session,
-    keys: ServiceKeys,
-    slave_names: tuple[str, ...],
-    emit: Callable[[JointMessage], None],
-    count: int | None,
-    stop: threading.Event,
-    only_encoding: str | None = None,
-) -> int:
-    """Receive slave frames and hand each to ``emit`` until ``count`` or ``stop``; with
-    ``only_encoding``, frames in other encodings are ignored."""
-    received = 0
-    done = threading.Event()
-    unavailable: dict[str, str] = {}  # forms that cannot decode here, and why
-    problem: list[str] = []
-    for form in (only_encoding,) if only_encoding else ENCODINGS:  # first use builds codecs
-        try:
-            decode(encode(JointMessage(0, 0, np.zeros(len(slave_names)), slave_names), form), form)
-        except TransportError as exc:
-            unavailable[form] = str(exc)
-
-    def on_sample(sample: zenoh.Sample) -> None:
-        nonlocal received
-        if done.is_set():
-            return
-        try:
-            form = encoding_of(str(sample.encoding))
-            if only_encoding is not None and form != only_encoding:
-                return
-            if form in unavailable:  # it will not change: said once, and the echo ends
-                problem.append(f"the service sends {form} frames: {unavailable[form]}")
-                done.set()
-                return
-            message = decode(bytes(sample.payload.to_bytes()), form)
-            position = arrange(message, slave_names)
-        except DecodeError:
-            return
-        emit(JointMessage(message.seq, message.stamp_ns, position, slave_names))
-        received += 1
-        if count is not None and received >= count:
-            done.set()
-
-    subscriber = session.declare_subscriber(keys.slave, on_sample)
-    while not done.is_set() and not stop.is_set():
-        done.wait(0.1)
-    subscriber.undeclare()
-    if problem:
-        raise TransportError(problem[0])
-    return received
