@@ -27,8 +27,8 @@ joint_map:
 # "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
 # one pinch round at posture 2e-2: worst step 4.61x, none of 20 above 5x, gaps
 # 0.64 mm (the joint closure: 12.8x, 6 above 5x, 0.004 mm; two rounds: 107-147x).
-# With the rounds' ramp linear in f and the solver holding every joint at its limits
-# (2026-12-21, later; nothing changed here): 2.74x, none of 20, 0.64 mm.
+# With the rounds' ramp linear in f and the solver holding every joint at its limits:
+# 2.74x, none of 20, 0.64 mm.
 build:
   granularity_mm: 1.0
   scale: 2.2

@@ -6,10 +6,10 @@
 # seeds 800-819, as the smallest worst step with every gap within 1 mm (docs/mapping.md,
 # "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
 # the joint closure at posture 3e-2: worst step 2.36x, none of 20 above 5x, gaps
-# 0.004 mm (two rounds at posture 3e-3: 3.88x, 0.004 mm); with the closure as a projection
-# (2026-12-21, nothing changed here): 2.36x, none of 20, 0.004 mm.
-# With the closure's ramp linear in f and the solver holding every joint at its limits
-# (later that day, nothing changed here): 2.38x, none of 20, 0.004 mm.
+# 0.004 mm (two rounds at posture 3e-3: 3.88x, 0.004 mm); with the closure as a projection:
+# 2.36x, none of 20, 0.004 mm.
+# With the closure's ramp linear in f and the solver holding every joint at its limits:
+# 2.38x, none of 20, 0.004 mm.
 build:
   granularity_mm: 1.0
   scale: 2.2

@@ -7,9 +7,9 @@
 # "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
 # the joint closure at posture 3e-2: worst step 9.33x, 1 of 20 above 5x, gaps
 # 0.001 mm (one round, scaled separation: 8.8-10.3x, gaps up to 1.2 mm); with the closure as a
-# projection and the nearest-point pull (2026-12-21, nothing changed here): 4.57x, 0 of 20,
+# projection and the nearest-point pull: 4.57x, 0 of 20,
 # gaps 0.001 mm; with the closure's ramp linear in f and the solver holding every joint at
-# its limits (later that day, nothing changed here): 3.94x, 0 of 20. The kept separation
+# its limits: 3.94x, 0 of 20. The kept separation
 # was chosen on `hhm compare`'s 8000-frame tips-to-tips motion: with eq. (23)'s scaled one
 # the wider band put the hybrid's median distance error inside it above the joint map's
 # (index 50.5 against 26.3 mm; kept: 1.37 against 21.7).

@@ -7,9 +7,9 @@
 # "Every shipped slave"; judged on seeds 5000-5029 and tripods 5100-5119 there):
 # the joint closure at posture 3e-2: worst step 14.0x, 2 of 20 above 5x, gaps
 # 0.004 mm (one round: 12.4-40.6x and gaps of 4.5-14.7 mm). Those figures are the closure's
-# of then; with the closure as a projection (2026-12-21, nothing changed here): 8.76x, 1 of 20.
-# With the closure's ramp linear in f and the solver holding every joint at its limits
-# (later that day, nothing changed here): 5.19x, 1 of 20 (seed 810, LFJ5).
+# of then; with the closure as a projection: 8.76x, 1 of 20.
+# With the closure's ramp linear in f and the solver holding every joint at its limits:
+# 5.19x, 1 of 20 (seed 810, LFJ5).
 build:
   granularity_mm: 1.0
   scale: 2.2
