@@ -289,7 +289,8 @@ def test_viewer_in_a_real_browser(seed_build, tmp_path):
 def test_screenshot_draws_the_master_left_and_the_slave_right(seed_build, tmp_path):
     """`--screenshot` renders through the browser without a window, on any free port (here
     with the default port taken). With only the hands drawn, skin-coloured pixels are on the
-    left and metal-coloured ones on the right."""
+    left and metal-coloured ones on the right, and the two hands span most of the view's
+    height and width."""
     import imageio.v3 as iio
 
     _browser()
@@ -325,6 +326,10 @@ def test_screenshot_draws_the_master_left_and_the_slave_right(seed_build, tmp_pa
     assert image.shape[:2] == (540, 960)
     share = _regions(image)
     assert share["warm_left"] > 0.002 and share["cool_right"] > 0.002, share
+    drawn = np.abs(image[..., :3].astype(int) - 255).sum(axis=2) > 60  # not the background
+    rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+    spans = ((rows[-1] - rows[0]) / image.shape[0], (cols[-1] - cols[0]) / image.shape[1])
+    assert min(spans) > 0.55, spans  # the hands fill the view (the old framing: about 0.46)
     assert share["warm_left"] > 20 * share["warm_right"], share
     assert share["cool_right"] > 20 * share["cool_left"], share
     # no temporary file or browser profile left behind

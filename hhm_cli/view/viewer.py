@@ -38,9 +38,11 @@ SLAVE_COLOUR = (104, 132, 178)
 """Metal."""
 KEYPOINT_COLOUR = (20, 20, 20)
 TRAIL_FRAMES = 90
-H_OPACITY = (0.12, 0.6)
-"""Opacity of H at k = 0 and at k = 1 (a pair lights up as its transition rises)."""
-HS_OPACITY = 0.045
+H_OPACITY = (0.2, 0.6)
+"""Opacity of H at k = 0 and at k = 1 (a pair lights up as its transition rises); at 0.12
+the hulls at rest were hard to see on a white background."""
+HS_OPACITY = 0.07
+"""Opacity of H_s, fainter than H's: it surrounds H and would hide it."""
 DEFAULT_FPS = 60.0
 SLIDER_PERIOD_S = 0.1
 PRECOMPUTE_FRAMES = 20_000
@@ -72,6 +74,15 @@ def check_port(host: str, port: int) -> None:
                 f"cannot serve on {host}:{port} ({exc.strerror or exc}); choose another port "
                 f"with --port, or --port 0 for any free one"
             ) from None
+
+
+FILL = 0.65
+"""Share of the view's width or height (whichever binds) the hands fill at the start: at the
+old fixed distance they filled about a third of a 1280x720 screenshot."""
+VIEW_ASPECT = 16 / 9
+"""The aspect the initial camera is framed for: a screenshot's default and most screens."""
+ELEVATION_RAD = 0.34
+"""The initial camera looks at the hands from about 20 degrees above their plane."""
 
 
 @dataclass(frozen=True)
@@ -370,9 +381,9 @@ class HandViewer:
                 point_size=1.2 * self.master_fig.radius_m,
                 point_shape="circle",
             )
-        # The camera in front of both hands, far enough to see all of them (skeletons and
-        # meshes) whatever their sizes: about a 50 degree view of the larger of the width
-        # and the height, from in front of the nearest point.
+        # The camera in front of both hands, as near as shows all of them (skeletons and
+        # meshes) whatever their sizes: their width and height fill FILL of a 16:9 view
+        # at viser's field of view, seen from a little above.
         everything = np.vstack(
             [
                 np.vstack([*fig.points(hand_home(fig.hand)), fig.to_scene(extra)])
@@ -380,12 +391,18 @@ class HandViewer:
             ]
         )
         low, high = everything.min(axis=0), everything.max(axis=0)
-        size = float(max(high[0] - low[0], high[2] - low[2]))
         centre = (low + high) / 2
-        self.server.initial_camera.position = (
-            centre[0],
-            low[1] - 0.85 * size,
-            centre[2] + 0.3 * size,
+        half_tan = float(np.tan(self.server.initial_camera.fov / 2))
+        distance = (
+            max(
+                (high[2] - low[2]) / (2 * half_tan),
+                (high[0] - low[0]) / (2 * half_tan * VIEW_ASPECT),
+            )
+            / FILL
+            + (high[1] - low[1]) / 2
+        )
+        self.server.initial_camera.position = tuple(
+            centre + distance * np.array([0.0, -np.cos(ELEVATION_RAD), np.sin(ELEVATION_RAD)])
         )
         self.server.initial_camera.look_at = tuple(centre)
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
