@@ -137,7 +137,7 @@ def test_shipped_files_all_load():
     for name in shipped:
         assert name in result.output
     pairs = sorted(HANDS.glob("paradigmatic_*.yaml"))
-    assert len(pairs) == 6  # the seed, Allegro, Ability (two), G1 Dex3 and Shadow pairs
+    assert len(pairs) == 7  # the seed, Allegro (right, left), Ability (two), G1 Dex3, Shadow
     for path in pairs:
         spec = load_pair(path)
         assert len(spec.joint_map) == sum(len(f.joints) for f in spec.slave.fingers), path.name

@@ -22,6 +22,7 @@ from hhm_cli.model.pair_file import load_pair
 
 PAIRS = (
     "paradigmatic_allegro",
+    "paradigmatic_allegro_left",
     "paradigmatic_ability_fitted",
     "paradigmatic_g1_dex3",
     "paradigmatic_shadow",

@@ -477,3 +477,42 @@ def test_fit_alone_refuses_the_contact_fit_it_cannot_do(tmp_path):
     assert res.exit_code == 2
     assert "hhm map --input keypoints --fit contact" in res.output
     assert res.output.count("\n") == 1 and not out.exists()
+
+
+def test_a_left_hand_drives_the_left_allegro(shared_build, tmp_path):
+    """handy.js's left-hand ASL 9 / 8 / 7 (the thumb on the index, middle and ring tip of a
+    real Quest user's left hand) through ``hhm map --input keypoints --hand left`` into the
+    shipped left Allegro pair: the left robot hand's thumb and finger tips, by its own URDF's
+    forward kinematics, end within the person's gap + 5 mm."""
+    import pinocchio as pin
+
+    pair = HANDS / "paradigmatic_allegro_left.yaml"
+    built = shared_build(pair)
+    poses = handy("left")
+    names = ["asl 9", "asl 8", "asl 7"]
+    src = tmp_path / "left.csv"
+    _csv(src, WEBXR, np.array([poses[n] for n in names]))
+    out = tmp_path / "slave.csv"
+    res = CliRunner().invoke(
+        app,
+        ["map", str(src), "--input", "keypoints", "--hand", "left", "--pair", str(pair),
+         "--artifact", str(built.path), "-o", str(out)],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    urdf = load_hand(HANDS / "allegro_left.yaml").fingers[0].chain.model_path
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    lines = out.read_text().splitlines()
+    header = lines[0].split(",")
+    tips = {"thumb": "link_15.0_tip", "index": "link_3.0_tip", "middle": "link_7.0_tip",
+            "ring": "link_11.0_tip"}  # fmt: skip
+    for name, line in zip(names, lines[1:]):
+        row = dict(zip(header, map(float, line.split(","))))
+        q = pin.neutral(model)
+        for j in range(1, model.njoints):
+            q[model.joints[j].idx_q] = row[model.names[j]]
+        pin.framesForwardKinematics(model, data, q)
+        at = {r: data.oMf[model.getFrameId(f)].translation for r, f in tips.items()}
+        finger = ASL[name]
+        gap = float(np.linalg.norm(at["thumb"] - at[finger]) * 1e3)
+        assert gap <= person_gap_mm(poses[name], finger) + SLACK_MM, (name, gap)
