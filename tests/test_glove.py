@@ -159,7 +159,7 @@ _UNKNOWN_JOINT = (
         (["glove", "g.csv"], lambda d: (d / "g.csv").write_text(",".join(CHANNELS) + "\n"),
          "g.csv: no data rows (only a header)"),
         (["glove", "g.csv", "--glove", "manus"], lambda d: (d / "g.csv").write_text(_csv([{}])),
-         "manus: not a shipped glove mapping (valid: manus_ergonomics)"),
+         "manus: 'manus' is not a shipped glove mapping (valid: manus_ergonomics)"),
         (["glove", "g.csv", "--glove", "m.yaml"],
          lambda d: ((d / "g.csv").write_text(_csv([{}])), (d / "m.yaml").write_text(
              _UNKNOWN_JOINT)),
@@ -169,6 +169,20 @@ _UNKNOWN_JOINT = (
              "master: paradigmatic\nangle_unit: grad\njoints: {}\n")),
          "m.yaml: angle_unit: 'grad' is not one of: deg, rad"),
         (["glove", "missing.csv"], lambda d: None, "missing.csv: file not found"),
+        (["glove", "g.csv", "--glove", "m.yaml"],
+         lambda d: ((d / "g.csv").write_text(_csv([{}])), (d / "m.yaml").write_text(
+             "master: paradigmatic\nangle_unit: deg\njoints: {}\n")),
+         "m.yaml: joints: no entries (master joints: thumb_1, "),
+        (["glove", "g.csv", "--glove", "m.yaml"],
+         lambda d: ((d / "g.csv").write_text(_csv([{}])), (d / "m.yaml").write_text(
+             "master: paradigmatic\nangle_unit: deg\njoints:\n"
+             "  index_2: {channel: IndexMCPStretch, scale: 0}\n")),
+         "m.yaml: joints.index_2.scale: must not be 0 (leave the joint out to hold it)"),
+        (["glove", "g.npy"], lambda d: (d / "g.npy").write_bytes(b"\x93NUMPY\x01\x00v\x00"),
+         "g.npy: line 1: not UTF-8 text"),
+        (["glove", "g.csv"],
+         lambda d: (d / "g.csv").write_text(",".join([*CHANNELS, "IndexSpread"]) + "\n"),
+         "g.csv: line 1: column 'IndexSpread' appears twice"),
     ],
 )  # fmt: skip
 def test_bad_glove_input_is_one_line_and_writes_nothing(tmp_path, args, setup, problem):

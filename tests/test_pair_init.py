@@ -140,6 +140,20 @@ def test_pair_init_settings_go_into_the_file_before_the_band_fit(tmp_path):
     assert (HANDS / "settings" / "default.yaml").read_text().rstrip("\n") in written
 
 
+def test_a_misspelt_hand_name_is_one_line_before_any_fit(tmp_path):
+    """``hhm pair init paradigmatc ...``: one line naming the shipped hands, exit 2, nothing
+    written (the name is resolved before the fit and the build)."""
+    from typer.testing import CliRunner
+
+    from hhm_cli.cli import app
+
+    out = tmp_path / "pair.yaml"
+    res = CliRunner().invoke(app, ["pair", "init", "paradigmatc", "ubhand", "-o", str(out)])
+    assert res.exit_code == 2
+    assert "'paradigmatc' is not a shipped hand (valid: " in res.output
+    assert res.output.count("\n") == 1 and not out.exists()
+
+
 def test_settings_are_named_or_given_by_path():
     """``--settings``: a shipped name, ``paper`` (none), a file by path; anything else is
     one error naming the valid names."""

@@ -410,13 +410,13 @@ def test_a_contact_region_moves_a_point_onto_its_ray_inside():
     """ContactRegion on a hand-made hull, a 20 mm cube about (0.1, 0, 0): a point 30 mm out
     along +x moves to 0.98 of the way to the face (x = 0.1 + 0.0098), one inside does not
     move, and one out along a diagonal keeps its direction from the centroid."""
-    from hhm_cli.build.hull import convex_hull
+    from hhm_cli.build.hull import RadialTransition, convex_hull
     from hhm_cli.fitting.contact import ContactRegion
 
     c = np.array([0.1, 0.0, 0.0])
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * 0.01
     hull = convex_hull(c + corners)
-    region = ContactRegion.of_hull(hull.equations, c)
+    region = ContactRegion(RadialTransition.fit(hull, c, 2.0))
     point = c + np.array([0.03, 0.0, 0.0])
     expected = c + np.array([0.0098, 0.0, 0.0])
     np.testing.assert_allclose(point + region.shift_into(point), expected, atol=1e-15)
@@ -465,6 +465,16 @@ def test_a_labelled_little_contact_moves_into_the_master_s_region(seed_build, tm
     as_fitted = float(np.linalg.norm(tips["thumb"] - tips["little"]) * 1e3)
     assert as_fitted > 80.0  # the failure this answers
     assert gaps["little"] < as_fitted * 2 / 3, (gaps, as_fitted)
+
+
+def test_the_contact_fit_refuses_to_run_without_regions(seed_mapper):
+    """The library's own rule, not the command line's: a fitter asked to move contacts into
+    the pair's hulls and given none says so, rather than fitting as ``person``."""
+    options = FitOptions(into_regions=True)
+    with pytest.raises(InputDataError, match="hhm map --input keypoints --fit contact"):
+        KeypointFitter(seed_mapper.master, WEBXR, options=options)
+    KeypointFitter(seed_mapper.master, WEBXR, options=options,
+                   contact_regions=seed_mapper.master_contact_regions())  # fmt: skip
 
 
 def test_fit_alone_refuses_the_contact_fit_it_cannot_do(tmp_path):

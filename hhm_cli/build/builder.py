@@ -310,10 +310,7 @@ def widened(hand: Hand, margin_rad: float) -> Hand:
             for j, (lo, hi) in zip(f.joints, person)
         )
         fingers.append(replace(f, joints=joints))
-    widest = tuple(fingers)
-    if all(a.joints == b.joints for a, b in zip(widest, hand.fingers)):
-        return hand
-    return replace(hand, fingers=widest)
+    return replace(hand, fingers=tuple(fingers))
 
 
 def default_artifact_path(pair: PairSpec, params: BuildParams | None = None) -> Path:

@@ -304,6 +304,8 @@ def _untested_neighbours(
         cand = cand[((cand >= 0) & (cand < shape)).all(axis=1)]
         flat = np.unique(grid.flat(cand))
         parts.append(flat[~contact[flat] & ~tested[flat]])
+    if len(parts) == 1:  # most rounds: one chunk, already sorted and unique
+        return parts[0]
     return np.unique(np.concatenate(parts)) if parts else np.empty(0, dtype=np.int64)
 
 

@@ -172,15 +172,6 @@ def fit_cmd(
 
     smoothing = or_exit(lambda: smoothing_from(smooth, smooth_accel, rate, touch))
     fit_options = or_exit(lambda: fit_options_from(fit, hand_side))
-    if fit_options.into_regions:  # the hulls are a pair's: hhm fit has only a master
-        from hhm_cli.errors import InputDataError
-
-        exit_with(
-            InputDataError(
-                "--fit contact moves contacts into a pair's master hulls and hhm fit has no "
-                "pair: use hhm map --input keypoints --fit contact (valid here: person, exact)"
-            )
-        )
     hand = or_exit(lambda: master_hand(master))
     fitted = or_exit(lambda: fit_keypoint_file(keypoints, hand, units, smoothing, fit_options))
     header, rows = list(hand.joint_names), fitted.q

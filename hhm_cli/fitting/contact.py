@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hhm_cli.build.hull import RadialTransition
 from hhm_cli.errors import InputDataError
 
 
@@ -65,9 +66,9 @@ this fraction of the way to the boundary (for a region 60 mm across, about 1 mm 
 @dataclass(frozen=True)
 class ContactRegion:
     """The region where the master's thumb and one finger tip can touch: the pair's master
-    hull H of eq. (7) (the build's contact set), as its centroid g and its facets scaled by
-    their distance from g (the gauge ``sigma(x) = max_j n_j . (x - g) / r_j``: at most 1
-    inside H).
+    hull H of eq. (7) (the build's contact set), read through its gauge about the centroid g
+    (the radial transition's, :class:`~hhm_cli.build.hull.RadialTransition`: at most 1 inside
+    H).
 
     Why the fit needs it: a person touches thumb and finger where the master model cannot
     (its proportions and its thumb are a model's). Fitted there, the master's tips come
@@ -77,22 +78,13 @@ class ContactRegion:
     person's tip vector kept): the master touches where it can, and the mapping transfers
     the touch."""
 
-    centroid_m: np.ndarray
-    gauge_normals: np.ndarray
-    """(F, 3) ``n_j / r_j``."""
-
-    @classmethod
-    def of_hull(cls, equations: np.ndarray, centroid_m: np.ndarray) -> ContactRegion:
-        dist = -(equations[:, :3] @ centroid_m + equations[:, 3])
-        if (dist <= 0).any():
-            raise InputDataError("a contact region's centroid is not inside its hull")
-        return cls(np.asarray(centroid_m, float), equations[:, :3] / dist[:, None])
+    gauge: RadialTransition
+    """H's gauge about its centroid."""
 
     def shift_into(self, point_m: np.ndarray) -> np.ndarray:
         """(3,) the move that brings ``point_m`` to :data:`INSIDE` of the way from the
         centroid to the boundary along its ray, or zeros when it is that far inside."""
-        offset = point_m - self.centroid_m
-        sigma = float((self.gauge_normals @ offset).max())
+        sigma = float(self.gauge.gauge(point_m)[0])
         if sigma <= INSIDE:
             return np.zeros(3)
-        return offset * (INSIDE / sigma - 1.0)
+        return (point_m - self.gauge.centroid_m) * (INSIDE / sigma - 1.0)

@@ -101,7 +101,7 @@ class FitOptions:
     pair's regions). Not the default: on the judged recordings it closed more of the
     person's contacts on the slaves, but it bends the fit of exact keypoints (the master's
     own motion) by up to 0.15 rad during approaches, and the slave stepped over 0.5 rad in
-    about 20 % more frames (docs/keypoints.md)."""
+    7-26 % more frames on five of six recording-pair runs (docs/keypoints.md)."""
     limits: str = "person"
     """``person``: a finger's ``person_limits`` where its hand file has them (a real hand's
     range of motion; the master's are a model's: the paradigmatic thumb cannot oppose the
@@ -203,10 +203,16 @@ class KeypointFitter:
     ) -> None:
         """``contact_regions``: per master finger, where its tip and the thumb's can touch
         (the pair's master hulls: ``HybridMapper.master_contact_regions``); near a contact
-        the fit moves the contact into it (:class:`ContactRegion`). None: the contact stays
-        where the person's is (``hhm fit``, which knows no pair)."""
+        the fit moves the contact into it (:class:`ContactRegion`); used, and needed, with
+        ``options.into_regions`` only."""
+        if options.into_regions and not contact_regions:
+            raise InputDataError(
+                "fit 'contact' moves a contact into its pair's master hull, and this fit has "
+                "no pair (hhm fit): use hhm map --input keypoints --fit contact or hhm serve "
+                "(valid without a pair: person, exact)"
+            )
         self.master = master
-        self._regions = dict(contact_regions or {}) if options.into_regions else {}
+        self._regions = dict(contact_regions) if options.into_regions else {}
         self.layout = layout
         self.unit_m = unit_m
         self.options = options
@@ -525,12 +531,12 @@ class KeypointFitter:
             miss = {r: wanted[r] - (tips["thumb"] - tips[r]) for r in close}
             thumb_goal = tips["thumb"] + sum(miss.values()) / (1 + len(close))
             shift = self._into_regions(thumb_goal, wanted, weights, close)
-            if (
-                max(float(np.linalg.norm(m)) for m in miss.values()) < MEET_TOLERANCE_M
-                and float(np.linalg.norm(shift)) < MEET_TOLERANCE_M
+            if max(float(np.linalg.norm(m)) for m in miss.values()) < MEET_TOLERANCE_M and (
+                shift is None or float(np.linalg.norm(shift)) < MEET_TOLERANCE_M
             ):
                 return
-            thumb_goal = thumb_goal + shift
+            if shift is not None:
+                thumb_goal = thumb_goal + shift
             goals = {"thumb": thumb_goal, **{r: thumb_goal - wanted[r] for r in close}}
             for r, goal in goals.items():
                 target = targets[r].copy()
@@ -544,7 +550,7 @@ class KeypointFitter:
         wanted: dict[str, np.ndarray],
         weights: dict[str, float],
         close: list[str],
-    ) -> np.ndarray:
+    ) -> np.ndarray | None:
         """The move of every goal that brings the closest pair's contact (the midpoint of
         its thumb and finger goals) into that pair's region, times the square of the pair's
         weight, so that it fades in with the approach with a flat start. The closest pair
@@ -553,8 +559,8 @@ class KeypointFitter:
         Leap pinch-57fps: docs/keypoints.md), and so did moving both tips in rather than
         their midpoint (k of eq. 11 is the lesser of the two tips')."""
         near = [r for r in close if r in self._regions]
-        if not near:
-            return np.zeros(3)
+        if not near:  # no region to move into (the default fit: no work per round)
+            return None
         r = min(near, key=lambda role: float(np.linalg.norm(wanted[role])))
         return weights[r] ** 2 * self._regions[r].shift_into(thumb_goal - 0.5 * wanted[r])
 

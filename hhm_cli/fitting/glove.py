@@ -26,6 +26,7 @@ The output is a joint CSV of the master (radians), which ``hhm map`` takes as it
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +42,7 @@ from hhm_cli.model.hand_file import (
     hand_reference,
     load_hand,
     read_yaml_file,
+    shipped_or_path,
 )
 
 GLOVES_DIR = HANDS_DIR / "gloves"
@@ -78,35 +80,37 @@ class GloveMap:
         """The glove channels the mapping reads, each once, in entry order."""
         return tuple(dict.fromkeys(e.channel for e in self.entries))
 
+    @functools.cached_property
+    def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per entry: its master joint's column, its channel's, its scale per unit, its
+        offset: worked out once, not per row of a stream."""
+        channel = {c: i for i, c in enumerate(self.channels)}
+        joint = {n: i for i, n in enumerate(self.joint_names)}
+        return (
+            np.array([joint[e.master_joint] for e in self.entries]),
+            np.array([channel[e.channel] for e in self.entries]),
+            np.array([e.scale * self.unit_rad for e in self.entries]),
+            np.array([e.offset_rad for e in self.entries]),
+        )
+
     def master_joints(self, values: np.ndarray) -> np.ndarray:
         """(N, n) master joints (rad) from (N, C) channel values in :attr:`channels` order,
         in the glove's unit."""
         values = np.atleast_2d(np.asarray(values, dtype=float))
-        col = {c: i for i, c in enumerate(self.channels)}
+        joints, channels, scale, offset = self._columns
         out = np.repeat(self.home_rad[None], len(values), axis=0)
-        index = {n: i for i, n in enumerate(self.joint_names)}
-        for e in self.entries:
-            out[:, index[e.master_joint]] = (
-                e.scale * values[:, col[e.channel]] * self.unit_rad + e.offset_rad
-            )
+        out[:, joints] = values[:, channels] * scale + offset
         return out
 
 
 def glove_map_path(ref: str | Path) -> Path:
     """A ``--glove`` value: a shipped mapping by name or a file by path; one line naming the
     shipped ones otherwise."""
-    ref = str(ref)
-    if "/" in ref or "\\" in ref or ref.endswith((".yaml", ".yml")):
-        return Path(ref)
     names = sorted(p.stem for p in GLOVES_DIR.glob("*.yaml"))
-    if ref in names:
-        return GLOVES_DIR / f"{ref}.yaml"
-    raise HandFileError(
-        ref,
-        "",
-        f"not a shipped glove mapping (valid: {', '.join(names)}); a file is named by its "
-        "path, ending in .yaml",
-    )
+    try:
+        return shipped_or_path(str(ref), GLOVES_DIR, names, "glove mapping")
+    except ValueError as exc:
+        raise HandFileError(ref, "", str(exc)) from None
 
 
 def load_glove_map(ref: str | Path, master: str | Path | None = None) -> GloveMap:

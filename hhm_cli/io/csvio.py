@@ -57,6 +57,20 @@ def open_stdin() -> BinaryIO:
     return buffer
 
 
+def open_source(path: str | Path) -> tuple[BinaryIO, str]:
+    """``(lines, source name)`` of a CSV file, or of standard input for ``-``; the caller
+    closes a file (never standard input). A missing or unreadable file is one line."""
+    source = str(path)
+    if source == "-":
+        return open_stdin(), "<stdin>"
+    try:
+        return open(path, "rb"), source
+    except FileNotFoundError:
+        raise InputDataError(f"{source}: file not found") from None
+    except OSError as exc:
+        raise InputDataError(f"{source}: cannot read ({exc.strerror})") from None
+
+
 def _text_lines(stream: Iterable[bytes | str], source: str) -> Iterator[str]:
     """Lines as text: bytes decoded as strict UTF-8 one line at a time (so an error names its
     line), a leading byte-order mark dropped (spreadsheets write one)."""

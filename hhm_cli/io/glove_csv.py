@@ -16,7 +16,7 @@ import numpy as np
 
 from hhm_cli.errors import InputDataError
 from hhm_cli.fitting.glove import GloveMap, channel_columns
-from hhm_cli.io.csvio import CsvRecords, format_row, numbers_of
+from hhm_cli.io.csvio import CsvRecords, format_row, numbers_of, open_source
 
 
 @dataclass(frozen=True)
@@ -80,15 +80,12 @@ def convert_glove_file(
     """``hhm glove``: a glove CSV file (or ``-``, standard input) to master joints, on
     ``stdout`` row by row (flushed: a live pipe) or into ``output``, written atomically."""
     from hhm_cli.atomic import atomic_text
-    from hhm_cli.io.keypoint_csv import open_keypoint_source
     from hhm_cli.model.hand_file import LIMIT_TOL_RAD, load_hand
     from hhm_cli.model.kinematics import build_hand
 
     master = build_hand(load_hand(glove.master_path))
     lower, upper = master.lower_rad - LIMIT_TOL_RAD, master.upper_rad + LIMIT_TOL_RAD
-    if str(source).endswith(".npy"):
-        raise InputDataError(f"{source}: a glove recording is a CSV of its channels")
-    lines, name = open_keypoint_source(source)
+    lines, name = open_source(source)
     try:
         if output is None:
             return convert_glove_stream(glove, lines, name, stdout, lower, upper, flush=True)

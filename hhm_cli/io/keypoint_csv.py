@@ -167,16 +167,9 @@ def open_keypoint_source(path: str | Path):
         if not Path(path).is_file():
             raise InputDataError(f"{source}: file not found")
         return NpyKeypointLines(Path(path)), source
-    if source == "-":
-        from hhm_cli.io.csvio import open_stdin
+    from hhm_cli.io.csvio import open_source
 
-        return open_stdin(), "<stdin>"
-    try:
-        return open(path, "rb"), source  # the caller closes it
-    except FileNotFoundError:
-        raise InputDataError(f"{source}: file not found") from None
-    except OSError as exc:
-        raise InputDataError(f"{source}: cannot read ({exc.strerror})") from None
+    return open_source(path)  # the caller closes a file
 
 
 def read_keypoint_csv(path: str | Path) -> KeypointFrames:

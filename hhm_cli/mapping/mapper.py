@@ -298,8 +298,11 @@ class HybridMapper:
         """Per master finger, where its tip and the master thumb's can touch: its pair's
         master hull H and centroid (eqs. 7-8), for the keypoint fit to keep a person's
         contact inside (:class:`hhm_cli.fitting.contact.ContactRegion`)."""
+        scale = self.artifact.params.scale_of
         return {
-            p.master_finger: ContactRegion.of_hull(p.master.hull.equations, p.master.centroid_m)
+            p.master_finger: ContactRegion(
+                RadialTransition.fit(p.master.hull, p.master.centroid_m, scale(p.finger))
+            )
             for p in self.artifact.pairs
         }
 

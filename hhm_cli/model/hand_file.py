@@ -653,20 +653,29 @@ def shipped_hand_names() -> tuple[str, ...]:
     return tuple(p.stem for p in shipped_files() if file_kind(p)[0] == "hand")
 
 
+def shipped_or_path(
+    ref: str, folder: Path, names: Sequence[str], what: str, base_dir: Path = Path()
+) -> Path:
+    """A file a user names: a shipped one by its name (its stem in ``folder``, one of
+    ``names``), or a file by its path (a value with a folder, or ending in .yaml/.yml),
+    relative to ``base_dir``. ValueError naming the valid names for anything else (hands,
+    pair settings and glove mappings are all named so)."""
+    if "/" in ref or "\\" in ref or ref.endswith((".yaml", ".yml")):
+        return base_dir / ref
+    if ref in names:
+        return folder / f"{ref}.yaml"
+    raise ValueError(
+        f"'{ref}' is not a shipped {what} (valid: {', '.join(names)}); a file is named by its "
+        "path, ending in .yaml"
+    )
+
+
 def hand_reference(ref: str, base_dir: Path) -> Path:
     """Where a pair file's ``master``/``slave`` (or a ``--master``) points: a shipped hand by
     name (``paradigmatic``: ``hands/paradigmatic.yaml``, whichever folder the pair file is
-    in, so that a pair written elsewhere survives the checkout moving), or a file path, which
-    ends in ``.yaml``/``.yml`` or has a folder, relative to ``base_dir``. ValueError names
-    the shipped hands for a bare name that is none of them."""
-    if "/" in ref or "\\" in ref or ref.endswith((".yaml", ".yml")):
-        return base_dir / ref
-    if (HANDS_DIR / f"{ref}.yaml").is_file() and ref in shipped_hand_names():
-        return HANDS_DIR / f"{ref}.yaml"
-    raise ValueError(
-        f"'{ref}' is not a shipped hand (valid: {', '.join(shipped_hand_names())}); a file is "
-        "named by its path, ending in .yaml"
-    )
+    in, so that a pair written elsewhere survives the checkout moving), or a file path
+    relative to ``base_dir`` (:func:`shipped_or_path`)."""
+    return shipped_or_path(ref, HANDS_DIR, shipped_hand_names(), "hand", base_dir)
 
 
 def given_hand_path(ref: str | Path) -> Path:

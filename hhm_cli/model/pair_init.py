@@ -45,7 +45,7 @@ from scipy.spatial import cKDTree
 
 from hhm_cli.atomic import atomic_text
 from hhm_cli.errors import HandFileError, KinematicsError
-from hhm_cli.model.hand_file import HANDS_DIR, ROLES, load_hand
+from hhm_cli.model.hand_file import HANDS_DIR, ROLES, load_hand, shipped_or_path
 from hhm_cli.model.kinematics import (
     FingerChain,
     HandKinematics,
@@ -443,17 +443,10 @@ def settings_file(ref: str | Path | None) -> Path | None:
     ref = DEFAULT_SETTINGS if ref is None else str(ref)
     if ref == PAPER_SETTINGS:
         return None
-    if "/" in ref or "\\" in ref or ref.endswith((".yaml", ".yml")):
-        return Path(ref)
-    shipped = settings_dir() / f"{ref}.yaml"
-    if ref in settings_names() and shipped.is_file():
-        return shipped
-    raise HandFileError(
-        ref,
-        "",
-        f"not a shipped settings name (valid: {', '.join(settings_names())}); a file is "
-        "named by its path, ending in .yaml",
-    )
+    try:
+        return shipped_or_path(ref, settings_dir(), settings_names(), "settings file")
+    except ValueError as exc:
+        raise HandFileError(ref, "", str(exc)) from None
 
 
 def read_settings(path: str | Path) -> str:
